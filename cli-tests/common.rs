@@ -1,0 +1,98 @@
+//! A small fixture so that each CLI test reads in a few lines: a private temporary folder,
+//! the real binary with a clean environment, and paths to the shared reference data.
+
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+
+use assert_cmd::Command;
+
+pub struct CliTest {
+    pub dir: tempfile::TempDir,
+}
+
+impl CliTest {
+    pub fn new() -> Self {
+        Self {
+            dir: tempfile::tempdir().expect("temporary folder"),
+        }
+    }
+
+    /// `falltool` with an empty environment (no user settings leak in), run in the temp folder.
+    pub fn cmd(&self) -> Command {
+        let mut cmd = Command::cargo_bin("falltool").expect("falltool binary is built");
+        cmd.env_clear().current_dir(self.dir.path());
+        cmd
+    }
+
+    pub fn path(&self, relative: &str) -> PathBuf {
+        self.dir.path().join(relative)
+    }
+
+    pub fn write(&self, relative: &str, contents: &str) -> PathBuf {
+        let p = self.path(relative);
+        if let Some(parent) = p.parent() {
+            std::fs::create_dir_all(parent).unwrap();
+        }
+        std::fs::write(&p, contents).unwrap();
+        p
+    }
+
+    /// Snapshot settings that replace this test's temporary folder with `[TMP]`.
+    pub fn insta_settings(&self) -> insta::Settings {
+        let mut settings = insta::Settings::clone_current();
+        let tmp = self.dir.path().display().to_string();
+        settings.add_filter(&regex_escape(&tmp), "[TMP]");
+        settings.add_filter(r"\d+(\.\d+)?(ms|s)\b", "[TIME]");
+        settings
+    }
+}
+
+fn regex_escape(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        if "\\.+*?()|[]{}^$#&-~".contains(c) {
+            out.push('\\');
+        }
+        out.push(c);
+    }
+    out
+}
+
+/// The repository root.
+pub fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// `../shared` beside the repository (reference data; CI has it).
+pub fn shared(relative: &str) -> PathBuf {
+    let root = repo().join("..").join("shared");
+    assert!(
+        root.is_dir(),
+        "the reference data folder {} is missing (it sits beside the repository)",
+        root.display()
+    );
+    root.join(relative)
+}
+
+pub fn read_json(path: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{} is not JSON: {e}", path.display()))
+}
+
+pub fn stdout_json(output: &std::process::Output) -> serde_json::Value {
+    serde_json::from_slice(&output.stdout).unwrap_or_else(|e| {
+        panic!(
+            "stdout is not JSON ({e}):\n{}",
+            String::from_utf8_lossy(&output.stdout)
+        )
+    })
+}
+
+pub fn approx(actual: f64, expected: f64, tol: f64) {
+    assert!(
+        (actual - expected).abs() <= tol,
+        "{actual} differs from {expected} by more than {tol}"
+    );
+}

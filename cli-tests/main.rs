@@ -1,0 +1,6 @@
+//! End-to-end tests of the built `falltool` binary, one module per subcommand.
+
+mod combine_reliability;
+mod common;
+mod conventions;
+mod generated;

@@ -1,0 +1,66 @@
+//! One module per subcommand: each reads its inputs, calls the library and writes its outputs.
+//! Nothing below `commands` does science; nothing above it knows about files or flags.
+
+pub mod combine_reliability;
+
+use std::io::Write;
+
+/// Flags every subcommand shares (declared once, as global flags, in [`crate::cli`]).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct RunContext {
+    /// Print a machine-readable JSON summary on stdout instead of the table.
+    pub json: bool,
+    /// No progress bars and no informational messages on stderr.
+    pub quiet: bool,
+}
+
+impl RunContext {
+    /// An informational line on stderr, unless `--quiet`.
+    pub fn info(&self, message: impl std::fmt::Display) {
+        if !self.quiet {
+            eprintln!("{message}");
+        }
+    }
+
+    /// A warning on stderr (shown even with `--quiet`: it says something went wrong).
+    pub fn warn(&self, message: impl std::fmt::Display) {
+        eprintln!("warning: {message}");
+    }
+
+    /// Writes the run's summary on stdout: `json` with `--json`, otherwise `table`.
+    pub fn print_summary<T: serde::Serialize>(&self, json: &T, table: &str) -> anyhow::Result<()> {
+        let mut out = std::io::stdout().lock();
+        if self.json {
+            serde_json::to_writer_pretty(&mut out, json)?;
+            writeln!(out)?;
+        } else {
+            out.write_all(table.as_bytes())?;
+        }
+        out.flush()?;
+        Ok(())
+    }
+}
+
+/// How a run that did not hit an error ended.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Outcome {
+    /// Everything requested was done and every requested check passed (exit 0).
+    Success,
+    /// The run finished but a check the user asked for failed (exit 1); the text says which.
+    CheckFailed(String),
+}
+
+/// One entry of a man page's FILES section.
+#[derive(Debug, Clone, Copy)]
+pub struct FileDoc {
+    pub path: &'static str,
+    pub what: &'static str,
+}
+
+/// The FILES section of each subcommand's man page: exactly what it reads and writes.
+pub fn files_doc(subcommand: &str) -> &'static [FileDoc] {
+    match subcommand {
+        "combine-reliability" => combine_reliability::FILES,
+        _ => &[],
+    }
+}

@@ -1,0 +1,12 @@
+//! falltool: the library behind the `falltool` command line.
+//!
+//! Domain modules (`reliability`, …) hold the science and know nothing about files or flags;
+//! `commands` wires files to them; `cli` defines the command line; `io` is the shared plumbing
+//! (manifests, atomic outputs, progress bars); `docs` renders man pages and completions.
+
+pub mod cli;
+pub mod commands;
+pub mod docs;
+pub mod io;
+pub mod plot;
+pub mod reliability;
