@@ -198,11 +198,11 @@ fn intervals_match_an_independent_scipy_calculation() {
             }
         }
     }
-    // The strict point estimate is the product of rates; the posterior mean lies close to it.
+    // The point estimate is the product of the observed rates.
     approx(
-        f["chain"]["strict"]["recall_exact_mean"].as_f64().unwrap(),
         r["policies"][0]["recall"].as_f64().unwrap(),
-        5e-3,
+        (972.0 / 980.0) * (57.0 / 60.0) * (190.0 / 200.0),
+        1e-12,
     );
 }
 
@@ -421,10 +421,46 @@ fn bad_input_names_the_offending_field() {
         r#"{"stages": [{"role": "detector", "accuracy": 0.9, "colour": 1}]}"#,
     );
     expect_error(&t, &["--input", "bad.json"], "unknown field `colour`");
-    expect_error(&t, &["--input", "missing.toml"], "cannot read missing.toml");
+    expect_error(
+        &t,
+        &["--input", "missing.toml"],
+        "cannot open input missing.toml",
+    );
     expect_error(
         &t,
         &["--paper", "--policy", "lenient"],
         "unknown policy `lenient`",
     );
+}
+
+#[test]
+fn manifest_snapshot_with_paths_and_times_filtered() {
+    let t = CliTest::new();
+    let input = t.write(
+        "stages.toml",
+        "[[stages]]\nrole = \"detector\"\nsensitivity = 0.99\nspecificity = 0.98\n\n\
+         [[stages]]\nrole = \"navigation\"\nsuccesses = 9\ntrials = 10\n",
+    );
+    t.cmd()
+        .args([
+            "combine-reliability",
+            "--quiet",
+            "--draws",
+            "100",
+            "--out",
+            "r",
+            "--input",
+        ])
+        .arg(&input)
+        .assert()
+        .success();
+    let manifest = std::fs::read_to_string(t.path("r/manifest.json")).unwrap();
+    let mut settings = t.insta_settings();
+    settings.add_filter(
+        r#""(started|finished)_at": "[^"]+""#,
+        r#""${1}_at": "[TIME]""#,
+    );
+    settings.add_filter(r#""version": "[^"]+""#, r#""version": "[VERSION]""#);
+    settings.add_filter(r#""/[^"]*/falltool""#, r#""[BIN]""#);
+    settings.bind(|| insta::assert_snapshot!("combine_reliability_manifest", manifest));
 }

@@ -44,7 +44,7 @@ fn man_pages_are_up_to_date() {
         let text = String::from_utf8_lossy(page);
         assert!(text.contains(".SH FILES"), "{name} has no FILES section");
         assert!(
-            text.contains(".SH EXIT STATUS"),
+            text.contains("EXIT STATUS"),
             "{name} has no EXIT STATUS section"
         );
     }

@@ -21,7 +21,7 @@ Exit status: 0 success; 1 a check requested on the command line failed; 2 an err
 unreadable file, invalid flag).";
 
 #[derive(Debug, Parser)]
-#[command(name = "falltool", version, about = ABOUT, long_about = LONG_ABOUT)]
+#[command(name = "falltool", version, propagate_version = true, about = ABOUT, long_about = LONG_ABOUT)]
 pub struct Cli {
     /// Print a machine-readable JSON summary on stdout instead of a table.
     #[arg(long, global = true)]

@@ -15,12 +15,13 @@ pub fn man_pages() -> Vec<(String, Vec<u8>)> {
     let mut cmd = Cli::command();
     cmd.build();
     let mut pages = vec![("falltool.1".to_string(), render_page(&cmd, None))];
-    for sub in cmd.get_subcommands() {
+    for sub in cmd.get_subcommands().filter(|s| s.get_name() != "help") {
         let name = sub.get_name().to_string();
         let page_cmd = sub
             .clone()
             .name(format!("falltool-{name}"))
-            .bin_name(format!("falltool {name}"));
+            .bin_name(format!("falltool {name}"))
+            .version(env!("CARGO_PKG_VERSION"));
         pages.push((
             format!("falltool-{name}.1"),
             render_page(&page_cmd, Some(&name)),

@@ -64,7 +64,7 @@ mod tests {
         assert!(wilson_interval(1, 0, Z_95).is_none());
         assert!(wilson_interval(3, 2, Z_95).is_none());
         let all = wilson_interval(10, 10, Z_95).unwrap();
-        assert_eq!(all.high, 1.0);
+        assert!((all.high - 1.0).abs() < 1e-12);
         assert!(all.low > 0.6 && all.low < 0.75);
     }
 }
