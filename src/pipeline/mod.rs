@@ -12,6 +12,6 @@ mod score;
 pub use debounce::{DebounceConfig, Debouncer};
 pub use replay::{
     Decision, Event, FrameVerdict, NavigationOutcome, ReplayConfig, ScenarioOutcome, Truth,
-    WindowScore,
+    WindowScore, decide,
 };
 pub use score::{StageCounts, Summary, summarise};
