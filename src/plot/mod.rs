@@ -3,6 +3,8 @@
 //! Text needs a font, and a fresh machine may have none: the DejaVu Sans font (Bitstream Vera
 //! licence, see `assets/fonts/`) is compiled in and registered with plotters once.
 
+pub mod heatmap;
+
 use std::sync::Once;
 
 use plotters::style::{FontStyle, register_font};
