@@ -3,13 +3,13 @@
 layout (layout.csv, metres, the frame of anchors.csv and calibration_df.csv) against the
 occupied cells of the SLAM grid (derived/gridmap_500x500.pgm, resolution not stated).
 
-The grid's walls run along x -> up, y -> left (a quarter turn from the layout), so the image
-is first turned a quarter turn clockwise (then x -> right, y -> up, as nav2 expects with
-yaw = 0). Then resolution r, origin (ox, oy) and a residual rotation theta are fitted by
-minimising the mean distance (truncated at 0.30 m) from points sampled every 1 cm along the
-layout's walls to the nearest occupied cell (nav2 trinary: grey < 89), coarse grid search
-then Nelder-Mead. A non-zero theta cannot be put in the map without resampling (nav2's
-costmaps ignore the origin's yaw), so it is reported and, if small, left out.
+The grid's orientation relative to the layout is unknown, so all 8 (4 quarter turns, with
+and without a mirror) are tried. For each, resolution r and origin (ox, oy) are fitted by
+minimising the mean distance (truncated at 0.30 m) from points sampled along the layout's walls
+to the nearest occupied cell (nav2 trinary: grey < 89): a coarse search over r = 0.036..0.050
+and whole-pixel shifts, then Nelder-Mead on points every 1 cm. The best orientation is written
+out so that the map frame is the layout frame with yaw = 0 (nav2's costmaps ignore the yaw).
+A fit with a free residual rotation is reported too, to show whether one is needed.
 
 Usage: python3 scripts/calib2021_register_map.py ../shared/data/rssi/calib2021 sample-data/calib2021-map
 Writes OUT/map.pgm, OUT/map.yaml and OUT/registration.json (the fit and its quality).
@@ -46,56 +46,77 @@ def wall_points(layout, step=0.01):
     return np.concatenate(pts)
 
 
+ORIENTATIONS = [(k, flip) for flip in (False, True) for k in range(4)]
+
+
+def orient(img, k, flip):
+    """The image turned k quarter turns clockwise, after a left-right mirror if flip."""
+    a = img[:, ::-1] if flip else img
+    return np.rot90(a, k=-k).copy()
+
+
 def main():
     src, out = sys.argv[1], sys.argv[2]
-    img = read_pgm(os.path.join(src, "derived", "gridmap_500x500.pgm"))
-    img = np.rot90(img, k=-1).copy()  # quarter turn clockwise
-    h, w = img.shape
-    occupied = img < 89
-    # Distance (in cells) from every cell to the nearest occupied cell.
-    dist_cells = ndimage.distance_transform_edt(~occupied)
+    raw = read_pgm(os.path.join(src, "derived", "gridmap_500x500.pgm"))
     layout = np.loadtxt(os.path.join(src, "layout.csv"), delimiter=",", skiprows=1)
     walls = wall_points(layout)
+    coarse_walls = wall_points(layout, step=0.05)
+
+    # 1. Coarse search over the 8 orientations, resolutions 0.036..0.050 and whole-pixel
+    #    shifts that keep the layout inside the known part of the grid.
+    best = None
+    for k, flip in ORIENTATIONS:
+        img = orient(raw, k, flip)
+        h, w = img.shape
+        dist = ndimage.distance_transform_edt(~(img < 89))
+        known = np.argwhere(img != 127)
+        (r_lo, c_lo), (r_hi, c_hi) = known.min(axis=0), known.max(axis=0)
+        for res in np.arange(0.036, 0.0505, 0.001):
+            pc = coarse_walls[:, 0] / res
+            pr = h - coarse_walls[:, 1] / res
+            txs = np.arange(c_lo - 30 - pc.min(), c_hi + 30 - pc.max() + 1).astype(int)
+            tys = np.arange(r_lo - 30 - pr.min(), r_hi + 30 - pr.max() + 1).astype(int)
+            if len(txs) == 0 or len(tys) == 0:
+                continue
+            for tx in txs:
+                cols = np.clip(np.floor(pc + tx).astype(int), 0, w - 1)
+                rows = np.clip(np.floor(pr[None, :] + tys[:, None]).astype(int), 0, h - 1)
+                costs = np.minimum(dist[rows, cols[None, :]] * res, TRUNC).mean(axis=1)
+                i = int(np.argmin(costs))
+                if best is None or costs[i] < best[0]:
+                    # col = x/res + tx  ->  ox = -tx*res;  row = h - y/res + ty  ->  oy = ty*res
+                    best = (float(costs[i]), k, flip, res, -tx * res, tys[i] * res)
+    _, k, flip, res_c, ox_c, oy_c = best
+    img = orient(raw, k, flip)
+    h, w = img.shape
+    dist_cells = ndimage.distance_transform_edt(~(img < 89))
 
     def to_pixel(params, pts):
         res, ox, oy, theta = params
         c, s = np.cos(theta), np.sin(theta)
         dx, dy = pts[:, 0] - ox, pts[:, 1] - oy
         u, v = c * dx + s * dy, -s * dx + c * dy
-        col = u / res
-        row = h - v / res  # fractional image row (row 0 at the top edge)
-        return col, row
+        return u / res, h - v / res  # fractional column and image row (0 = top edge)
+
+    def distances(params, pts):
+        col, row = to_pixel(params, pts)
+        return ndimage.map_coordinates(dist_cells, [row - 0.5, col - 0.5], order=1,
+                                       cval=1e3) * params[0]
 
     def cost(params):
-        res = params[0]
-        if res <= 0:
+        if params[0] <= 0:
             return 1e9
-        col, row = to_pixel(params, walls)
-        d = ndimage.map_coordinates(dist_cells, [row - 0.5, col - 0.5], order=1, cval=1e3)
-        return float(np.mean(np.minimum(d * res, TRUNC)))
+        return float(np.mean(np.minimum(distances(params, walls), TRUNC)))
 
-    # Coarse search: resolution 0.030..0.055, origin so that the layout lands in the known area.
-    known = np.argwhere(img != 127)
-    r_lo, c_lo = known.min(axis=0)
-    r_hi, c_hi = known.max(axis=0)
-    best = None
-    for res in np.arange(0.030, 0.0555, 0.0025):
-        for ox in np.arange(-(c_hi + 20) * res, -(c_lo - 60) * res, 0.1):
-            for oy in np.arange(-(h - r_lo + 20) * res, -(h - r_hi - 60) * res, 0.1):
-                p = (res, ox, oy, 0.0)
-                c = cost(p)
-                if best is None or c < best[0]:
-                    best = (c, p)
-    fit = optimize.minimize(cost, best[1], method="Nelder-Mead",
-                            options={"xatol": 1e-6, "fatol": 1e-7, "maxiter": 4000})
-    res, ox, oy, theta = fit.x
-    fit0 = optimize.minimize(lambda q: cost((q[0], q[1], q[2], 0.0)), fit.x[:3],
-                             method="Nelder-Mead",
-                             options={"xatol": 1e-6, "fatol": 1e-7, "maxiter": 4000})
+    # 2. Refine resolution and origin (yaw 0), then see what a free rotation would add.
+    opts = {"xatol": 1e-7, "fatol": 1e-8, "maxiter": 4000}
+    fit0 = optimize.minimize(lambda q: cost((q[0], q[1], q[2], 0.0)),
+                             (res_c, ox_c, oy_c), method="Nelder-Mead", options=opts)
     res0, ox0, oy0 = fit0.x
+    fit = optimize.minimize(cost, (res0, ox0, oy0, 0.0), method="Nelder-Mead", options=opts)
+    res, ox, oy, theta = fit.x
 
-    col, row = to_pixel((res0, ox0, oy0, 0.0), walls)
-    d = ndimage.map_coordinates(dist_cells, [row - 0.5, col - 0.5], order=1, cval=1e3) * res0
+    d = distances((res0, ox0, oy0, 0.0), walls)
     quality = {
         "wall_points": int(len(walls)),
         "mean_distance_m_truncated": float(np.mean(np.minimum(d, TRUNC))),
@@ -120,8 +141,9 @@ def main():
 
     os.makedirs(out, exist_ok=True)
     with open(os.path.join(out, "map.pgm"), "wb") as f:
-        f.write(b"P5\n# calib2021 SLAM grid (Kolakowski 2021, CC BY 4.0), turned a quarter "
-                b"turn clockwise by falltool scripts/calib2021_register_map.py\n")
+        f.write(f"P5\n# calib2021 SLAM grid (Kolakowski 2021, CC BY 4.0), mirrored {flip}, "
+                f"{k} quarter turns clockwise, by falltool scripts/calib2021_register_map.py\n"
+                .encode())
         f.write(f"{w} {h}\n255\n".encode())
         f.write(img.tobytes())
     with open(os.path.join(out, "map.yaml"), "w") as f:
@@ -133,7 +155,9 @@ def main():
         f.write("negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n")
     report = {
         "generated_by": "scripts/calib2021_register_map.py",
-        "source": "derived/gridmap_500x500.pgm turned a quarter turn clockwise",
+        "source": "derived/gridmap_500x500.pgm",
+        "orientation": {"quarter_turns_clockwise": int(k), "mirrored_left_right": bool(flip)},
+        "coarse": {"cost": best[0], "resolution": float(res_c)},
         "fit_yaw_zero": {"resolution": res0, "origin_x": ox0, "origin_y": oy0,
                          "cost": float(fit0.fun)},
         "fit_with_rotation": {"resolution": res, "origin_x": ox, "origin_y": oy,

@@ -116,12 +116,13 @@ pub struct Args {
     #[arg(long, value_name = "CSV")]
     pub anchor_positions: Option<PathBuf>,
 
-    /// Show the whole map (default: crop to the known cells and the measurement points).
+    /// Show the whole map (default: the measurement points plus a metre, or the known cells
+    /// when no point lies on the map).
     #[arg(long)]
     pub full_map: bool,
 
     /// Longest side of the map panel in screen pixels.
-    #[arg(long, default_value_t = 800, value_name = "PX")]
+    #[arg(long, default_value_t = 900, value_name = "PX")]
     pub size: u32,
 
     /// Replace an existing --out folder.
@@ -271,8 +272,8 @@ pub fn read_fingerprints(path: &Path, args: &Args) -> Result<Fingerprints> {
 
 /// Anchor positions from a CSV with columns id, x, y.
 fn read_anchor_positions(path: &Path) -> Result<Vec<(String, f64, f64)>> {
-    let mut reader = csv::Reader::from_path(path)
-        .with_context(|| format!("cannot read {}", path.display()))?;
+    let mut reader =
+        csv::Reader::from_path(path).with_context(|| format!("cannot read {}", path.display()))?;
     let header: Vec<String> = reader
         .headers()
         .with_context(|| format!("{}: cannot read the header", path.display()))?
@@ -514,7 +515,9 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     let window = if args.full_map {
         Window::full(grid)
     } else {
-        Window::of_interest(grid, &pixels, args.block)
+        // A metre (at least two blocks) around the survey shows the walls that bound it.
+        let margin = ((1.0 / grid.resolution).ceil() as usize).max(2 * args.block);
+        Window::of_interest(grid, &pixels, margin)
     };
 
     let mut taken = BTreeSet::new();
@@ -590,10 +593,7 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     manifest.add_output("summary.json");
     manifest.detail("rows_without_position", summary.rows_without_position);
     manifest.detail("positions_outside_map", positions_outside_map);
-    manifest.detail(
-        "image_fallback_from",
-        &summary.map.image_fallback_from,
-    );
+    manifest.detail("image_fallback_from", &summary.map.image_fallback_from);
     manifest.finish();
     output.write_json("manifest.json", &manifest)?;
     let dir = output.commit()?;

@@ -71,7 +71,9 @@ impl MapMetadata {
         let doc: Value =
             serde_yaml_ng::from_str(text).map_err(|e| MapError::Yaml(e.to_string()))?;
         if !doc.is_mapping() {
-            return Err(MapError::Yaml("the document is not a mapping of keys".into()));
+            return Err(MapError::Yaml(
+                "the document is not a mapping of keys".into(),
+            ));
         }
         let image = match doc.get("image") {
             None => return Err(MapError::MissingKey("image")),
@@ -233,7 +235,10 @@ mod tests {
              occupied_thresh: 0.65\nfree_thresh: 0.196\n",
         )
         .unwrap_err();
-        assert!(e.to_string().contains("should have 3 elements, not 2"), "{e}");
+        assert!(
+            e.to_string().contains("should have 3 elements, not 2"),
+            "{e}"
+        );
     }
 
     #[test]

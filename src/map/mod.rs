@@ -140,7 +140,10 @@ impl OccupancyGrid {
     /// A point of the grid's own frame back in world coordinates.
     pub fn grid_frame_to_world(&self, u: f64, v: f64) -> (f64, f64) {
         let (s, c) = self.origin[2].sin_cos();
-        (self.origin[0] + c * u - s * v, self.origin[1] + s * u + c * v)
+        (
+            self.origin[0] + c * u - s * v,
+            self.origin[1] + s * u + c * v,
+        )
     }
 
     /// A world point in the grid's own frame (metres from the lower-left corner, along the
@@ -369,7 +372,10 @@ mod tests {
         assert_eq!(occupancy_value(grey(100), false, &m), 100);
         assert_eq!(occupancy_value(grey(101), false, &m), -1);
         // negate does not apply in raw mode.
-        assert_eq!(occupancy_value(grey(42), false, &meta(MapMode::Raw, true)), 42);
+        assert_eq!(
+            occupancy_value(grey(42), false, &meta(MapMode::Raw, true)),
+            42
+        );
     }
 
     fn grid(w: usize, h: usize, origin: [f64; 3], res: f64) -> OccupancyGrid {
@@ -514,7 +520,11 @@ mod reference_tests {
             };
             let raster = decode_image(&std::fs::read(root.join(rel)).unwrap()).unwrap();
             let grid = OccupancyGrid::from_raster(&raster, &meta);
-            check_counts(&grid, r, &format!("{rel} {:?} negate {}", meta.mode, meta.negate));
+            check_counts(
+                &grid,
+                r,
+                &format!("{rel} {:?} negate {}", meta.mode, meta.negate),
+            );
         }
     }
 

@@ -146,34 +146,35 @@ impl Window {
         }
     }
 
-    /// The part of the map worth showing: the known (free or occupied) cells and every
-    /// on-map measurement point, plus `margin` pixels, clipped to the map. Large SLAM maps
-    /// are mostly unknown space around a small surveyed area.
+    /// The part of the map worth showing: the on-map measurement points plus `margin`
+    /// pixels, or, without any, the known (free or occupied) cells plus `margin`; clipped to
+    /// the map. Large SLAM maps are mostly unknown space (and stray laser returns) around a
+    /// small surveyed area.
     pub fn of_interest(grid: &OccupancyGrid, points: &[Pixel], margin: usize) -> Self {
-        let (mut c0, mut r0, mut c1, mut r1) = (usize::MAX, usize::MAX, 0usize, 0usize);
-        let mut any = false;
-        let mut take = |c: usize, r: usize| {
-            any = true;
-            c0 = c0.min(c);
-            r0 = r0.min(r);
-            c1 = c1.max(c);
-            r1 = r1.max(r);
-        };
-        for gr in 0..grid.height {
-            let row = grid.height - 1 - gr;
-            let line = &grid.data[gr * grid.width..(gr + 1) * grid.width];
-            for (c, &v) in line.iter().enumerate() {
-                if v != OCC_GRID_UNKNOWN {
-                    take(c, row);
-                }
+        let mut cells: Vec<(usize, usize)> = points
+            .iter()
+            .filter(|p| grid.contains(**p))
+            .map(|p| (p.col as usize, p.row as usize))
+            .collect();
+        if cells.is_empty() {
+            for gr in 0..grid.height {
+                let row = grid.height - 1 - gr;
+                let line = &grid.data[gr * grid.width..(gr + 1) * grid.width];
+                cells.extend(
+                    line.iter()
+                        .enumerate()
+                        .filter(|(_, v)| **v != OCC_GRID_UNKNOWN)
+                        .map(|(c, _)| (c, row)),
+                );
             }
         }
-        for p in points.iter().filter(|p| grid.contains(**p)) {
-            take(p.col as usize, p.row as usize);
-        }
-        if !any {
+        if cells.is_empty() {
             return Self::full(grid);
         }
+        let c0 = cells.iter().map(|c| c.0).min().unwrap_or(0);
+        let c1 = cells.iter().map(|c| c.0).max().unwrap_or(0);
+        let r0 = cells.iter().map(|c| c.1).min().unwrap_or(0);
+        let r1 = cells.iter().map(|c| c.1).max().unwrap_or(0);
         let c0 = c0.saturating_sub(margin);
         let r0 = r0.saturating_sub(margin);
         let c1 = (c1 + margin).min(grid.width - 1);
@@ -258,7 +259,8 @@ pub fn render_heatmap(fig: &HeatmapFigure) -> Result<Vec<u8>, PlotError> {
     let longest = win.width.max(win.height).max(1) as f64;
     let mut scale = fig.panel_size.max(64) as f64 / longest;
     if scale >= 1.0 {
-        scale = scale.floor();
+        // Whole screen pixels per map pixel keep the walls crisp.
+        scale = scale.round();
     }
     let pw = ((win.width as f64 * scale).round() as u32).max(1);
     let ph = ((win.height as f64 * scale).round() as u32).max(1);
@@ -277,9 +279,7 @@ pub fn render_heatmap(fig: &HeatmapFigure) -> Result<Vec<u8>, PlotError> {
                 .unwrap_or(OCC_GRID_UNKNOWN);
             let mut rgb = map_colour(occ);
             if occ != OCC_GRID_OCCUPIED
-                && let Some(mean) = fig
-                    .means
-                    .mean(col / fig.means.block, row / fig.means.block)
+                && let Some(mean) = fig.means.mean(col / fig.means.block, row / fig.means.block)
             {
                 rgb = blend(rgb, colour_of(mean, fig.range), BLOCK_ALPHA);
             }
@@ -289,12 +289,13 @@ pub fn render_heatmap(fig: &HeatmapFigure) -> Result<Vec<u8>, PlotError> {
     }
 
     const TITLE_H: u32 = 44;
-    const Y_LABEL: u32 = 64;
+    const Y_LABEL: u32 = 76;
     const X_LABEL: u32 = 48;
     const GAP: u32 = 12;
     const SIDE_W: u32 = 250;
     let side_h = 470;
-    let width = Y_LABEL + pw + GAP + SIDE_W;
+    const LEFT: u32 = 8;
+    let width = LEFT + Y_LABEL + pw + GAP + SIDE_W;
     let height = TITLE_H + GAP + ph.max(side_h) + X_LABEL;
     let mut buf = vec![255u8; (width * height * 3) as usize];
     {
@@ -302,7 +303,7 @@ pub fn render_heatmap(fig: &HeatmapFigure) -> Result<Vec<u8>, PlotError> {
         root.fill(&WHITE).map_err(draw_err)?;
         root.draw(&Text::new(
             fig.title.to_string(),
-            (Y_LABEL as i32, 12),
+            ((LEFT + Y_LABEL) as i32, 12),
             (FONT_FAMILY, 20).into_font().style(FontStyle::Bold),
         ))
         .map_err(draw_err)?;
@@ -316,7 +317,7 @@ pub fn render_heatmap(fig: &HeatmapFigure) -> Result<Vec<u8>, PlotError> {
         let y0 = oy + (g.height - (win.row0 + win.height)) as f64 * res;
         let y1 = oy + (g.height - win.row0) as f64 * res;
         let chart_area = root.clone().shrink(
-            (0, TITLE_H + GAP - 8),
+            (LEFT, TITLE_H + GAP - 8),
             (Y_LABEL + pw + 10, ph + X_LABEL + 8),
         );
         let mut chart = ChartBuilder::on(&chart_area)
@@ -354,14 +355,15 @@ pub fn render_heatmap(fig: &HeatmapFigure) -> Result<Vec<u8>, PlotError> {
             panel,
         )
         .ok_or_else(|| PlotError::Draw("panel buffer size".into()))?;
-        chart.draw_series(std::iter::once(image)).map_err(draw_err)?;
+        chart
+            .draw_series(std::iter::once(image))
+            .map_err(draw_err)?;
 
         let to_chart = |x: f64, y: f64| {
             let (u, v) = g.world_to_grid_frame(x, y);
             (ox + u, oy + v)
         };
         let inside = |(cx, cy): (f64, f64)| cx >= x0 && cx <= x1 && cy >= y0 && cy <= y1;
-        let r = if scale >= 3.0 { 3 } else { 2 };
         let missing: Vec<(f64, f64)> = fig
             .points
             .iter()
@@ -376,18 +378,25 @@ pub fn render_heatmap(fig: &HeatmapFigure) -> Result<Vec<u8>, PlotError> {
             .map(|((x, y), _)| to_chart(*x, *y))
             .filter(|p| inside(*p))
             .collect();
+        // Dense surveys have thousands of points: small translucent dots keep the blocks'
+        // colours readable.
+        let r = if present.len() + missing.len() > 500 {
+            1
+        } else {
+            3
+        };
         chart
             .draw_series(
                 missing
                     .iter()
-                    .map(|&p| Circle::new(p, r, RGBColor(200, 40, 40).stroke_width(1))),
+                    .map(|&p| Circle::new(p, r + 1, RGBColor(200, 40, 40).stroke_width(1))),
             )
             .map_err(draw_err)?;
         chart
             .draw_series(
                 present
                     .iter()
-                    .map(|&p| Circle::new(p, r, RGBColor(20, 20, 20).filled())),
+                    .map(|&p| Circle::new(p, r, RGBColor(20, 20, 20).mix(0.6).filled())),
             )
             .map_err(draw_err)?;
         if let Some((ax, ay)) = fig.anchor_position {
@@ -395,15 +404,15 @@ pub fn render_heatmap(fig: &HeatmapFigure) -> Result<Vec<u8>, PlotError> {
             if inside(p) {
                 chart
                     .draw_series([
-                        TriangleMarker::new(p, 11, RGBColor(230, 30, 30).filled()),
-                        TriangleMarker::new(p, 11, WHITE.stroke_width(2)),
+                        TriangleMarker::new(p, 12, WHITE.filled()),
+                        TriangleMarker::new(p, 8, RGBColor(230, 30, 30).filled()),
                     ])
                     .map_err(draw_err)?;
             }
         }
 
         let side = root.clone().shrink(
-            (Y_LABEL + pw + GAP + 10, TITLE_H + GAP),
+            (LEFT + Y_LABEL + pw + GAP + 10, TITLE_H + GAP),
             (SIDE_W - 10, side_h),
         );
         draw_side_panel(&side, fig, scale)?;
@@ -448,8 +457,12 @@ fn draw_side_panel(
                 BLACK.stroke_width(1),
             ))
             .map_err(draw_err)?;
-            area.draw(&Text::new(format!("{v:.0}"), (bx + bw + 8, y - 7), font(13)))
-                .map_err(draw_err)?;
+            area.draw(&Text::new(
+                format!("{v:.0}"),
+                (bx + bw + 8, y - 7),
+                font(13),
+            ))
+            .map_err(draw_err)?;
             v += step;
         }
     }
@@ -473,14 +486,18 @@ fn draw_side_panel(
     ))
     .map_err(draw_err)?;
     y += 22;
-    area.draw(&Circle::new((12, y), 3, RGBColor(20, 20, 20).filled()))
-        .map_err(draw_err)?;
+    area.draw(&Circle::new(
+        (12, y),
+        3,
+        RGBColor(20, 20, 20).mix(0.6).filled(),
+    ))
+    .map_err(draw_err)?;
     area.draw(&line(y, format!("reading ({})", fig.means.samples_used)))
         .map_err(draw_err)?;
     y += 22;
     area.draw(&Circle::new(
         (12, y),
-        3,
+        4,
         RGBColor(200, 40, 40).stroke_width(1),
     ))
     .map_err(draw_err)?;
@@ -506,8 +523,11 @@ fn draw_side_panel(
     ] {
         y += 22;
         area.draw(&swatch(y, c)).map_err(draw_err)?;
-        area.draw(&Rectangle::new([(4, y - 7), (20, y + 7)], BLACK.stroke_width(1)))
-            .map_err(draw_err)?;
+        area.draw(&Rectangle::new(
+            [(4, y - 7), (20, y + 7)],
+            BLACK.stroke_width(1),
+        ))
+        .map_err(draw_err)?;
         area.draw(&line(y, text.into())).map_err(draw_err)?;
     }
     y += 26;
@@ -519,7 +539,11 @@ fn draw_side_panel(
     .map_err(draw_err)?;
     y += 20;
     area.draw(&Text::new(
-        format!("{:.3} m/px, {} px/map px", fig.grid.resolution, fmt_scale(scale)),
+        format!(
+            "{:.3} m/px, {} px/map px",
+            fig.grid.resolution,
+            fmt_scale(scale)
+        ),
         (4, y - 8),
         font(12),
     ))
@@ -562,7 +586,13 @@ mod tests {
     fn block_means_average_per_block_and_count_outside() {
         let g = grid(16, 16);
         // Pixels (col 0, row 15) and (col 7, row 8) share block (0, 1); (col 8, row 15) is block (1, 1).
-        let pos = [(0.05, 0.05), (0.75, 0.75), (0.85, 0.05), (5.0, 5.0), (0.1, 0.1)];
+        let pos = [
+            (0.05, 0.05),
+            (0.75, 0.75),
+            (0.85, 0.05),
+            (5.0, 5.0),
+            (0.1, 0.1),
+        ];
         let rssi = [-50.0, -60.0, -70.0, -40.0, f64::NAN];
         let m = BlockMeans::compute(&g, 8, &pos, &rssi).unwrap();
         assert_eq!((m.cols, m.rows), (2, 2));
@@ -593,14 +623,30 @@ mod tests {
         g.data.iter_mut().for_each(|v| *v = OCC_GRID_UNKNOWN);
         // Known cell at grid row 2 (image row 17), column 5.
         g.data[2 * 20 + 5] = 0;
-        let w = Window::of_interest(&g, &[Pixel { col: 9, row: 10 }], 1);
+        // Without points: the known cells plus the margin.
+        let w = Window::of_interest(&g, &[], 1);
         assert_eq!(
             w,
             Window {
                 col0: 4,
-                row0: 9,
-                width: 7,
-                height: 10
+                row0: 16,
+                width: 3,
+                height: 3
+            }
+        );
+        // With points: the points plus the margin (stray known cells do not widen it).
+        let w = Window::of_interest(
+            &g,
+            &[Pixel { col: 9, row: 10 }, Pixel { col: 12, row: 11 }],
+            2,
+        );
+        assert_eq!(
+            w,
+            Window {
+                col0: 7,
+                row0: 8,
+                width: 8,
+                height: 6
             }
         );
     }
@@ -627,9 +673,7 @@ mod tests {
         let img = image::load_from_memory(&a).unwrap().to_rgb8();
         // Scale 10: map pixel (col 2, row 27) holds block (0, 3) with mean −50 → blended yellow.
         let expected = blend(FREE_RGB, colour_of(-50.0, fig.range), BLOCK_ALPHA);
-        let found = img
-            .pixels()
-            .any(|p| (p.0[0], p.0[1], p.0[2]) == expected);
+        let found = img.pixels().any(|p| (p.0[0], p.0[1], p.0[2]) == expected);
         assert!(found, "no pixel has the block colour {expected:?}");
     }
 
