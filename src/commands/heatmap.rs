@@ -643,8 +643,8 @@ pub fn render_table(s: &HeatmapSummary) -> String {
     );
     let _ = writeln!(
         t,
-        "  {:<20} {:>8} {:>8} {:>8} {:>7} {:>9} {:>9}  {}",
-        "anchor", "readings", "missing", "outside", "blocks", "min dBm", "max dBm", "file"
+        "  {:<20} {:>8} {:>8} {:>8} {:>7} {:>9} {:>9}  file",
+        "anchor", "readings", "missing", "outside", "blocks", "min dBm", "max dBm"
     );
     let fmt = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.1}"));
     for a in &s.anchors {

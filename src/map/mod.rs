@@ -30,6 +30,7 @@
 //! message definition apply it, and so does this module.
 
 pub mod meta;
+pub mod planner;
 pub mod raster;
 
 use std::path::{Path, PathBuf};
