@@ -271,12 +271,31 @@ pub fn render_heatmap(fig: &HeatmapFigure) -> Result<Vec<u8>, PlotError> {
         let row = (win.row0 + ((j as f64 + 0.5) / scale) as usize).min(g.height - 1);
         for i in 0..pw {
             let col = (win.col0 + ((i as f64 + 0.5) / scale) as usize).min(g.width - 1);
-            let occ = g
-                .at_pixel(Pixel {
-                    col: col as i64,
-                    row: row as i64,
+            let at = |c: usize, r: usize| {
+                g.at_pixel(Pixel {
+                    col: c as i64,
+                    row: r as i64,
                 })
-                .unwrap_or(OCC_GRID_UNKNOWN);
+                .unwrap_or(OCC_GRID_UNKNOWN)
+            };
+            let mut occ = at(col, row);
+            if scale < 1.0 {
+                // Shrinking: a screen pixel covers several map pixels, and a one-pixel wall
+                // must not vanish between them.
+                let span = |k: u32, lo: usize, hi: usize| {
+                    let a = lo + (k as f64 / scale) as usize;
+                    let b = (lo + ((k + 1) as f64 / scale) as usize).clamp(a + 1, hi);
+                    a.min(hi - 1)..b
+                };
+                let rows = span(j, win.row0, win.row0 + win.height);
+                let cols = span(i, win.col0, win.col0 + win.width);
+                if rows
+                    .flat_map(|r| cols.clone().map(move |c| (c, r)))
+                    .any(|(c, r)| at(c, r) == OCC_GRID_OCCUPIED)
+                {
+                    occ = OCC_GRID_OCCUPIED;
+                }
+            }
             let mut rgb = map_colour(occ);
             if occ != OCC_GRID_OCCUPIED
                 && let Some(mean) = fig.means.mean(col / fig.means.block, row / fig.means.block)
