@@ -49,6 +49,7 @@ complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -
 complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l json -d 'Print a machine-readable JSON summary on stdout instead of a table'
 complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
 complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -s h -l help -d 'Print help (see more with \'--help\')'
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -s V -l version -d 'Print version'
 complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l fingerprint -d 'Fingerprint CSV (bag-to-fingerprint\'s output, or any table with --x-col/--y-col/--rssi-cols)' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l map -d 'nav2 map YAML (image, resolution, origin, negate, thresholds, mode)' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l out -d 'Output folder for the PNGs, blocks.csv, summary.json and manifest.json' -r -F
@@ -65,6 +66,7 @@ complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l force -d '
 complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l json -d 'Print a machine-readable JSON summary on stdout instead of a table'
 complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
 complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -s h -l help -d 'Print help (see more with \'--help\')'
+complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -s V -l version -d 'Print version'
 complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from combine-reliability heatmap help" -f -a "combine-reliability" -d 'Combine per-stage rates or counts into the serial system\'s recall and false alarms'
 complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from combine-reliability heatmap help" -f -a "heatmap" -d 'Draw an RSSI heatmap per anchor over an occupancy map'
 complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from combine-reliability heatmap help" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'

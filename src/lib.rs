@@ -9,5 +9,6 @@ pub mod commands;
 pub mod docs;
 pub mod io;
 pub mod map;
+pub mod pipeline;
 pub mod plot;
 pub mod reliability;
