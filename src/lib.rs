@@ -8,6 +8,7 @@ pub mod cli;
 pub mod commands;
 pub mod docs;
 pub mod io;
+pub mod map;
 pub mod pipeline;
 pub mod plot;
 pub mod reliability;
