@@ -37,6 +37,7 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    BagToFingerprint(commands::bag_to_fingerprint::Args),
     CombineReliability(commands::combine_reliability::Args),
 }
 
@@ -53,6 +54,7 @@ impl Cli {
 pub fn dispatch(cli: Cli) -> anyhow::Result<commands::Outcome> {
     let ctx = cli.context();
     match cli.command {
+        Command::BagToFingerprint(args) => commands::bag_to_fingerprint::run(args, &ctx),
         Command::CombineReliability(args) => commands::combine_reliability::run(args, &ctx),
     }
 }

@@ -4,6 +4,8 @@
 //! `commands` wires files to them; `cli` defines the command line; `io` is the shared plumbing
 //! (manifests, atomic outputs, progress bars); `docs` renders man pages and completions.
 
+pub mod align;
+pub mod bag;
 pub mod cli;
 pub mod commands;
 pub mod docs;

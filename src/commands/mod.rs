@@ -1,6 +1,7 @@
 //! One module per subcommand: each reads its inputs, calls the library and writes its outputs.
 //! Nothing below `commands` does science; nothing above it knows about files or flags.
 
+pub mod bag_to_fingerprint;
 pub mod combine_reliability;
 
 use std::io::Write;
@@ -60,6 +61,7 @@ pub struct FileDoc {
 /// The FILES section of each subcommand's man page: exactly what it reads and writes.
 pub fn files_doc(subcommand: &str) -> &'static [FileDoc] {
     match subcommand {
+        "bag-to-fingerprint" => bag_to_fingerprint::FILES,
         "combine-reliability" => combine_reliability::FILES,
         _ => &[],
     }

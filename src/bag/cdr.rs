@@ -1,0 +1,495 @@
+//! A dynamic CDR (XCDR1 as ROS 2 writes it, and plain XCDR2) decoder driven by a [`Registry`].
+//!
+//! Rules: a 4-byte encapsulation header (`00 01` little-endian, `00 00` big-endian; `00 07` /
+//! `00 06` XCDR2 plain); every primitive is aligned to its size relative to the byte after the
+//! header (XCDR2 caps alignment at 4); a string is a u32 length that counts the terminating NUL,
+//! then the bytes; a sequence is a u32 count, then its elements; a fixed array has no count; a
+//! nested message adds no alignment of its own; a message with no fields carries one u8 (rosidl's
+//! `structure_needs_at_least_one_member`).
+
+use super::BagError;
+use super::msgdef::{Arity, BaseType, MessageDef, Primitive, Registry, normalise_type_name};
+
+/// A decoded value.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Value {
+    Bool(bool),
+    Int(i64),
+    UInt(u64),
+    Float(f64),
+    Str(String),
+    /// `uint8[]` / `byte[]` and fixed arrays of them.
+    Bytes(Vec<u8>),
+    Array(Vec<Value>),
+    /// Field values in definition order (names come from the [`MessageDef`]).
+    Struct(Vec<Value>),
+}
+
+impl Value {
+    pub fn as_f64(&self) -> Option<f64> {
+        match self {
+            Value::Float(v) => Some(*v),
+            Value::Int(v) => Some(*v as f64),
+            Value::UInt(v) => Some(*v as f64),
+            Value::Bool(b) => Some(f64::from(u8::from(*b))),
+            _ => None,
+        }
+    }
+
+    /// Text form of a scalar, for anchor ids (strings as they are, integers in decimal).
+    pub fn as_id(&self) -> Option<String> {
+        match self {
+            Value::Str(s) => Some(s.clone()),
+            Value::Int(v) => Some(v.to_string()),
+            Value::UInt(v) => Some(v.to_string()),
+            Value::Bytes(b) => Some(
+                b.iter()
+                    .map(|x| format!("{x:02x}"))
+                    .collect::<Vec<_>>()
+                    .join(":"),
+            ),
+            _ => None,
+        }
+    }
+}
+
+struct Reader<'a> {
+    buf: &'a [u8],
+    pos: usize,
+    little: bool,
+    max_align: usize,
+}
+
+impl<'a> Reader<'a> {
+    fn err(&self, why: impl Into<String>) -> BagError {
+        BagError::Cdr {
+            offset: self.pos + 4,
+            why: why.into(),
+        }
+    }
+
+    fn align(&mut self, n: usize) -> Result<(), BagError> {
+        let n = n.min(self.max_align);
+        let pad = (n - self.pos % n) % n;
+        if self.pos + pad > self.buf.len() {
+            return Err(self.err("message ends inside alignment padding"));
+        }
+        self.pos += pad;
+        Ok(())
+    }
+
+    fn take(&mut self, n: usize) -> Result<&'a [u8], BagError> {
+        if self.buf.len() - self.pos < n {
+            return Err(self.err(format!(
+                "message ends early: need {n} bytes, {} left",
+                self.buf.len() - self.pos
+            )));
+        }
+        let s = &self.buf[self.pos..self.pos + n];
+        self.pos += n;
+        Ok(s)
+    }
+
+    fn fixed<const N: usize>(&mut self) -> Result<[u8; N], BagError> {
+        self.align(N)?;
+        let s = self.take(N)?;
+        let mut a = [0u8; N];
+        a.copy_from_slice(s);
+        if !self.little {
+            a.reverse();
+        }
+        Ok(a)
+    }
+
+    fn u32(&mut self) -> Result<u32, BagError> {
+        Ok(u32::from_le_bytes(self.fixed::<4>()?))
+    }
+
+    fn primitive(&mut self, p: Primitive) -> Result<Value, BagError> {
+        Ok(match p {
+            Primitive::Bool => Value::Bool(self.take(1)?[0] != 0),
+            Primitive::Byte | Primitive::UInt8 | Primitive::Char => {
+                Value::UInt(u64::from(self.take(1)?[0]))
+            }
+            Primitive::Int8 => Value::Int(i64::from(self.take(1)?[0] as i8)),
+            Primitive::Int16 => Value::Int(i64::from(i16::from_le_bytes(self.fixed::<2>()?))),
+            Primitive::UInt16 => Value::UInt(u64::from(u16::from_le_bytes(self.fixed::<2>()?))),
+            Primitive::Int32 => Value::Int(i64::from(i32::from_le_bytes(self.fixed::<4>()?))),
+            Primitive::UInt32 => Value::UInt(u64::from(u32::from_le_bytes(self.fixed::<4>()?))),
+            Primitive::Int64 => Value::Int(i64::from_le_bytes(self.fixed::<8>()?)),
+            Primitive::UInt64 => Value::UInt(u64::from_le_bytes(self.fixed::<8>()?)),
+            Primitive::Float32 => {
+                Value::Float(f64::from(f32::from_le_bytes(self.fixed::<4>()?)))
+            }
+            Primitive::Float64 => Value::Float(f64::from_le_bytes(self.fixed::<8>()?)),
+        })
+    }
+
+    fn string(&mut self) -> Result<Value, BagError> {
+        let len = self.u32()? as usize;
+        let bytes = self.take(len)?;
+        let text = bytes.strip_suffix(&[0]).unwrap_or(bytes);
+        let s = std::str::from_utf8(text).map_err(|_| self.err("string is not UTF-8"))?;
+        Ok(Value::Str(s.to_string()))
+    }
+
+    fn count(&mut self) -> Result<usize, BagError> {
+        let n = self.u32()? as usize;
+        // Every element takes at least one byte, so a count beyond the rest is corruption.
+        if n > self.buf.len() - self.pos {
+            return Err(self.err(format!("sequence length {n} exceeds the message")));
+        }
+        Ok(n)
+    }
+}
+
+/// A compiled decoder for one root type.
+pub struct Decoder {
+    reg: Registry,
+    root: String,
+}
+
+impl Decoder {
+    pub fn new(reg: Registry, root: &str) -> Result<Self, BagError> {
+        let root = normalise_type_name(root);
+        reg.check_complete(&root)?;
+        Ok(Self { reg, root })
+    }
+
+    pub fn registry(&self) -> &Registry {
+        &self.reg
+    }
+
+    pub fn root(&self) -> &MessageDef {
+        // Checked in `new`.
+        &self.reg.types[&self.root]
+    }
+
+    /// Decodes one serialized message (with its encapsulation header).
+    pub fn decode(&self, data: &[u8]) -> Result<Value, BagError> {
+        if data.len() < 4 {
+            return Err(BagError::Cdr {
+                offset: 0,
+                why: format!("{} bytes is too short for a CDR header", data.len()),
+            });
+        }
+        let (little, max_align) = match (data[0], data[1]) {
+            (0, 1) => (true, 8),
+            (0, 0) => (false, 8),
+            (0, 7) => (true, 4),
+            (0, 6) => (false, 4),
+            (a, b) => {
+                return Err(BagError::Cdr {
+                    offset: 0,
+                    why: format!("unsupported CDR encapsulation {a:02x} {b:02x}"),
+                });
+            }
+        };
+        let mut r = Reader {
+            buf: &data[4..],
+            pos: 0,
+            little,
+            max_align,
+        };
+        let v = self.message(&mut r, self.root())?;
+        // Up to 3 bytes of padding may follow; more means the definition does not fit the data.
+        let left = r.buf.len() - r.pos;
+        if left > 7 {
+            return Err(r.err(format!(
+                "{left} bytes left after the message: the definition of {} does not match the data",
+                self.root
+            )));
+        }
+        Ok(v)
+    }
+
+    fn message(&self, r: &mut Reader<'_>, def: &MessageDef) -> Result<Value, BagError> {
+        if def.fields.is_empty() {
+            r.take(1)?;
+            return Ok(Value::Struct(Vec::new()));
+        }
+        let mut out = Vec::with_capacity(def.fields.len());
+        for f in &def.fields {
+            let v = match f.arity {
+                Arity::Single => self.element(r, &f.base)?,
+                Arity::Fixed(n) => self.elements(r, &f.base, n)?,
+                Arity::Sequence => {
+                    let n = r.count()?;
+                    self.elements(r, &f.base, n)?
+                }
+            };
+            out.push(v);
+        }
+        Ok(Value::Struct(out))
+    }
+
+    fn elements(&self, r: &mut Reader<'_>, base: &BaseType, n: usize) -> Result<Value, BagError> {
+        if let BaseType::Primitive(Primitive::UInt8 | Primitive::Byte) = base {
+            return Ok(Value::Bytes(r.take(n)?.to_vec()));
+        }
+        let mut v = Vec::with_capacity(n.min(4096));
+        for _ in 0..n {
+            v.push(self.element(r, base)?);
+        }
+        Ok(Value::Array(v))
+    }
+
+    fn element(&self, r: &mut Reader<'_>, base: &BaseType) -> Result<Value, BagError> {
+        match base {
+            BaseType::Primitive(p) => r.primitive(*p),
+            BaseType::String => r.string(),
+            BaseType::WString => Err(r.err("wstring fields are not supported")),
+            BaseType::Message(name) => {
+                let def = &self.reg.types[name];
+                self.message(r, def)
+            }
+        }
+    }
+}
+
+/// One step of a [`FieldPath`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+enum Step {
+    Field(usize),
+    Index(usize),
+    /// `[]`: every element.
+    Each,
+}
+
+/// A compiled field path such as `pose.pose.position.x`, `transforms[].header.frame_id` or
+/// `readings[0].rssi`; `[]` (at most one) visits every element of an array.
+#[derive(Debug, Clone)]
+pub struct FieldPath {
+    text: String,
+    steps: Vec<Step>,
+}
+
+impl FieldPath {
+    /// Resolves `text` against the root type of `decoder`; an unknown field is an error naming
+    /// the type's fields.
+    pub fn compile(decoder: &Decoder, text: &str) -> Result<Self, BagError> {
+        let reg = decoder.registry();
+        let mut def = decoder.root();
+        let mut steps = Vec::new();
+        let mut each = 0;
+        let parts: Vec<&str> = text.split('.').collect();
+        for (k, part) in parts.iter().enumerate() {
+            let (name, brackets) = match part.find('[') {
+                Some(i) => (&part[..i], &part[i..]),
+                None => (*part, ""),
+            };
+            let idx = def
+                .fields
+                .iter()
+                .position(|f| f.name == name)
+                .ok_or_else(|| BagError::NoSuchField {
+                    path: text.to_string(),
+                    type_name: def.name.clone(),
+                    field: name.to_string(),
+                    available: def
+                        .fields
+                        .iter()
+                        .map(|f| f.name.clone())
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                })?;
+            let field = &def.fields[idx];
+            steps.push(Step::Field(idx));
+            let mut b = brackets;
+            let mut indexed = false;
+            while let Some(rest) = b.strip_prefix('[') {
+                let close = rest.find(']').ok_or_else(|| BagError::BadPath {
+                    path: text.to_string(),
+                    why: "unbalanced `[`".into(),
+                })?;
+                let inner = &rest[..close];
+                if field.arity == Arity::Single || indexed {
+                    return Err(BagError::BadPath {
+                        path: text.to_string(),
+                        why: format!("`{name}` is not an array"),
+                    });
+                }
+                if inner.is_empty() {
+                    each += 1;
+                    steps.push(Step::Each);
+                } else {
+                    let i = inner.parse::<usize>().map_err(|_| BagError::BadPath {
+                        path: text.to_string(),
+                        why: format!("bad index `{inner}`"),
+                    })?;
+                    steps.push(Step::Index(i));
+                }
+                indexed = true;
+                b = &rest[close + 1..];
+            }
+            if !b.is_empty() {
+                return Err(BagError::BadPath {
+                    path: text.to_string(),
+                    why: format!("unexpected `{b}`"),
+                });
+            }
+            let last = k + 1 == parts.len();
+            match &field.base {
+                BaseType::Message(m) if !last => def = &reg.types[m],
+                BaseType::Message(_) => {}
+                _ if !last => {
+                    return Err(BagError::BadPath {
+                        path: text.to_string(),
+                        why: format!("`{name}` is not a message, so it has no fields"),
+                    });
+                }
+                _ => {}
+            }
+        }
+        if each > 1 {
+            return Err(BagError::BadPath {
+                path: text.to_string(),
+                why: "at most one `[]` is allowed".into(),
+            });
+        }
+        Ok(Self {
+            text: text.to_string(),
+            steps,
+        })
+    }
+
+    pub fn text(&self) -> &str {
+        &self.text
+    }
+
+    /// Whether the path visits every element of an array (`[]`).
+    pub fn is_each(&self) -> bool {
+        self.steps.contains(&Step::Each)
+    }
+
+    /// The values the path reaches in `v` (one, or one per element for `[]`).
+    pub fn get<'v>(&self, v: &'v Value) -> Vec<&'v Value> {
+        let mut out = Vec::new();
+        walk(v, &self.steps, &mut out);
+        out
+    }
+
+    /// Like [`Self::get`] for a path without `[]`.
+    pub fn get_one<'v>(&self, v: &'v Value) -> Option<&'v Value> {
+        self.get(v).into_iter().next()
+    }
+}
+
+fn walk<'v>(v: &'v Value, steps: &[Step], out: &mut Vec<&'v Value>) {
+    let Some((first, rest)) = steps.split_first() else {
+        out.push(v);
+        return;
+    };
+    match (first, v) {
+        (Step::Field(i), Value::Struct(fields)) => {
+            if let Some(f) = fields.get(*i) {
+                walk(f, rest, out);
+            }
+        }
+        (Step::Index(i), Value::Array(items)) => {
+            if let Some(x) = items.get(*i) {
+                walk(x, rest, out);
+            }
+        }
+        (Step::Each, Value::Array(items)) => {
+            for x in items {
+                walk(x, rest, out);
+            }
+        }
+        // Byte arrays are stored packed; expose their elements as integers.
+        (Step::Index(_) | Step::Each, Value::Bytes(_)) => {}
+        _ => {}
+    }
+}
+
+/// A header stamp value (`builtin_interfaces/Time`) as nanoseconds.
+pub fn stamp_ns(v: &Value) -> Option<i64> {
+    match v {
+        Value::Struct(f) if f.len() == 2 => {
+            let sec = match f[0] {
+                Value::Int(s) => s,
+                Value::UInt(s) => s as i64,
+                _ => return None,
+            };
+            let nsec = match f[1] {
+                Value::UInt(n) => n as i64,
+                Value::Int(n) => n,
+                _ => return None,
+            };
+            Some(sec * 1_000_000_000 + nsec)
+        }
+        _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::msgdef::builtin_registry;
+    use super::*;
+
+    fn decoder(t: &str) -> Decoder {
+        Decoder::new(builtin_registry(), t).unwrap()
+    }
+
+    #[test]
+    fn decodes_string_message_from_rosbag2_talker() {
+        // /topic message 0 of rosbag2's talker test bag.
+        let hex = "000100001000000048656C6C6F2C20776F726C6421203000";
+        let data: Vec<u8> = (0..hex.len())
+            .step_by(2)
+            .map(|i| u8::from_str_radix(&hex[i..i + 2], 16).unwrap())
+            .collect();
+        let d = decoder("std_msgs/msg/String");
+        let v = d.decode(&data).unwrap();
+        assert_eq!(v, Value::Struct(vec![Value::Str("Hello, world! 0".into())]));
+    }
+
+    #[test]
+    fn alignment_after_string_and_big_endian() {
+        // Header{stamp{sec=1,nanosec=2}, frame_id="ab"}, child "c", then Transform (8-aligned).
+        let mut le = vec![0u8, 1, 0, 0];
+        le.extend(1i32.to_le_bytes());
+        le.extend(2u32.to_le_bytes());
+        le.extend(3u32.to_le_bytes());
+        le.extend(b"ab\0");
+        le.push(0); // pad to 4
+        le.extend(2u32.to_le_bytes());
+        le.extend(b"c\0");
+        le.extend([0u8; 2]); // pad to 8 (offset 22 → 24)
+        for x in [1.0f64, 2.0, 3.0, 0.0, 0.0, 0.0, 1.0] {
+            le.extend(x.to_le_bytes());
+        }
+        let d = decoder("geometry_msgs/msg/TransformStamped");
+        let v = d.decode(&le).unwrap();
+        let p = FieldPath::compile(&d, "transform.translation.y").unwrap();
+        assert_eq!(p.get_one(&v).and_then(Value::as_f64), Some(2.0));
+        let f = FieldPath::compile(&d, "header.frame_id").unwrap();
+        assert_eq!(f.get_one(&v), Some(&Value::Str("ab".into())));
+        let s = FieldPath::compile(&d, "header.stamp").unwrap();
+        assert_eq!(s.get_one(&v).and_then(stamp_ns), Some(1_000_000_002));
+        // Same message big-endian.
+        let mut be = vec![0u8, 0, 0, 0];
+        be.extend(1i32.to_be_bytes());
+        be.extend(2u32.to_be_bytes());
+        be.extend(3u32.to_be_bytes());
+        be.extend(b"ab\0\0");
+        be.extend(2u32.to_be_bytes());
+        be.extend(b"c\0");
+        be.extend([0u8; 2]);
+        for x in [1.0f64, 2.0, 3.0, 0.0, 0.0, 0.0, 1.0] {
+            be.extend(x.to_be_bytes());
+        }
+        assert_eq!(d.decode(&be).unwrap(), v);
+        // Truncated: a clear error, not a panic.
+        assert!(d.decode(&le[..30]).is_err());
+    }
+
+    #[test]
+    fn unknown_field_names_the_available_ones() {
+        let d = decoder("nav_msgs/msg/Odometry");
+        let e = FieldPath::compile(&d, "pose.pose.postion.x").unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.contains("postion"), "{msg}");
+        assert!(msg.contains("position, orientation"), "{msg}");
+    }
+}
