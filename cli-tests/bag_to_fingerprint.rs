@@ -1,0 +1,279 @@
+//! `falltool bag-to-fingerprint`.
+
+use std::path::{Path, PathBuf};
+
+use crate::common::{CliTest, read_json, repo, shared, stdout_json};
+use predicates::prelude::*;
+
+fn nav2_mcap() -> PathBuf {
+    shared("data/ros2bags/nav2_turtlebot/nav2_turtlebot.mcap")
+}
+
+fn ble_bag(storage: &str) -> PathBuf {
+    repo().join(format!("sample-data/ble-bag/calib4_{storage}"))
+}
+
+const BLE_FIELDS: [&str; 6] = [
+    "--rssi-topic",
+    "/ble_scan",
+    "--rssi-id-field",
+    "readings[].anchor_id",
+    "--rssi-value-field",
+    "readings[].rssi",
+];
+
+fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(str::to_string)
+        .collect();
+    let rows = lines
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect();
+    (header, rows)
+}
+
+/// Every odometry pose and map→odom transform of the real nav2 bag decodes exactly to the
+/// values in poses_golden.csv, from MCAP (zstd chunk) and from the sqlite3 conversion.
+#[test]
+fn nav2_bag_decodes_exactly_in_both_storages() {
+    let t = CliTest::new();
+    let (gh, golden) = read_csv(&shared("data/ros2bags/nav2_turtlebot/poses_golden.csv"));
+    assert_eq!(golden.len(), 2639 + 921);
+    for (name, bag) in [
+        ("mcap", nav2_mcap()),
+        ("db3", shared("data/ros2bags/nav2_turtlebot_sqlite3")),
+    ] {
+        let out = t.path(&format!("{name}.csv"));
+        t.cmd()
+            .args(["bag-to-fingerprint", "--bag"])
+            .arg(&bag)
+            .arg("--poses-csv")
+            .arg(&out)
+            .assert()
+            .success();
+        let (h, rows) = read_csv(&out);
+        assert_eq!(h, gh);
+        assert_eq!(rows.len(), golden.len(), "{name}");
+        for (r, g) in rows.iter().zip(&golden) {
+            assert_eq!(r[..6], g[..6], "{name}: {r:?} vs {g:?}");
+            for k in 6..13 {
+                let (a, b): (f64, f64) = (r[k].parse().unwrap(), g[k].parse().unwrap());
+                assert_eq!(a, b, "{name} column {} of {r:?}", gh[k]);
+            }
+        }
+    }
+}
+
+fn df_table() -> Vec<(f64, f64, f64, Vec<Option<f64>>)> {
+    let text = std::fs::read_to_string(shared("data/rssi/calib2021/calibration/calib4_df.csv"))
+        .unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(
+        header,
+        [
+            "", "ts", "x", "heading", "y", "rssi_3", "rssi_4", "rssi_5", "rssi_8", "rssi_10",
+            "rssi_11"
+        ]
+    );
+    lines
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            let num = |s: &str| s.parse::<f64>().ok();
+            (
+                num(f[1]).unwrap() / 1e9,
+                num(f[2]).unwrap(),
+                num(f[4]).unwrap(),
+                f[5..11].iter().map(|s| num(s)).collect(),
+            )
+        })
+        .collect()
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// The bag made from calib2021 session 4 (scripts/make_ble_bag.py) against the authors' own
+/// fingerprint table calib4_df.csv: positions agree to the drift model's few millimetres
+/// (nearest) and the RSSI to about 2 dB (the authors bin single packets into 1/3 s rows; the
+/// bag carries one reading per anchor report, the mean of its packets in dB).
+#[test]
+fn ble_bag_matches_the_datasets_fingerprint_table() {
+    let t = CliTest::new();
+    let table = df_table();
+    let times: Vec<f64> = table.iter().map(|r| r.0).collect();
+    let mut outputs = Vec::new();
+    for (storage, align) in [("mcap", "nearest"), ("sqlite3", "nearest"), ("mcap", "dtw")] {
+        let out = t.path(&format!("{storage}-{align}.csv"));
+        let o = t
+            .cmd()
+            .args(["--json", "bag-to-fingerprint", "--bag"])
+            .arg(ble_bag(storage))
+            .arg("--out")
+            .arg(&out)
+            .args(BLE_FIELDS)
+            .args(["--align", align, "--tolerance", "0.6"])
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+        let s = stdout_json(&o);
+        assert_eq!(s["rssi_messages"], 276);
+        assert_eq!(s["definitions"]["/ble_scan"], "bag");
+        assert!(s["rssi_residuals"]["max_abs_s"].as_f64().unwrap() < 1.0);
+        let (header, rows) = read_csv(&out);
+        assert_eq!(header, ["Timestamp", "X_Pos", "Y_Pos", "3", "4", "5", "8", "10", "11"]);
+        let mut pos_err = Vec::new();
+        let mut rssi_err = Vec::new();
+        for r in &rows {
+            let ts: f64 = r[0].parse().unwrap();
+            let k = times.partition_point(|&x| x < ts);
+            let k = if k == times.len() || (k > 0 && ts - times[k - 1] <= times[k] - ts) {
+                k - 1
+            } else {
+                k
+            };
+            let (x, y): (f64, f64) = (r[1].parse().unwrap(), r[2].parse().unwrap());
+            pos_err.push((x - table[k].1).hypot(y - table[k].2));
+            for a in 0..6 {
+                let ours: f64 = r[3 + a].parse().unwrap();
+                if ours.is_nan() {
+                    continue;
+                }
+                let theirs = table[k].3[a].expect("the authors' row has every anchor we heard");
+                rssi_err.push((ours - theirs).abs());
+            }
+        }
+        assert_eq!(rssi_err.len(), 359);
+        let max_pos = pos_err.iter().copied().fold(0.0, f64::max);
+        if align == "nearest" {
+            assert!(max_pos < 0.005, "{storage}: max position error {max_pos}");
+        } else {
+            // DTW may warp a sample onto a pose up to ~0.7 s away (0.15 m/s robot).
+            assert!(median(pos_err.clone()) < 0.005);
+            assert!(max_pos < 0.25, "dtw max position error {max_pos}");
+        }
+        let m = median(rssi_err);
+        assert!((1.0..3.0).contains(&m), "median RSSI difference {m} dB");
+        outputs.push(std::fs::read(&out).unwrap());
+        let anchors = read_json(&t.path(&format!("{storage}-{align}.anchors.json")));
+        assert_eq!(anchors["anchors"][5]["id"], "11");
+        assert_eq!(anchors["anchors"][5]["column"], 8);
+        let manifest = read_json(&t.path(&format!("{storage}-{align}.manifest.json")));
+        assert_eq!(manifest["subcommand"], "bag-to-fingerprint");
+        assert_eq!(manifest["inputs"].as_array().unwrap().len(), 1);
+    }
+    assert_eq!(outputs[0], outputs[1], "MCAP and sqlite3 give the same table");
+}
+
+#[test]
+fn fill_and_refusing_to_overwrite() {
+    let t = CliTest::new();
+    let run = |extra: &[&str]| {
+        t.cmd()
+            .args(["-q", "bag-to-fingerprint", "--bag"])
+            .arg(ble_bag("mcap"))
+            .args(["--out", "fp.csv"])
+            .args(BLE_FIELDS)
+            .args(extra)
+            .assert()
+    };
+    run(&["--fill", "-100", "--align", "interp"]).success();
+    let (_, rows) = read_csv(&t.path("fp.csv"));
+    assert!(rows.iter().all(|r| !r.iter().any(|c| c == "NaN")));
+    assert!(rows.iter().any(|r| r.iter().any(|c| c == "-100.0")));
+    run(&[])
+        .code(2)
+        .stderr(predicate::str::contains("already exists"));
+    run(&["--force"]).success();
+    let (_, rows) = read_csv(&t.path("fp.csv"));
+    assert!(rows.iter().any(|r| r.iter().any(|c| c == "NaN")));
+}
+
+fn first_chunk_crc_offset(bytes: &[u8]) -> usize {
+    // Magic (8 bytes), then records: opcode (1), length (8), body. Chunk = 0x06; its body starts
+    // with start time, end time, uncompressed size (8 each), then the uncompressed CRC.
+    let mut pos = 8;
+    loop {
+        let op = bytes[pos];
+        let len = u64::from_le_bytes(bytes[pos + 1..pos + 9].try_into().unwrap()) as usize;
+        if op == 0x06 {
+            return pos + 9 + 24;
+        }
+        pos += 9 + len;
+    }
+}
+
+#[test]
+fn corrupt_bags_exit_2_with_a_clear_message() {
+    let t = CliTest::new();
+    let bytes = std::fs::read(nav2_mcap()).unwrap();
+    std::fs::write(t.path("truncated.mcap"), &bytes[..bytes.len() / 2]).unwrap();
+    let mut bad_crc = bytes.clone();
+    let at = first_chunk_crc_offset(&bad_crc);
+    bad_crc[at] ^= 0xff;
+    std::fs::write(t.path("badcrc.mcap"), &bad_crc).unwrap();
+    {
+        let c = rusqlite::Connection::open(t.path("other.db3")).unwrap();
+        c.execute_batch("CREATE TABLE people(name TEXT); INSERT INTO people VALUES ('x');")
+            .unwrap();
+    }
+    std::fs::write(t.path("text.db3"), "not a database at all, just text\n").unwrap();
+    let cases: [(&str, &[&str], &str); 7] = [
+        ("truncated.mcap", &[], "truncated"),
+        ("badcrc.mcap", &[], "Chunk CRC failed"),
+        ("other.db3", &[], "is not a rosbag2 sqlite3 database: it has no `topics` table"),
+        ("text.db3", &[], "is neither an MCAP file, a sqlite3 file nor a rosbag2 folder"),
+        ("NAV2", &["--odom-topic", "/odometry"], "topic /odometry is not in the bag"),
+        ("BLE", &["--rssi-value-field", "readings[].rsi"], "has no field `rsi`"),
+        ("BLE", &["--rssi-topic", "/wifi"], "topic /wifi is not in the bag"),
+    ];
+    for (bag, extra, message) in cases {
+        let bag_path = match bag {
+            "NAV2" => nav2_mcap(),
+            "BLE" => ble_bag("sqlite3"),
+            b => t.path(b),
+        };
+        let mut cmd = t.cmd();
+        cmd.args(["bag-to-fingerprint", "--bag"]).arg(&bag_path);
+        if bag == "BLE" {
+            cmd.args(["--out", "fp.csv"]);
+            // The BLE flags, less the one this case overrides.
+            for pair in BLE_FIELDS.chunks(2) {
+                if !extra.contains(&pair[0]) {
+                    cmd.args(pair);
+                }
+            }
+        } else {
+            cmd.args(["--poses-csv", "poses.csv"]);
+        }
+        cmd.args(extra)
+            .assert()
+            .code(2)
+            .stderr(predicate::str::starts_with("error: "))
+            .stderr(predicate::str::contains(message));
+        assert!(!t.path("fp.csv").exists() && !t.path("poses.csv").exists());
+    }
+}
+
+#[test]
+fn rosbag2_test_bags_open_in_both_storages() {
+    // Metadata versions 4 and 7, no odometry: a clear error naming the topics that exist.
+    for bag in ["talker_mcap", "talker_sqlite3", "cdr_test_mcap", "cdr_test_sqlite3"] {
+        let t = CliTest::new();
+        t.cmd()
+            .args(["bag-to-fingerprint", "--bag"])
+            .arg(shared(&format!("data/ros2bags/rosbag2_tests/{bag}")))
+            .args(["--poses-csv", "p.csv"])
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains("topic /odom is not in the bag"))
+            .stderr(predicate::str::contains("/topic").or(predicate::str::contains("/test_topic")));
+    }
+}
