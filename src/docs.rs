@@ -20,7 +20,8 @@ pub fn man_pages() -> Vec<(String, Vec<u8>)> {
         let page_cmd = sub
             .clone()
             .name(&*Box::leak(format!("falltool-{name}").into_boxed_str()))
-            .bin_name(format!("falltool {name}"));
+            .bin_name(format!("falltool {name}"))
+            .version(env!("CARGO_PKG_VERSION"));
         pages.push((
             format!("falltool-{name}.1"),
             render_page(&page_cmd, Some(&name)),
