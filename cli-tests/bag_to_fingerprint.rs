@@ -70,8 +70,8 @@ fn nav2_bag_decodes_exactly_in_both_storages() {
 }
 
 fn df_table() -> Vec<(f64, f64, f64, Vec<Option<f64>>)> {
-    let text = std::fs::read_to_string(shared("data/rssi/calib2021/calibration/calib4_df.csv"))
-        .unwrap();
+    let text =
+        std::fs::read_to_string(shared("data/rssi/calib2021/calibration/calib4_df.csv")).unwrap();
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     assert_eq!(
@@ -122,13 +122,31 @@ fn ble_bag_matches_the_datasets_fingerprint_table() {
             .args(["--align", align, "--tolerance", "0.6"])
             .output()
             .unwrap();
-        assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
         let s = stdout_json(&o);
         assert_eq!(s["rssi_messages"], 276);
         assert_eq!(s["definitions"]["/ble_scan"], "bag");
         assert!(s["rssi_residuals"]["max_abs_s"].as_f64().unwrap() < 1.0);
         let (header, rows) = read_csv(&out);
-        assert_eq!(header, ["Timestamp", "X_Pos", "Y_Pos", "3", "4", "5", "8", "10", "11"]);
+        assert_eq!(
+            header,
+            [
+                "Timestamp",
+                "X_Pos",
+                "Y_Pos",
+                "3",
+                "4",
+                "5",
+                "8",
+                "10",
+                "11"
+            ]
+        );
         let mut pos_err = Vec::new();
         let mut rssi_err = Vec::new();
         for r in &rows {
@@ -169,7 +187,10 @@ fn ble_bag_matches_the_datasets_fingerprint_table() {
         assert_eq!(manifest["subcommand"], "bag-to-fingerprint");
         assert_eq!(manifest["inputs"].as_array().unwrap().len(), 1);
     }
-    assert_eq!(outputs[0], outputs[1], "MCAP and sqlite3 give the same table");
+    assert_eq!(
+        outputs[0], outputs[1],
+        "MCAP and sqlite3 give the same table"
+    );
 }
 
 #[test]
@@ -228,11 +249,31 @@ fn corrupt_bags_exit_2_with_a_clear_message() {
     let cases: [(&str, &[&str], &str); 7] = [
         ("truncated.mcap", &[], "truncated"),
         ("badcrc.mcap", &[], "Chunk CRC failed"),
-        ("other.db3", &[], "is not a rosbag2 sqlite3 database: it has no `topics` table"),
-        ("text.db3", &[], "is neither an MCAP file, a sqlite3 file nor a rosbag2 folder"),
-        ("NAV2", &["--odom-topic", "/odometry"], "topic /odometry is not in the bag"),
-        ("BLE", &["--rssi-value-field", "readings[].rsi"], "has no field `rsi`"),
-        ("BLE", &["--rssi-topic", "/wifi"], "topic /wifi is not in the bag"),
+        (
+            "other.db3",
+            &[],
+            "is not a rosbag2 sqlite3 database: it has no `topics` table",
+        ),
+        (
+            "text.db3",
+            &[],
+            "is neither an MCAP file, a sqlite3 file nor a rosbag2 folder",
+        ),
+        (
+            "NAV2",
+            &["--odom-topic", "/odometry"],
+            "topic /odometry is not in the bag",
+        ),
+        (
+            "BLE",
+            &["--rssi-value-field", "readings[].rsi"],
+            "has no field `rsi`",
+        ),
+        (
+            "BLE",
+            &["--rssi-topic", "/wifi"],
+            "topic /wifi is not in the bag",
+        ),
     ];
     for (bag, extra, message) in cases {
         let bag_path = match bag {
@@ -265,7 +306,12 @@ fn corrupt_bags_exit_2_with_a_clear_message() {
 #[test]
 fn rosbag2_test_bags_open_in_both_storages() {
     // Metadata versions 4 and 7, no odometry: a clear error naming the topics that exist.
-    for bag in ["talker_mcap", "talker_sqlite3", "cdr_test_mcap", "cdr_test_sqlite3"] {
+    for bag in [
+        "talker_mcap",
+        "talker_sqlite3",
+        "cdr_test_mcap",
+        "cdr_test_sqlite3",
+    ] {
         let t = CliTest::new();
         t.cmd()
             .args(["bag-to-fingerprint", "--bag"])

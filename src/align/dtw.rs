@@ -68,7 +68,11 @@ impl Rows {
         self.cur = 1 - self.cur;
         let (w0, w1) = self.written[self.cur];
         let [b0, b1] = &mut self.bufs;
-        let (prev, cur) = if self.cur == 0 { (&*b1, b0) } else { (&*b0, b1) };
+        let (prev, cur) = if self.cur == 0 {
+            (&*b1, b0)
+        } else {
+            (&*b0, b1)
+        };
         for v in &mut cur[w0..w1] {
             *v = f64::INFINITY;
         }
@@ -103,11 +107,11 @@ pub fn distance(a: &[f64], b: &[f64], window: Option<usize>) -> Result<f64, DtwE
         return Err(DtwError::ZeroWindow);
     }
     let mut rows = Rows::new(m);
-    for i in 0..n {
+    for (i, &ai) in a.iter().enumerate() {
         let (lo, hi) = band(i, n, m, w);
         let (prev, cur) = rows.start(lo, hi);
         for j in lo..hi {
-            let d = (a[i] - b[j]) * (a[i] - b[j]);
+            let d = (ai - b[j]) * (ai - b[j]);
             let best = prev[j].min(prev[j + 1]).min(cur[j]);
             cur[j + 1] = d + best;
         }
@@ -146,12 +150,12 @@ pub fn warping_path(
     let mut dirs: Vec<u8> = Vec::with_capacity(cells as usize);
     let mut row_start: Vec<(usize, usize)> = Vec::with_capacity(n); // (offset in dirs, lo)
     let mut rows = Rows::new(m);
-    for i in 0..n {
+    for (i, &ai) in a.iter().enumerate() {
         let (lo, hi) = band(i, n, m, w);
         let (prev, cur) = rows.start(lo, hi);
         row_start.push((dirs.len(), lo));
         for j in lo..hi {
-            let d = (a[i] - b[j]) * (a[i] - b[j]);
+            let d = (ai - b[j]) * (ai - b[j]);
             let (diag, up, left) = (prev[j], prev[j + 1], cur[j]);
             // best_path's argmin: first of (diag, up, left) holding the minimum.
             let (best, dir) = if diag <= up && diag <= left {
@@ -236,6 +240,55 @@ mod tests {
             Err(DtwError::TooLarge { .. })
         ));
         assert_eq!(distance(&[], &b, None), Err(DtwError::Empty(0, 4)));
+    }
+
+    /// `../shared/fixtures/dtw.json`: dtaidistance 2.5 distances and warping paths, with and
+    /// without a window.
+    #[test]
+    fn matches_dtaidistance_fixture() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/fixtures/dtw.json");
+        let text = std::fs::read_to_string(path).expect("shared/fixtures/dtw.json beside the repo");
+        let doc: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let cases = doc["cases"].as_array().unwrap();
+        assert_eq!(cases.len(), 5);
+        for (k, c) in cases.iter().enumerate() {
+            let series = |key: &str| -> Vec<f64> {
+                c[key]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|v| v.as_f64().unwrap())
+                    .collect()
+            };
+            let (a, b) = (series("a"), series("b"));
+            let window = c["window"].as_u64().map(|w| w as usize);
+            let expected = c["distance"].as_f64().unwrap();
+            let path: Vec<(usize, usize)> = c["path"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|p| {
+                    (
+                        p[0].as_u64().unwrap() as usize,
+                        p[1].as_u64().unwrap() as usize,
+                    )
+                })
+                .collect();
+            let d = distance(&a, &b, window).unwrap();
+            assert!(
+                (d - expected).abs() <= 1e-9 * expected,
+                "case {k}: {d} vs {expected}"
+            );
+            let r = warping_path(&a, &b, window, u64::MAX).unwrap();
+            assert!((r.distance - expected).abs() <= 1e-9 * expected, "case {k}");
+            assert_eq!(r.path, path, "case {k}: path");
+            if let Some(w) = window {
+                // The band memory is O(n·w), not O(n·m).
+                let cells = band_cells(a.len(), b.len(), Some(w));
+                let bound = a.len() as u64 * (2 * w as u64 + a.len().abs_diff(b.len()) as u64);
+                assert!(cells <= bound && cells < (a.len() * b.len()) as u64);
+            }
+        }
     }
 
     #[test]

@@ -20,7 +20,10 @@ fn quat_mul(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
 }
 
 fn rotate(q: [f64; 4], v: [f64; 3]) -> [f64; 3] {
-    let p = quat_mul(quat_mul(q, [v[0], v[1], v[2], 0.0]), [-q[0], -q[1], -q[2], q[3]]);
+    let p = quat_mul(
+        quat_mul(q, [v[0], v[1], v[2], 0.0]),
+        [-q[0], -q[1], -q[2], q[3]],
+    );
     [p[0], p[1], p[2]]
 }
 

@@ -118,9 +118,7 @@ impl<'a> Reader<'a> {
             Primitive::UInt32 => Value::UInt(u64::from(u32::from_le_bytes(self.fixed::<4>()?))),
             Primitive::Int64 => Value::Int(i64::from_le_bytes(self.fixed::<8>()?)),
             Primitive::UInt64 => Value::UInt(u64::from_le_bytes(self.fixed::<8>()?)),
-            Primitive::Float32 => {
-                Value::Float(f64::from(f32::from_le_bytes(self.fixed::<4>()?)))
-            }
+            Primitive::Float32 => Value::Float(f64::from(f32::from_le_bytes(self.fixed::<4>()?))),
             Primitive::Float64 => Value::Float(f64::from_le_bytes(self.fixed::<8>()?)),
         })
     }
@@ -192,7 +190,7 @@ impl Decoder {
             max_align,
         };
         let v = self.message(&mut r, self.root())?;
-        // Up to 3 bytes of padding may follow; more means the definition does not fit the data.
+        // A few bytes of padding may follow; more means the definition does not fit the data.
         let left = r.buf.len() - r.pos;
         if left > 7 {
             return Err(r.err(format!(

@@ -38,9 +38,8 @@ fn text(v: Option<&Value>) -> Option<String> {
 
 /// Parses the text of a `metadata.yaml`.
 pub fn parse(yaml: &str) -> Result<BagMetadata, BagError> {
-    let doc: Value = serde_yaml_ng::from_str(yaml).map_err(|e| BagError::Metadata {
-        why: e.to_string(),
-    })?;
+    let doc: Value =
+        serde_yaml_ng::from_str(yaml).map_err(|e| BagError::Metadata { why: e.to_string() })?;
     let info = get(&doc, "rosbag2_bagfile_information").ok_or_else(|| BagError::Metadata {
         why: "no `rosbag2_bagfile_information` mapping".into(),
     })?;
@@ -78,7 +77,8 @@ mod tests {
 
     #[test]
     fn accepts_minimal_and_null_custom_data() {
-        let md = parse("rosbag2_bagfile_information:\n  version: 9\n  custom_data: null\n").unwrap();
+        let md =
+            parse("rosbag2_bagfile_information:\n  version: 9\n  custom_data: null\n").unwrap();
         assert_eq!(md.version, Some(9));
         assert!(md.relative_file_paths.is_empty());
         let md = parse(

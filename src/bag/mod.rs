@@ -6,11 +6,11 @@
 //! checked before a chunk's messages are used); sqlite3 through rusqlite, row by row.
 
 pub mod cdr;
-pub mod metadata;
+pub mod extract;
 mod mcap_storage;
+pub mod metadata;
 pub mod msgdef;
 mod sqlite_storage;
-pub mod extract;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -132,11 +132,10 @@ impl Bag {
         let (files, metadata) = if meta.is_dir() {
             let yaml_path = path.join("metadata.yaml");
             let metadata = if yaml_path.is_file() {
-                let text =
-                    std::fs::read_to_string(&yaml_path).map_err(|source| BagError::Io {
-                        path: yaml_path.clone(),
-                        source,
-                    })?;
+                let text = std::fs::read_to_string(&yaml_path).map_err(|source| BagError::Io {
+                    path: yaml_path.clone(),
+                    source,
+                })?;
                 Some(metadata::parse(&text)?)
             } else {
                 None
@@ -155,10 +154,7 @@ impl Bag {
                     .filter_map(Result::ok)
                     .map(|e| e.path())
                     .filter(|p| {
-                        matches!(
-                            p.extension().and_then(|e| e.to_str()),
-                            Some("mcap" | "db3")
-                        )
+                        matches!(p.extension().and_then(|e| e.to_str()), Some("mcap" | "db3"))
                     })
                     .collect();
                 names.sort();

@@ -264,7 +264,10 @@ fn parse_arity(ty: &str) -> Result<(&str, Arity), String> {
 /// Definitions falltool ships for the message types it needs, in the same text format.
 const BUILTIN: &[(&str, &str)] = &[
     ("builtin_interfaces/msg/Time", "int32 sec\nuint32 nanosec\n"),
-    ("builtin_interfaces/msg/Duration", "int32 sec\nuint32 nanosec\n"),
+    (
+        "builtin_interfaces/msg/Duration",
+        "int32 sec\nuint32 nanosec\n",
+    ),
     (
         "std_msgs/msg/Header",
         "builtin_interfaces/Time stamp\nstring frame_id\n",
@@ -284,8 +287,14 @@ const BUILTIN: &[(&str, &str)] = &[
     ("std_msgs/msg/Float32", "float32 data\n"),
     ("std_msgs/msg/Float64", "float64 data\n"),
     ("std_msgs/msg/Empty", ""),
-    ("geometry_msgs/msg/Point", "float64 x\nfloat64 y\nfloat64 z\n"),
-    ("geometry_msgs/msg/Vector3", "float64 x\nfloat64 y\nfloat64 z\n"),
+    (
+        "geometry_msgs/msg/Point",
+        "float64 x\nfloat64 y\nfloat64 z\n",
+    ),
+    (
+        "geometry_msgs/msg/Vector3",
+        "float64 x\nfloat64 y\nfloat64 z\n",
+    ),
     (
         "geometry_msgs/msg/Quaternion",
         "float64 x\nfloat64 y\nfloat64 z\nfloat64 w\n",

@@ -249,10 +249,10 @@ fn anchor_order(ids: impl IntoIterator<Item = String>, prior: Vec<String>) -> Ve
 }
 
 fn read_prior_anchors(path: &Path) -> Result<Vec<String>> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read {}", path.display()))?;
-    let doc: serde_json::Value = serde_json::from_str(&text)
-        .with_context(|| format!("{} is not JSON", path.display()))?;
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let doc: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{} is not JSON", path.display()))?;
     let list = doc["anchors"]
         .as_array()
         .with_context(|| format!("{}: no \"anchors\" array", path.display()))?;
@@ -327,11 +327,12 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     if let Some(p) = &args.poses_csv {
         refuse_existing(p, args.force)?;
     }
-    if !(args.tolerance >= 0.0) {
+    if args.tolerance.is_nan() || args.tolerance < 0.0 {
         bail!("--tolerance must be a non-negative number of seconds");
     }
     let mut manifest = Manifest::start("bag-to-fingerprint", &args, None);
-    let bag = Bag::open(&args.bag).with_context(|| format!("cannot open bag {}", args.bag.display()))?;
+    let bag =
+        Bag::open(&args.bag).with_context(|| format!("cannot open bag {}", args.bag.display()))?;
     for (p, _) in &bag.files {
         manifest.add_input(p)?;
     }
@@ -437,14 +438,20 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     let drift_t: Vec<f64> = ex.drift.iter().map(|p| secs(p.time_ns(base))).collect();
     let drift: Vec<_> = ex.drift.iter().map(|p| p.transform).collect();
     let rssi_t: Vec<f64> = rssi.iter().map(|r| secs(r.0)).collect();
-    let overlap = |a: &[f64], b: &[f64]| {
-        a.first() <= b.last() && b.first() <= a.last()
-    };
+    let overlap = |a: &[f64], b: &[f64]| a.first() <= b.last() && b.first() <= a.last();
     if !overlap(&odom_t, &rssi_t) {
         ctx.warn(format!(
             "the RSSI and odometry times do not overlap on the {} clock; try --time {}",
-            if base == TimeBase::Header { "header" } else { "log" },
-            if base == TimeBase::Header { "log" } else { "header" }
+            if base == TimeBase::Header {
+                "header"
+            } else {
+                "log"
+            },
+            if base == TimeBase::Header {
+                "log"
+            } else {
+                "header"
+            }
         ));
     }
     let method = match args.align {
@@ -465,7 +472,9 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     let input = SurveyInput {
         odom_t: &odom_t,
         odom: &odom,
-        drift: tf_topic.as_ref().map(|_| (drift_t.as_slice(), drift.as_slice())),
+        drift: tf_topic
+            .as_ref()
+            .map(|_| (drift_t.as_slice(), drift.as_slice())),
         rssi_t: &rssi_t,
     };
     let aligned = align_survey(&input, method).context("alignment failed")?;
@@ -515,7 +524,9 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
         rows += 1;
     }
     if rows == 0 {
-        bail!("no RSSI sample found a pose (see the residuals; try --align interp or a larger --tolerance)");
+        bail!(
+            "no RSSI sample found a pose (see the residuals; try --align interp or a larger --tolerance)"
+        );
     }
     let anchors_doc = AnchorsDoc {
         anchors: anchors
@@ -588,7 +599,10 @@ fn render_table(s: &Summary) -> String {
         s.anchors.len(),
         s.anchors.join(" ")
     );
-    let _ = writeln!(t, "Alignment residuals (target time − matched time, seconds):");
+    let _ = writeln!(
+        t,
+        "Alignment residuals (target time − matched time, seconds):"
+    );
     let _ = writeln!(
         t,
         "  {:<18} {:>7} {:>9} {:>10} {:>10} {:>10} {:>10} {:>10}",
@@ -601,7 +615,11 @@ fn render_table(s: &Summary) -> String {
         residual_line(&mut t, "pose ↔ RSSI", r);
     }
     if !s.dtw_distances_s.is_empty() {
-        let d: Vec<String> = s.dtw_distances_s.iter().map(|d| format!("{d:.4}")).collect();
+        let d: Vec<String> = s
+            .dtw_distances_s
+            .iter()
+            .map(|d| format!("{d:.4}"))
+            .collect();
         let _ = writeln!(t, "  DTW distances (s): {}", d.join(", "));
     }
     t

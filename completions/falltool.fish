@@ -1,0 +1,82 @@
+# Print an optspec for argparse to handle cmd's options that are independent of any subcommand.
+function __fish_falltool_global_optspecs
+    string join \n json q/quiet h/help V/version
+end
+
+function __fish_falltool_needs_command
+    # Figure out if the current invocation already has a command.
+    set -l cmd (commandline -opc)
+    set -e cmd[1]
+    argparse -s (__fish_falltool_global_optspecs) -- $cmd 2>/dev/null
+    or return
+    if set -q argv[1]
+        # Also print the command, so this can be used to figure out what it is.
+        echo $argv[1]
+        return 1
+    end
+    return 0
+end
+
+function __fish_falltool_using_subcommand
+    set -l cmd (__fish_falltool_needs_command)
+    test -z "$cmd"
+    and return 1
+    contains -- $cmd[1] $argv
+end
+
+complete -c falltool -n "__fish_falltool_needs_command" -l json -d 'Print a machine-readable JSON summary on stdout instead of a table'
+complete -c falltool -n "__fish_falltool_needs_command" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
+complete -c falltool -n "__fish_falltool_needs_command" -s h -l help -d 'Print help (see more with \'--help\')'
+complete -c falltool -n "__fish_falltool_needs_command" -s V -l version -d 'Print version'
+complete -c falltool -n "__fish_falltool_needs_command" -f -a "bag-to-fingerprint" -d 'Build the paper\'s RSSI fingerprint table from a ROS 2 bag'
+complete -c falltool -n "__fish_falltool_needs_command" -f -a "combine-reliability" -d 'Combine per-stage rates or counts into the serial system\'s recall and false alarms'
+complete -c falltool -n "__fish_falltool_needs_command" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l bag -d 'The bag: a rosbag2 folder, or a .mcap or .db3 file' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l out -d 'The fingerprint CSV to write (with FILE.anchors.json and FILE.manifest.json beside it)' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l poses-csv -d 'Also (or only) write every decoded odometry pose and map→odom transform to this CSV' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l odom-topic -d 'Odometry topic (nav_msgs/msg/Odometry, or a PoseStamped / PoseWithCovarianceStamped)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l tf-topic -d 'TF topic carrying map→odom (the drift SLAM publishes); "none": map = odom' -r
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l map-frame -d 'Map frame id' -r
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l odom-frame -d 'Odometry frame id' -r
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l rssi-topic -d 'RSSI topic (any CDR message type the bag defines)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l rssi-id-field -d 'Field path of the anchor id (MAC) in the RSSI message; `[]` reads every element of an array, for messages with several anchors (readings[].mac)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l rssi-value-field -d 'Field path of the RSSI value in dBm (readings[].rssi for several anchors per message)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l rssi-stamp-field -d 'Field path of the RSSI message\'s stamp (used with --time header)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l time -d 'Time base: header (measurement time, header.stamp) or log (recorder receive time)' -r -f -a "header\t'`header.stamp`: when the measurement was taken, on the publisher\'s (ROS) clock'
+log\t'The recorder\'s receive time (rosbag2 / MCAP log time, wall clock)'"
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l align -d 'Alignment method' -r -f -a "dtw\t'DTW on the timestamp sequences, as the paper does'
+nearest\t'As-of join (pandas merge_asof) within --tolerance'
+interp\t'tf2-style interpolation at the RSSI time (linear translation, slerp rotation)'"
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l dtw-window -d 'Sakoe–Chiba window for DTW in samples (dtaidistance\'s `window`); default: full matrix' -r
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l dtw-max-cells -d 'Largest DTW band (cells, one byte each) before refusing' -r
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l tolerance -d '--align nearest: seconds within which a counterpart must lie' -r
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l direction -d '--align nearest: which counterpart (pandas merge_asof direction)' -r -f -a "backward\t''
+forward\t''
+nearest\t''"
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l fill -d 'Write this value (the paper uses -100 dBm) instead of NaN for anchors not heard' -r
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l anchors-from -d 'Reuse the anchor order of an existing FILE.anchors.json (new anchors are appended)' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l force -d 'Replace existing outputs'
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l json -d 'Print a machine-readable JSON summary on stdout instead of a table'
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -s h -l help -d 'Print help (see more with \'--help\')'
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l input -d 'Read the stages (and optionally the load) from a TOML or JSON file (by extension)' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l stage -d 'A stage, in series order: ROLE:key=value,... with ROLE detector, navigation or confirmer and the keys of the input file (e.g. detector:sensitivity=0.99,specificity=0.98 or navigation:successes=19,trials=20). Repeat for each stage' -r
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l triggers-per-day -d 'Non-fall detector triggers per day (overrides the file\'s load)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l windows-per-day -d 'Windows the detector classifies per day (overrides the file\'s load)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l rate-hz -d 'Sampling rate of the IMU stream in Hz; with --step gives 86,400 · rate / step windows a day (20 Hz, step 10: 172,800; 50 Hz, step 10: 432,000)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l step -d 'Samples between the starts of consecutive windows (with --rate-hz)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l window-fp-rate -d 'Per-window false-positive rate of the detector (default: 1 − its specificity)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l policy -d 'Decision policy: strict, escalate, retries=K, or a mix such as escalate+retries=2. Repeat to compare; default: strict, escalate and retries=3' -r
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l draws -d 'Monte Carlo draws for the intervals (only used when some stage is given as counts)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l seed -d 'Seed for the Monte Carlo draws' -r
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l min-recall -d 'Check: fail (exit 1) if any requested policy\'s recall is below this' -r
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l max-false-alarms-per-day -d 'Check: fail (exit 1) if any requested policy gives more false alarms per day than this' -r
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l out -d 'Also write report.json and manifest.json into this folder' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l paper -d 'Use the paper\'s inputs: detector accuracy 0.9919, navigation success 0.95, vision accuracy 0.9633 (failure 0.0367), and a 20 Hz stream classified every 10 samples (172,800 windows a day). Accuracies stand in for specificities, as the paper gives no other figure'
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l force -d 'Replace an existing --out folder'
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l json -d 'Print a machine-readable JSON summary on stdout instead of a table'
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -s h -l help -d 'Print help (see more with \'--help\')'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from bag-to-fingerprint combine-reliability help" -f -a "bag-to-fingerprint" -d 'Build the paper\'s RSSI fingerprint table from a ROS 2 bag'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from bag-to-fingerprint combine-reliability help" -f -a "combine-reliability" -d 'Combine per-stage rates or counts into the serial system\'s recall and false alarms'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from bag-to-fingerprint combine-reliability help" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
