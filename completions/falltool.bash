@@ -16,6 +16,9 @@ _falltool() {
             ",$1")
                 cmd="falltool"
                 ;;
+            falltool,bag-to-fingerprint)
+                cmd="falltool__subcmd__bag__subcmd__to__subcmd__fingerprint"
+                ;;
             falltool,combine-reliability)
                 cmd="falltool__subcmd__combine__subcmd__reliability"
                 ;;
@@ -24,6 +27,9 @@ _falltool() {
                 ;;
             falltool,help)
                 cmd="falltool__subcmd__help"
+                ;;
+            falltool__subcmd__help,bag-to-fingerprint)
+                cmd="falltool__subcmd__help__subcmd__bag__subcmd__to__subcmd__fingerprint"
                 ;;
             falltool__subcmd__help,combine-reliability)
                 cmd="falltool__subcmd__help__subcmd__combine__subcmd__reliability"
@@ -41,12 +47,102 @@ _falltool() {
 
     case "${cmd}" in
         falltool)
-            opts="-q -h -V --json --quiet --help --version combine-reliability heatmap help"
+            opts="-q -h -V --json --quiet --help --version bag-to-fingerprint combine-reliability heatmap help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 1 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
             fi
             case "${prev}" in
+                *)
+                    COMPREPLY=()
+                    ;;
+            esac
+            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+            return 0
+            ;;
+        falltool__subcmd__bag__subcmd__to__subcmd__fingerprint)
+            opts="-q -h -V --bag --out --poses-csv --odom-topic --tf-topic --map-frame --odom-frame --rssi-topic --rssi-id-field --rssi-value-field --rssi-stamp-field --time --align --dtw-window --dtw-max-cells --tolerance --direction --fill --anchors-from --force --json --quiet --help --version"
+            if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
+                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+                return 0
+            fi
+            case "${prev}" in
+                --bag)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --out)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --poses-csv)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --odom-topic)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --tf-topic)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --map-frame)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --odom-frame)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --rssi-topic)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --rssi-id-field)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --rssi-value-field)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --rssi-stamp-field)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --time)
+                    COMPREPLY=($(compgen -W "header log" -- "${cur}"))
+                    return 0
+                    ;;
+                --align)
+                    COMPREPLY=($(compgen -W "dtw nearest interp" -- "${cur}"))
+                    return 0
+                    ;;
+                --dtw-window)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --dtw-max-cells)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --tolerance)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --direction)
+                    COMPREPLY=($(compgen -W "backward forward nearest" -- "${cur}"))
+                    return 0
+                    ;;
+                --fill)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --anchors-from)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
                 *)
                     COMPREPLY=()
                     ;;
@@ -179,8 +275,22 @@ _falltool() {
             return 0
             ;;
         falltool__subcmd__help)
-            opts="combine-reliability heatmap help"
+            opts="bag-to-fingerprint combine-reliability heatmap help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
+                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+                return 0
+            fi
+            case "${prev}" in
+                *)
+                    COMPREPLY=()
+                    ;;
+            esac
+            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+            return 0
+            ;;
+        falltool__subcmd__help__subcmd__bag__subcmd__to__subcmd__fingerprint)
+            opts=""
+            if [[ ${cur} == -* || ${COMP_CWORD} -eq 3 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
             fi

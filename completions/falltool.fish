@@ -28,9 +28,39 @@ complete -c falltool -n "__fish_falltool_needs_command" -l json -d 'Print a mach
 complete -c falltool -n "__fish_falltool_needs_command" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
 complete -c falltool -n "__fish_falltool_needs_command" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c falltool -n "__fish_falltool_needs_command" -s V -l version -d 'Print version'
+complete -c falltool -n "__fish_falltool_needs_command" -f -a "bag-to-fingerprint" -d 'Build the paper\'s RSSI fingerprint table from a ROS 2 bag'
 complete -c falltool -n "__fish_falltool_needs_command" -f -a "combine-reliability" -d 'Combine per-stage rates or counts into the serial system\'s recall and false alarms'
 complete -c falltool -n "__fish_falltool_needs_command" -f -a "heatmap" -d 'Draw an RSSI heatmap per anchor over an occupancy map'
 complete -c falltool -n "__fish_falltool_needs_command" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l bag -d 'The bag: a rosbag2 folder, or a .mcap or .db3 file' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l out -d 'The fingerprint CSV to write (with FILE.anchors.json and FILE.manifest.json beside it)' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l poses-csv -d 'Also (or only) write every decoded odometry pose and map→odom transform to this CSV' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l odom-topic -d 'Odometry topic (nav_msgs/msg/Odometry, or a PoseStamped / PoseWithCovarianceStamped)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l tf-topic -d 'TF topic carrying map→odom (the drift SLAM publishes); "none": map = odom' -r
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l map-frame -d 'Map frame id' -r
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l odom-frame -d 'Odometry frame id' -r
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l rssi-topic -d 'RSSI topic (any CDR message type the bag defines)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l rssi-id-field -d 'Field path of the anchor id (MAC) in the RSSI message; `[]` reads every element of an array, for messages with several anchors (readings[].mac)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l rssi-value-field -d 'Field path of the RSSI value in dBm (readings[].rssi for several anchors per message)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l rssi-stamp-field -d 'Field path of the RSSI message\'s stamp (used with --time header)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l time -d 'Time base: header (measurement time, header.stamp) or log (recorder receive time)' -r -f -a "header\t'`header.stamp`: when the measurement was taken, on the publisher\'s (ROS) clock'
+log\t'The recorder\'s receive time (rosbag2 / MCAP log time, wall clock)'"
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l align -d 'Alignment method' -r -f -a "dtw\t'DTW on the timestamp sequences, as the paper does'
+nearest\t'As-of join (pandas merge_asof) within --tolerance'
+interp\t'tf2-style interpolation at the RSSI time (linear translation, slerp rotation)'"
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l dtw-window -d 'Sakoe–Chiba window for DTW in samples (dtaidistance\'s `window`); default: full matrix' -r
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l dtw-max-cells -d 'Largest DTW band (cells, one byte each) before refusing' -r
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l tolerance -d '--align nearest: seconds within which a counterpart must lie' -r
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l direction -d '--align nearest: which counterpart (pandas merge_asof direction)' -r -f -a "backward\t''
+forward\t''
+nearest\t''"
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l fill -d 'Write this value (the paper uses -100 dBm) instead of NaN for anchors not heard' -r
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l anchors-from -d 'Reuse the anchor order of an existing FILE.anchors.json (new anchors are appended)' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l force -d 'Replace existing outputs'
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l json -d 'Print a machine-readable JSON summary on stdout instead of a table'
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -s h -l help -d 'Print help (see more with \'--help\')'
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -s V -l version -d 'Print version'
 complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l input -d 'Read the stages (and optionally the load) from a TOML or JSON file (by extension)' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l stage -d 'A stage, in series order: ROLE:key=value,... with ROLE detector, navigation or confirmer and the keys of the input file (e.g. detector:sensitivity=0.99,specificity=0.98 or navigation:successes=19,trials=20). Repeat for each stage' -r
 complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l triggers-per-day -d 'Non-fall detector triggers per day (overrides the file\'s load)' -r
@@ -67,6 +97,7 @@ complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l json -d 'P
 complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
 complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -s V -l version -d 'Print version'
-complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from combine-reliability heatmap help" -f -a "combine-reliability" -d 'Combine per-stage rates or counts into the serial system\'s recall and false alarms'
-complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from combine-reliability heatmap help" -f -a "heatmap" -d 'Draw an RSSI heatmap per anchor over an occupancy map'
-complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from combine-reliability heatmap help" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from bag-to-fingerprint combine-reliability heatmap help" -f -a "bag-to-fingerprint" -d 'Build the paper\'s RSSI fingerprint table from a ROS 2 bag'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from bag-to-fingerprint combine-reliability heatmap help" -f -a "combine-reliability" -d 'Combine per-stage rates or counts into the serial system\'s recall and false alarms'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from bag-to-fingerprint combine-reliability heatmap help" -f -a "heatmap" -d 'Draw an RSSI heatmap per anchor over an occupancy map'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from bag-to-fingerprint combine-reliability heatmap help" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
