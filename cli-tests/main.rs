@@ -3,4 +3,5 @@
 mod combine_reliability;
 mod common;
 mod conventions;
+mod fl_sim;
 mod generated;

@@ -19,7 +19,7 @@ pub fn man_pages() -> Vec<(String, Vec<u8>)> {
         let name = sub.get_name().to_string();
         let page_cmd = sub
             .clone()
-            .name(format!("falltool-{name}"))
+            .name(&*Box::leak(format!("falltool-{name}").into_boxed_str()))
             .bin_name(format!("falltool {name}"));
         pages.push((
             format!("falltool-{name}.1"),

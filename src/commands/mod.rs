@@ -2,6 +2,7 @@
 //! Nothing below `commands` does science; nothing above it knows about files or flags.
 
 pub mod combine_reliability;
+pub mod fl_sim;
 
 use std::io::Write;
 
@@ -61,6 +62,7 @@ pub struct FileDoc {
 pub fn files_doc(subcommand: &str) -> &'static [FileDoc] {
     match subcommand {
         "combine-reliability" => combine_reliability::FILES,
+        "fl-sim" => fl_sim::FILES,
         _ => &[],
     }
 }

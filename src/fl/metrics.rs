@@ -1,0 +1,226 @@
+//! Evaluation: window-level metrics as scikit-learn computes them (the paper's Table of FL and
+//! CL results), and, beyond the paper, event-level sensitivity per fall trial and false alarms
+//! per hour of ADL recording.
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+/// `confusion[true][pred]`, as `sklearn.metrics.confusion_matrix`.
+pub fn confusion(y_true: &[u8], y_pred: &[u8], classes: usize) -> Vec<Vec<u64>> {
+    let mut m = vec![vec![0u64; classes]; classes];
+    for (&t, &p) in y_true.iter().zip(y_pred) {
+        if (t as usize) < classes && (p as usize) < classes {
+            m[t as usize][p as usize] += 1;
+        }
+    }
+    m
+}
+
+/// Precision, recall and F1 of one class; 0 where undefined (sklearn's `zero_division=0`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Prf {
+    pub precision: f64,
+    pub recall: f64,
+    pub f1: f64,
+    pub support: u64,
+}
+
+fn ratio(a: u64, b: u64) -> f64 {
+    if b == 0 { 0.0 } else { a as f64 / b as f64 }
+}
+
+pub fn per_class(m: &[Vec<u64>]) -> Vec<Prf> {
+    (0..m.len())
+        .map(|c| {
+            let tp = m[c][c];
+            let predicted: u64 = m.iter().map(|row| row[c]).sum();
+            let actual: u64 = m[c].iter().sum();
+            let precision = ratio(tp, predicted);
+            let recall = ratio(tp, actual);
+            let f1 = if precision + recall == 0.0 { 0.0 } else { 2.0 * precision * recall / (precision + recall) };
+            Prf { precision, recall, f1, support: actual }
+        })
+        .collect()
+}
+
+/// Unweighted mean over classes (`average="macro"`).
+pub fn macro_average(m: &[Vec<u64>]) -> Prf {
+    let pc = per_class(m);
+    let k = pc.len().max(1) as f64;
+    Prf {
+        precision: pc.iter().map(|p| p.precision).sum::<f64>() / k,
+        recall: pc.iter().map(|p| p.recall).sum::<f64>() / k,
+        f1: pc.iter().map(|p| p.f1).sum::<f64>() / k,
+        support: pc.iter().map(|p| p.support).sum(),
+    }
+}
+
+/// Support-weighted mean over classes (`average="weighted"`).
+pub fn weighted_average(m: &[Vec<u64>]) -> Prf {
+    let pc = per_class(m);
+    let n: u64 = pc.iter().map(|p| p.support).sum();
+    let w = |f: fn(&Prf) -> f64| pc.iter().map(|p| f(p) * p.support as f64).sum::<f64>() / n.max(1) as f64;
+    Prf { precision: w(|p| p.precision), recall: w(|p| p.recall), f1: w(|p| p.f1), support: n }
+}
+
+pub fn accuracy(m: &[Vec<u64>]) -> f64 {
+    let n: u64 = m.iter().flatten().sum();
+    ratio((0..m.len()).map(|c| m[c][c]).sum(), n)
+}
+
+/// Window-level metrics with fall (1) as the positive class.
+#[derive(Debug, Clone, Serialize)]
+pub struct WindowMetrics {
+    pub windows: usize,
+    pub accuracy: f64,
+    pub precision: f64,
+    pub recall: f64,
+    pub f1: f64,
+    /// `[[tn, fp], [fn, tp]]` (rows true ADL / fall, columns predicted).
+    pub confusion: Vec<Vec<u64>>,
+}
+
+pub fn window_metrics(y_true: &[u8], y_pred: &[u8]) -> WindowMetrics {
+    let m = confusion(y_true, y_pred, 2);
+    let fall = per_class(&m)[1];
+    WindowMetrics {
+        windows: y_true.len(),
+        accuracy: accuracy(&m),
+        precision: fall.precision,
+        recall: fall.recall,
+        f1: fall.f1,
+        confusion: m,
+    }
+}
+
+/// What the event-level metrics need to know about each window.
+#[derive(Debug, Clone)]
+pub struct WindowEvent<'a> {
+    /// Subject, activity, trial.
+    pub trial: (&'a str, &'a str, &'a str),
+    pub start_row: u32,
+    pub label: u8,
+    pub predicted: u8,
+}
+
+/// Event-level results: a fall trial is detected when any of its windows is classified a fall;
+/// on ADL trials, overlapping positive windows form one false alarm.
+#[derive(Debug, Clone, Serialize)]
+pub struct EventMetrics {
+    pub fall_trials: usize,
+    pub fall_trials_detected: usize,
+    pub event_sensitivity: f64,
+    pub adl_trials: usize,
+    pub adl_hours: f64,
+    pub false_positive_windows: usize,
+    pub false_alarms: usize,
+    pub false_alarms_per_hour: f64,
+}
+
+/// `adl_seconds` gives each ADL trial's recording length (trials.csv's duration_s);
+/// `window` is the window length in rows, to decide which positive windows overlap.
+pub fn event_metrics(
+    windows: &[WindowEvent<'_>],
+    window: u32,
+    adl_seconds: impl Fn((&str, &str, &str)) -> f64,
+) -> EventMetrics {
+    let mut trials: BTreeMap<(&str, &str, &str), Vec<&WindowEvent<'_>>> = BTreeMap::new();
+    for w in windows {
+        trials.entry(w.trial).or_default().push(w);
+    }
+    let (mut falls, mut detected, mut adl, mut seconds, mut fp, mut alarms) = (0, 0, 0, 0.0, 0, 0);
+    for (key, mut ws) in trials {
+        if ws.iter().any(|w| w.label == 1) {
+            falls += 1;
+            if ws.iter().any(|w| w.predicted == 1) {
+                detected += 1;
+            }
+            continue;
+        }
+        adl += 1;
+        seconds += adl_seconds(key);
+        ws.sort_by_key(|w| w.start_row);
+        let mut alarm_end: Option<u32> = None;
+        for w in ws.iter().filter(|w| w.predicted == 1) {
+            fp += 1;
+            match alarm_end {
+                Some(end) if w.start_row < end => {}
+                _ => alarms += 1,
+            }
+            alarm_end = Some(w.start_row + window);
+        }
+    }
+    let hours = seconds / 3600.0;
+    EventMetrics {
+        fall_trials: falls,
+        fall_trials_detected: detected,
+        event_sensitivity: if falls == 0 { f64::NAN } else { detected as f64 / falls as f64 },
+        adl_trials: adl,
+        adl_hours: hours,
+        false_positive_windows: fp,
+        false_alarms: alarms,
+        false_alarms_per_hour: if hours > 0.0 { alarms as f64 / hours } else { f64::NAN },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fixture() -> serde_json::Value {
+        let p = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/fixtures/classification_metrics.json");
+        let text = std::fs::read_to_string(p).expect("shared fixture (../shared beside the repository)");
+        serde_json::from_str(&text).unwrap()
+    }
+
+    fn labels(v: &serde_json::Value) -> Vec<u8> {
+        v.as_array().unwrap().iter().map(|x| x.as_u64().unwrap() as u8).collect()
+    }
+
+    #[test]
+    fn matches_scikit_learn_fixture() {
+        let f = fixture();
+        let (t, p) = (labels(&f["y_true"]), labels(&f["y_pred"]));
+        let m = confusion(&t, &p, 3);
+        let expected: Vec<Vec<u64>> = serde_json::from_value(f["confusion"].clone()).unwrap();
+        assert_eq!(m, expected);
+        assert!((accuracy(&m) - f["accuracy"].as_f64().unwrap()).abs() < 1e-12);
+        let close = |a: f64, b: &serde_json::Value| assert!((a - b.as_f64().unwrap()).abs() < 1e-12, "{a} vs {b}");
+        let ma = macro_average(&m);
+        close(ma.precision, &f["macro"]["precision"]);
+        close(ma.recall, &f["macro"]["recall"]);
+        close(ma.f1, &f["macro"]["f1"]);
+        let wa = weighted_average(&m);
+        close(wa.precision, &f["weighted"]["precision"]);
+        close(wa.recall, &f["weighted"]["recall"]);
+        close(wa.f1, &f["weighted"]["f1"]);
+        let c2 = per_class(&m)[2];
+        close(c2.precision, &f["binary_pos2"]["precision"]);
+        close(c2.recall, &f["binary_pos2"]["recall"]);
+        close(c2.f1, &f["binary_pos2"]["f1"]);
+    }
+
+    #[test]
+    fn events_count_detected_falls_and_merged_alarms() {
+        let w = |trial, start_row, label, predicted| WindowEvent { trial, start_row, label, predicted };
+        let fall_a = ("SA01", "F01", "R01");
+        let fall_b = ("SA01", "F02", "R01");
+        let adl = ("SA01", "D01", "R01");
+        let ws = vec![
+            w(fall_a, 0, 1, 0),
+            w(fall_a, 10, 1, 1),
+            w(fall_b, 0, 1, 0),
+            // Overlapping positives 0 and 10 are one alarm; 100 is another.
+            w(adl, 10, 0, 1),
+            w(adl, 0, 0, 1),
+            w(adl, 50, 0, 0),
+            w(adl, 100, 0, 1),
+        ];
+        let e = event_metrics(&ws, 40, |_| 1800.0);
+        assert_eq!((e.fall_trials, e.fall_trials_detected), (2, 1));
+        assert_eq!(e.event_sensitivity, 0.5);
+        assert_eq!((e.adl_trials, e.false_positive_windows, e.false_alarms), (1, 3, 2));
+        assert!((e.false_alarms_per_hour - 4.0).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,170 @@
+//! The trained detector as files (`model/config.json`, `autoencoder.safetensors`,
+//! `classifier.safetensors`) and the loader pipeline-run uses to classify live windows.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use candle_core::{Device, Tensor};
+use serde::{Deserialize, Serialize};
+
+use super::FlError;
+use super::nn::{Architecture, Autoencoder, Classifier, Params, init_autoencoder, init_classifier};
+
+pub const MODEL_FORMAT: &str = "falltool-fl-model/1";
+
+/// Per-channel min-max scaling fitted by sisfall-prep (scikit-learn's `MinMaxScaler`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MinMaxScaling {
+    pub data_min: Vec<f64>,
+    pub data_max: Vec<f64>,
+    pub feature_range: [f64; 2],
+}
+
+impl MinMaxScaling {
+    /// `(x − min) / (max − min) · (b − a) + a`, a zero range treated as 1 (as scikit-learn).
+    pub fn apply(&self, raw: &[f32]) -> Vec<f32> {
+        let c = self.data_min.len().max(1);
+        let [a, b] = self.feature_range;
+        raw.iter()
+            .enumerate()
+            .map(|(k, &x)| {
+                let ch = k % c;
+                let mut range = self.data_max[ch] - self.data_min[ch];
+                if range == 0.0 {
+                    range = 1.0;
+                }
+                ((f64::from(x) - self.data_min[ch]) / range * (b - a) + a) as f32
+            })
+            .collect()
+    }
+}
+
+/// `model/config.json`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ModelConfig {
+    pub format: String,
+    pub architecture: Architecture,
+    /// How the weight tensors are laid out, for anyone loading them elsewhere.
+    pub layout: String,
+    /// `fl` or `cl`: how the autoencoder was trained.
+    pub mode: String,
+    pub seed: u64,
+    pub classes: Vec<String>,
+    /// Channel order of a window's rows.
+    pub channels: Vec<String>,
+    pub scaling: MinMaxScaling,
+    /// sisfall-prep's preprocessing parameters (rate, resampling, filter, window, step, …),
+    /// copied from its manifest so a live stream can be prepared the same way.
+    pub preprocessing: serde_json::Value,
+    /// sisfall-prep's scaler.json as written.
+    pub scaler: serde_json::Value,
+}
+
+pub const LAYOUT: &str = "time-major; lstm{l}.w_ih [4H, I], lstm{l}.w_hh [4H, H], lstm{l}.b [4H] \
+with gate blocks i, f, o, g; dense.w [H, C]; classifier dense{l}.w [in, out]; classifier input \
+= encoder output [T, latent] flattened row-major; logits [ADL, fall]";
+
+pub fn channel_names() -> Vec<String> {
+    ["acc_x_g", "acc_y_g", "acc_z_g", "gyro_x_dps", "gyro_y_dps", "gyro_z_dps"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect()
+}
+
+/// Serialises parameters as safetensors bytes (candle writes only to a path, so through a
+/// temporary file).
+pub fn to_safetensors(params: &Params) -> Result<Vec<u8>, FlError> {
+    let tensors: HashMap<String, Tensor> = params.to_tensors(&Device::Cpu)?.into_iter().collect();
+    let tmp = tempfile::NamedTempFile::new().map_err(|e| FlError::Model(e.to_string()))?;
+    candle_core::safetensors::save(&tensors, tmp.path())?;
+    std::fs::read(tmp.path()).map_err(|e| FlError::Model(e.to_string()))
+}
+
+fn from_safetensors(template: &Params, bytes: &[u8], what: &str) -> Result<Params, FlError> {
+    let map = candle_core::safetensors::load_buffer(bytes, &Device::Cpu)
+        .map_err(|e| FlError::Model(format!("{what}: {e}")))?;
+    Params::from_named(template, |n| map.get(n).cloned()).map_err(|e| FlError::Model(format!("{what}: {e}")))
+}
+
+/// One window's classification.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Prediction {
+    /// Softmax probability of a fall.
+    pub fall_probability: f32,
+    pub is_fall: bool,
+}
+
+/// The trained detector: frozen encoder + classifier.
+pub struct FallDetector {
+    pub config: ModelConfig,
+    encoder: Autoencoder,
+    classifier: Classifier,
+}
+
+impl FallDetector {
+    pub fn from_parts(config: ModelConfig, autoencoder: &[u8], classifier: &[u8]) -> Result<Self, FlError> {
+        let arch = &config.architecture;
+        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
+        let ae = from_safetensors(&init_autoencoder(arch, &mut rng), autoencoder, "autoencoder.safetensors")?;
+        let clf = from_safetensors(&init_classifier(arch, &mut rng), classifier, "classifier.safetensors")?;
+        Ok(Self {
+            encoder: Autoencoder::new(arch, &ae, &Device::Cpu)?,
+            classifier: Classifier::new(arch, &clf, &Device::Cpu)?,
+            config,
+        })
+    }
+
+    /// Loads `dir/config.json`, `dir/autoencoder.safetensors`, `dir/classifier.safetensors`
+    /// (the `model/` folder fl-sim writes).
+    pub fn load(dir: &Path) -> anyhow::Result<Self> {
+        use anyhow::Context;
+        let read = |name: &str| {
+            let p = dir.join(name);
+            std::fs::read(&p).with_context(|| format!("cannot read {}", p.display()))
+        };
+        let cfg_path = dir.join("config.json");
+        let config: ModelConfig = serde_json::from_slice(&read("config.json")?)
+            .with_context(|| format!("invalid model config {}", cfg_path.display()))?;
+        if config.format != MODEL_FORMAT {
+            anyhow::bail!("{}: format {:?}, expected {MODEL_FORMAT:?}", cfg_path.display(), config.format);
+        }
+        Ok(Self::from_parts(config, &read("autoencoder.safetensors")?, &read("classifier.safetensors")?)
+            .with_context(|| format!("invalid model in {}", dir.display()))?)
+    }
+
+    /// Values per window (`window × channels`).
+    pub fn window_len(&self) -> usize {
+        self.config.architecture.window * self.config.architecture.channels
+    }
+
+    /// Classifies windows already prepared and min-max scaled like sisfall-prep's output
+    /// (`n × window × channels` floats, time-major).
+    pub fn classify_scaled(&self, windows: &[f32]) -> Result<Vec<Prediction>, FlError> {
+        let (t, c) = (self.config.architecture.window, self.config.architecture.channels);
+        let w = self.window_len();
+        if windows.len() % w != 0 {
+            return Err(FlError::WindowSize { expected: w, got: windows.len() });
+        }
+        let n = windows.len() / w;
+        let dev = Device::Cpu;
+        let mut out = Vec::with_capacity(n);
+        for start in (0..n).step_by(1024) {
+            let end = (start + 1024).min(n);
+            let x = Tensor::from_slice(&windows[start * w..end * w], (end - start, t, c), &dev)?
+                .transpose(0, 1)?
+                .contiguous()?;
+            let z = self.encoder.encode(&x, None)?.transpose(0, 1)?.contiguous()?.flatten_from(1)?;
+            let probs = candle_nn::ops::softmax_last_dim(&self.classifier.forward(&z, None)?)?;
+            for row in probs.to_vec2::<f32>()? {
+                out.push(Prediction { fall_probability: row[1], is_fall: row[1] > row[0] });
+            }
+        }
+        Ok(out)
+    }
+
+    /// Classifies windows of resampled, filtered but unscaled samples (g and °/s): applies
+    /// the stored min-max scaling first. Resampling and filtering follow `config.preprocessing`.
+    pub fn classify_raw(&self, windows: &[f32]) -> Result<Vec<Prediction>, FlError> {
+        self.classify_scaled(&self.config.scaling.apply(windows))
+    }
+}

@@ -1,0 +1,353 @@
+//! The networks of the paper's semi-supervised detector (Section "Semi-supervised federated
+//! fall detection"): an LSTM autoencoder whose middle layer is the latent code, and a dense
+//! classifier on top of the frozen encoder. Weights live in [`Params`] (plain vectors, so
+//! FedAvg and saving need no framework); a model is rebuilt from them as candle `Var`s.
+//!
+//! Tensors are time-major: a batch of windows is `[T, B, C]`, so one time step is a contiguous
+//! `[B, C]` slice and the input projections of all steps are a single `[T·B, C] × [C, 4H]`
+//! matmul. Gate order inside the 4H columns is i, f, o, g (see [`super::cell`]).
+
+use candle_core::{DType, Device, Tensor, Var};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use super::cell::lstm_recurrence;
+
+pub type CResult<T> = candle_core::Result<T>;
+
+/// Sizes of the autoencoder and classifier (the authors' published setup by default).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Architecture {
+    /// Time steps per window.
+    pub window: usize,
+    /// Channels per time step (acc x y z, gyro x y z).
+    pub channels: usize,
+    /// LSTM units of the encoder; the last is the latent layer.
+    pub encoder_units: Vec<usize>,
+    /// LSTM units of the decoder, before the per-time-step dense layer.
+    pub decoder_units: Vec<usize>,
+    /// Dropout after every LSTM layer while training.
+    pub dropout: f32,
+    /// L2 penalty coefficient on the LSTM input kernels (Keras `kernel_regularizer=l2(..)`).
+    pub l2: f64,
+    /// Hidden dense layers of the classifier.
+    pub classifier_units: Vec<usize>,
+    /// Dropout after each hidden classifier layer while training.
+    pub classifier_dropout: f32,
+    /// Output classes of the classifier (0 ADL, 1 fall).
+    pub classes: usize,
+}
+
+impl Architecture {
+    pub fn paper(window: usize, channels: usize) -> Self {
+        Self {
+            window,
+            channels,
+            encoder_units: vec![64, 32],
+            decoder_units: vec![64],
+            dropout: 0.3,
+            l2: 0.01,
+            classifier_units: vec![512, 128],
+            classifier_dropout: 0.3,
+            classes: 2,
+        }
+    }
+
+    pub fn latent_units(&self) -> usize {
+        *self.encoder_units.last().unwrap_or(&0)
+    }
+
+    /// Units of the LSTM layers in order, with the input width of each.
+    fn lstm_layers(&self) -> Vec<(usize, usize)> {
+        let mut input = self.channels;
+        let mut out = Vec::new();
+        for &u in self.encoder_units.iter().chain(&self.decoder_units) {
+            out.push((input, u));
+            input = u;
+        }
+        out
+    }
+}
+
+/// Named weight tensors in a fixed order (the order FedAvg and the safetensors files use).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Params {
+    pub names: Vec<String>,
+    pub shapes: Vec<Vec<usize>>,
+    pub values: Vec<Vec<f32>>,
+}
+
+impl Params {
+    pub fn count(&self) -> usize {
+        self.values.iter().map(Vec::len).sum()
+    }
+
+    fn push(&mut self, name: String, shape: Vec<usize>, values: Vec<f32>) {
+        self.names.push(name);
+        self.shapes.push(shape);
+        self.values.push(values);
+    }
+
+    fn empty() -> Self {
+        Self { names: vec![], shapes: vec![], values: vec![] }
+    }
+
+    pub fn to_tensors(&self, dev: &Device) -> CResult<Vec<(String, Tensor)>> {
+        self.names
+            .iter()
+            .zip(&self.shapes)
+            .zip(&self.values)
+            .map(|((n, s), v)| Ok((n.clone(), Tensor::from_vec(v.clone(), s.as_slice(), dev)?)))
+            .collect()
+    }
+
+    /// Rebuilds parameters from named tensors, in the order of `template`.
+    pub fn from_named(template: &Params, get: impl Fn(&str) -> Option<Tensor>) -> Result<Self, String> {
+        let mut out = Self::empty();
+        for (name, shape) in template.names.iter().zip(&template.shapes) {
+            let t = get(name).ok_or_else(|| format!("tensor {name} is missing"))?;
+            if t.dims() != shape.as_slice() {
+                return Err(format!("tensor {name} has shape {:?}, expected {shape:?}", t.dims()));
+            }
+            let v = t
+                .to_dtype(DType::F32)
+                .and_then(|t| t.flatten_all())
+                .and_then(|t| t.to_vec1::<f32>())
+                .map_err(|e| format!("tensor {name}: {e}"))?;
+            out.push(name.clone(), shape.clone(), v);
+        }
+        Ok(out)
+    }
+}
+
+/// Keras `glorot_uniform`: U(−l, l) with l = √(6 / (fan_in + fan_out)).
+fn glorot(rng: &mut ChaCha8Rng, fan_in: usize, fan_out: usize, n: usize) -> Vec<f32> {
+    let limit = (6.0 / (fan_in + fan_out) as f64).sqrt() as f32;
+    (0..n).map(|_| rng.random_range(-limit..limit)).collect()
+}
+
+/// Keras `orthogonal` for the recurrent kernel: the H rows (each of 4H values) orthonormal,
+/// by Gram–Schmidt on Gaussian rows.
+fn orthogonal_rows(rng: &mut ChaCha8Rng, rows: usize, cols: usize) -> Vec<f32> {
+    use rand_distr::{Distribution, StandardNormal};
+    let mut m: Vec<Vec<f64>> = (0..rows)
+        .map(|_| (0..cols).map(|_| StandardNormal.sample(rng)).collect())
+        .collect();
+    for i in 0..rows {
+        for j in 0..i {
+            let d: f64 = (0..cols).map(|k| m[i][k] * m[j][k]).sum();
+            for k in 0..cols {
+                m[i][k] -= d * m[j][k];
+            }
+        }
+        let n = m[i].iter().map(|x| x * x).sum::<f64>().sqrt().max(1e-12);
+        m[i].iter_mut().for_each(|x| *x /= n);
+    }
+    m.into_iter().flatten().map(|x| x as f32).collect()
+}
+
+/// Initial autoencoder weights, as Keras initialises them (Glorot kernels, orthogonal
+/// recurrent kernels, zero bias with the forget gate's bias at 1).
+pub fn init_autoencoder(arch: &Architecture, rng: &mut ChaCha8Rng) -> Params {
+    let mut p = Params::empty();
+    for (l, (input, h)) in arch.lstm_layers().into_iter().enumerate() {
+        // Stored [4H, I]; Keras' kernel is [I, 4H], same fans.
+        p.push(format!("lstm{l}.w_ih"), vec![4 * h, input], glorot(rng, input, 4 * h, 4 * h * input));
+        // Keras' recurrent kernel is [H, 4H] with orthonormal rows; ours is its transpose.
+        let rec = orthogonal_rows(rng, h, 4 * h);
+        let mut w_hh = vec![0f32; 4 * h * h];
+        for r in 0..h {
+            for c in 0..4 * h {
+                w_hh[c * h + r] = rec[r * 4 * h + c];
+            }
+        }
+        p.push(format!("lstm{l}.w_hh"), vec![4 * h, h], w_hh);
+        let mut b = vec![0f32; 4 * h];
+        b[h..2 * h].iter_mut().for_each(|x| *x = 1.0);
+        p.push(format!("lstm{l}.b"), vec![4 * h], b);
+    }
+    let last = *arch.decoder_units.last().unwrap_or(&arch.latent_units());
+    p.push("dense.w".into(), vec![last, arch.channels], glorot(rng, last, arch.channels, last * arch.channels));
+    p.push("dense.b".into(), vec![arch.channels], vec![0.0; arch.channels]);
+    p
+}
+
+/// Initial classifier weights (Glorot kernels, zero biases).
+pub fn init_classifier(arch: &Architecture, rng: &mut ChaCha8Rng) -> Params {
+    let mut p = Params::empty();
+    let mut input = arch.window * arch.latent_units();
+    for (l, &u) in arch.classifier_units.iter().chain(std::iter::once(&arch.classes)).enumerate() {
+        p.push(format!("dense{l}.w"), vec![input, u], glorot(rng, input, u, input * u));
+        p.push(format!("dense{l}.b"), vec![u], vec![0.0; u]);
+        input = u;
+    }
+    p
+}
+
+/// Inverted dropout with a mask drawn from the run's seeded generator (candle's own dropout
+/// draws from an unseeded one, which would break same-seed reproducibility).
+fn dropout(x: &Tensor, p: f32, rng: &mut ChaCha8Rng) -> CResult<Tensor> {
+    if p <= 0.0 {
+        return Ok(x.clone());
+    }
+    let keep = 1.0 / (1.0 - p);
+    let mask: Vec<f32> = (0..x.elem_count())
+        .map(|_| if rng.random::<f32>() < p { 0.0 } else { keep })
+        .collect();
+    x * Tensor::from_vec(mask, x.shape(), x.device())?
+}
+
+struct LstmVars {
+    w_ih: Var,
+    w_hh: Var,
+    b: Var,
+    hidden: usize,
+}
+
+impl LstmVars {
+    /// Full-sequence LSTM over time-major `x [T, B, I]` → `[T, B, H]`.
+    fn forward(&self, x: &Tensor) -> CResult<Tensor> {
+        let (t, b, i) = x.dims3()?;
+        let h = self.hidden;
+        // The input projections of all time steps in one matmul.
+        let xp = x
+            .reshape((t * b, i))?
+            .matmul(&self.w_ih.as_tensor().t()?)?
+            .broadcast_add(self.b.as_tensor())?
+            .reshape((t, b, 4 * h))?;
+        lstm_recurrence(&xp, self.w_hh.as_tensor())
+    }
+}
+
+/// The LSTM autoencoder, rebuilt from [`Params`] as trainable variables.
+pub struct Autoencoder {
+    arch: Architecture,
+    layers: Vec<LstmVars>,
+    dense_w: Var,
+    dense_b: Var,
+    template: Params,
+}
+
+impl Autoencoder {
+    pub fn new(arch: &Architecture, params: &Params, dev: &Device) -> CResult<Self> {
+        let t = params.to_tensors(dev)?;
+        let mut it = t.into_iter().map(|(_, t)| Var::from_tensor(&t));
+        let mut layers = Vec::new();
+        for (_, h) in arch.lstm_layers() {
+            let (w_ih, w_hh, b) = (it.next(), it.next(), it.next());
+            match (w_ih, w_hh, b) {
+                (Some(w_ih), Some(w_hh), Some(b)) => layers.push(LstmVars { w_ih: w_ih?, w_hh: w_hh?, b: b?, hidden: h }),
+                _ => candle_core::bail!("autoencoder parameters are incomplete"),
+            }
+        }
+        let (Some(dense_w), Some(dense_b)) = (it.next(), it.next()) else {
+            candle_core::bail!("autoencoder parameters are incomplete");
+        };
+        Ok(Self { arch: arch.clone(), layers, dense_w: dense_w?, dense_b: dense_b?, template: params.clone() })
+    }
+
+    pub fn vars(&self) -> Vec<Var> {
+        let mut v = Vec::new();
+        for l in &self.layers {
+            v.extend([l.w_ih.clone(), l.w_hh.clone(), l.b.clone()]);
+        }
+        v.extend([self.dense_w.clone(), self.dense_b.clone()]);
+        v
+    }
+
+    pub fn params(&self) -> CResult<Params> {
+        let mut p = self.template.clone();
+        for (slot, var) in p.values.iter_mut().zip(self.vars()) {
+            *slot = var.as_tensor().flatten_all()?.to_vec1::<f32>()?;
+        }
+        Ok(p)
+    }
+
+    /// The encoder up to the latent layer: `[T, B, C]` → `[T, B, latent]`; dropout only when
+    /// `rng` is given (training).
+    pub fn encode(&self, x: &Tensor, mut rng: Option<&mut ChaCha8Rng>) -> CResult<Tensor> {
+        let mut h = x.clone();
+        for l in &self.layers[..self.arch.encoder_units.len()] {
+            h = l.forward(&h)?;
+            if let Some(r) = rng.as_deref_mut() {
+                h = dropout(&h, self.arch.dropout, r)?;
+            }
+        }
+        Ok(h)
+    }
+
+    /// Reconstruction `[T, B, C]` of `x [T, B, C]`.
+    pub fn forward(&self, x: &Tensor, mut rng: Option<&mut ChaCha8Rng>) -> CResult<Tensor> {
+        let mut h = self.encode(x, rng.as_deref_mut())?;
+        for l in &self.layers[self.arch.encoder_units.len()..] {
+            h = l.forward(&h)?;
+            if let Some(r) = rng.as_deref_mut() {
+                h = dropout(&h, self.arch.dropout, r)?;
+            }
+        }
+        let (t, b, u) = h.dims3()?;
+        h.reshape((t * b, u))?
+            .matmul(self.dense_w.as_tensor())?
+            .broadcast_add(self.dense_b.as_tensor())?
+            .reshape((t, b, self.arch.channels))
+    }
+
+    /// `l2 · Σ‖W_ih‖²` over the LSTM input kernels.
+    pub fn l2_penalty(&self) -> CResult<Tensor> {
+        let mut total = Tensor::zeros((), DType::F32, self.dense_b.device())?;
+        for l in &self.layers {
+            total = (total + l.w_ih.as_tensor().sqr()?.sum_all()?)?;
+        }
+        total * self.arch.l2
+    }
+}
+
+/// The dense classifier on the flattened latent sequence (`T · latent` inputs).
+pub struct Classifier {
+    arch: Architecture,
+    vars: Vec<Var>,
+    template: Params,
+}
+
+impl Classifier {
+    pub fn new(arch: &Architecture, params: &Params, dev: &Device) -> CResult<Self> {
+        let vars = params
+            .to_tensors(dev)?
+            .into_iter()
+            .map(|(_, t)| Var::from_tensor(&t))
+            .collect::<CResult<Vec<_>>>()?;
+        if vars.len() != 2 * (arch.classifier_units.len() + 1) {
+            candle_core::bail!("classifier parameters are incomplete");
+        }
+        Ok(Self { arch: arch.clone(), vars, template: params.clone() })
+    }
+
+    pub fn vars(&self) -> Vec<Var> {
+        self.vars.clone()
+    }
+
+    pub fn params(&self) -> CResult<Params> {
+        let mut p = self.template.clone();
+        for (slot, var) in p.values.iter_mut().zip(&self.vars) {
+            *slot = var.as_tensor().flatten_all()?.to_vec1::<f32>()?;
+        }
+        Ok(p)
+    }
+
+    /// Logits `[B, classes]` of latents `[B, T · latent]`.
+    pub fn forward(&self, z: &Tensor, mut rng: Option<&mut ChaCha8Rng>) -> CResult<Tensor> {
+        let layers = self.vars.len() / 2;
+        let mut h = z.clone();
+        for l in 0..layers {
+            h = h.matmul(self.vars[2 * l].as_tensor())?.broadcast_add(self.vars[2 * l + 1].as_tensor())?;
+            if l + 1 < layers {
+                h = h.relu()?;
+                if let Some(r) = rng.as_deref_mut() {
+                    h = dropout(&h, self.arch.classifier_dropout, r)?;
+                }
+            }
+        }
+        Ok(h)
+    }
+}

@@ -1,0 +1,447 @@
+//! Training: local epochs on an edge client, FedAvg on the server, the centralised baseline,
+//! and the frozen-encoder classifier (the paper's FL and CL scenarios, Section "Experiments").
+
+use candle_core::{DType, Device, Tensor};
+use candle_nn::{AdamW, Optimizer, ParamsAdamW};
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::FlError;
+use super::data::WindowSet;
+use super::nn::{Architecture, Autoencoder, Classifier, Params, init_autoencoder, init_classifier};
+
+/// Optimiser settings shared by both scenarios.
+#[derive(Debug, Clone, Serialize)]
+pub struct TrainConfig {
+    pub batch_size: usize,
+    pub learning_rate: f64,
+    pub classifier_batch_size: usize,
+    pub classifier_learning_rate: f64,
+    pub classifier_epochs: usize,
+    pub seed: u64,
+}
+
+/// The federated protocol.
+#[derive(Debug, Clone, Serialize)]
+pub struct FlConfig {
+    pub rounds: usize,
+    pub local_epochs: usize,
+    /// Fraction of the clients selected each round (at least one).
+    pub client_fraction: f64,
+    /// Probability that a selected client fails during a round (its update is lost).
+    pub dropout_rate: f64,
+}
+
+/// One edge client: a D_train subject and its ADL windows.
+#[derive(Debug, Clone)]
+pub struct Client {
+    pub subject: String,
+    pub windows: Vec<usize>,
+}
+
+/// One FL round or CL epoch (a row of rounds.csv).
+#[derive(Debug, Clone, Serialize)]
+pub struct RoundRecord {
+    pub round: usize,
+    pub clients_selected: usize,
+    pub clients_trained: usize,
+    pub clients_dropped: Vec<String>,
+    /// Mean training loss (reconstruction MSE + L2) of the trained clients, weighted by windows.
+    pub mean_client_loss: f64,
+    /// Reconstruction MSE of the global model on the ADL windows of D_test.
+    pub global_val_loss: f64,
+    /// Bytes one client uploads per round (f32 weights); 0 in CL.
+    pub upload_bytes_per_client: usize,
+}
+
+/// One classifier epoch.
+#[derive(Debug, Clone, Serialize)]
+pub struct EpochRecord {
+    pub epoch: usize,
+    pub loss: f64,
+    pub accuracy: f64,
+}
+
+fn adam(vars: Vec<candle_core::Var>, lr: f64) -> candle_core::Result<AdamW> {
+    // Keras' Adam: β1 0.9, β2 0.999, ε 1e-7; no weight decay (the L2 is in the loss).
+    AdamW::new(
+        vars,
+        ParamsAdamW { lr, beta1: 0.9, beta2: 0.999, eps: 1e-7, weight_decay: 0.0 },
+    )
+}
+
+/// A seed for one (purpose, round, client) so that work can run in any order or in parallel
+/// and still draw the same numbers.
+pub fn sub_seed(seed: u64, parts: &[u64]) -> u64 {
+    let mut x = seed ^ 0x9E37_79B9_7F4A_7C15;
+    for &p in parts {
+        x = (x ^ p).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        x ^= x >> 31;
+    }
+    x
+}
+
+/// An autoencoder with its own Adam state (one edge client, or the central trainer).
+pub struct AutoencoderTrainer {
+    model: Autoencoder,
+    opt: AdamW,
+    dev: Device,
+}
+
+impl AutoencoderTrainer {
+    pub fn new(arch: &Architecture, params: &Params, lr: f64) -> candle_core::Result<Self> {
+        let dev = Device::Cpu;
+        let model = Autoencoder::new(arch, params, &dev)?;
+        let opt = adam(model.vars(), lr)?;
+        Ok(Self { model, opt, dev })
+    }
+
+    /// One epoch over `windows` (shuffled), minibatches of `batch`; returns the mean loss.
+    pub fn epoch(
+        &mut self,
+        set: &WindowSet,
+        windows: &[usize],
+        batch: usize,
+        rng: &mut ChaCha8Rng,
+    ) -> candle_core::Result<f64> {
+        let mut order = windows.to_vec();
+        order.shuffle(rng);
+        let (mut total, mut n) = (0.0, 0usize);
+        for chunk in order.chunks(batch.max(1)) {
+            let x = Tensor::from_vec(set.time_major(chunk), (set.window, chunk.len(), set.channels), &self.dev)?;
+            let recon = self.model.forward(&x, Some(rng))?;
+            let mse = (recon - &x)?.sqr()?.mean_all()?;
+            let loss = (mse + self.model.l2_penalty()?)?;
+            self.opt.backward_step(&loss)?;
+            total += f64::from(loss.to_scalar::<f32>()?) * chunk.len() as f64;
+            n += chunk.len();
+        }
+        Ok(if n == 0 { 0.0 } else { total / n as f64 })
+    }
+
+    pub fn params(&self) -> candle_core::Result<Params> {
+        self.model.params()
+    }
+}
+
+/// Mean reconstruction MSE of `params` on `windows` (no dropout).
+pub fn reconstruction_mse(arch: &Architecture, params: &Params, set: &WindowSet, windows: &[usize]) -> candle_core::Result<f64> {
+    let dev = Device::Cpu;
+    let model = Autoencoder::new(arch, params, &dev)?;
+    let (mut total, mut n) = (0.0, 0usize);
+    for chunk in windows.chunks(1024) {
+        let x = Tensor::from_vec(set.time_major(chunk), (set.window, chunk.len(), set.channels), &dev)?;
+        let recon = model.forward(&x, None)?.detach();
+        let sse = (recon - &x)?.sqr()?.sum_all()?.to_scalar::<f32>()?;
+        total += f64::from(sse);
+        n += chunk.len() * set.window * set.channels;
+    }
+    Ok(if n == 0 { f64::NAN } else { total / n as f64 })
+}
+
+/// FedAvg (McMahan et al.): θ = Σ r_i θ_i / Σ r_i with r_i the client's number of training
+/// windows, summed in client order in f64 so the result does not depend on scheduling.
+pub fn fedavg(updates: &[(Params, usize)]) -> Result<Params, FlError> {
+    let total: usize = updates.iter().map(|(_, r)| r).sum();
+    let Some((first, _)) = updates.first() else {
+        return Err(FlError::NoClients);
+    };
+    if total == 0 {
+        return Err(FlError::NoClients);
+    }
+    let mut out = first.clone();
+    for (k, slot) in out.values.iter_mut().enumerate() {
+        let mut acc = vec![0f64; slot.len()];
+        for (p, r) in updates {
+            if p.shapes[k] != first.shapes[k] {
+                return Err(FlError::Shape(p.names[k].clone()));
+            }
+            let w = *r as f64 / total as f64;
+            for (a, v) in acc.iter_mut().zip(&p.values[k]) {
+                *a += w * f64::from(*v);
+            }
+        }
+        *slot = acc.into_iter().map(|a| a as f32).collect();
+    }
+    Ok(out)
+}
+
+/// Which clients take part in `round`: a seeded sample of ⌈fraction · K⌉ (at least one),
+/// then each fails with probability `dropout_rate`. Returns (selected, survivors), as indices.
+pub fn select_clients(k: usize, cfg: &FlConfig, seed: u64, round: usize) -> (Vec<usize>, Vec<usize>) {
+    use rand::Rng;
+    let mut rng = ChaCha8Rng::seed_from_u64(sub_seed(seed, &[1, round as u64]));
+    let m = ((cfg.client_fraction * k as f64).ceil() as usize).clamp(1.min(k), k);
+    let mut all: Vec<usize> = (0..k).collect();
+    all.shuffle(&mut rng);
+    let mut selected = all[..m].to_vec();
+    selected.sort_unstable();
+    let survivors = selected
+        .iter()
+        .copied()
+        .filter(|_| rng.random::<f64>() >= cfg.dropout_rate)
+        .collect();
+    (selected, survivors)
+}
+
+/// The FL scenario: `rounds` rounds of local training and FedAvg, from a seeded
+/// initialisation. Clients of a round train in parallel on `pool` (each single-threaded).
+#[allow(clippy::too_many_arguments)]
+pub fn run_fl(
+    arch: &Architecture,
+    train: &TrainConfig,
+    fl: &FlConfig,
+    set: &WindowSet,
+    clients: &[Client],
+    validation: &[usize],
+    pool: &rayon::ThreadPool,
+    mut on_round: impl FnMut(&RoundRecord),
+) -> Result<(Params, Vec<RoundRecord>), FlError> {
+    if clients.is_empty() {
+        return Err(FlError::NoClients);
+    }
+    let mut global = init_autoencoder(arch, &mut ChaCha8Rng::seed_from_u64(sub_seed(train.seed, &[0])));
+    let upload = global.count() * 4;
+    let mut records = Vec::new();
+    for round in 1..=fl.rounds {
+        let (selected, survivors) = select_clients(clients.len(), fl, train.seed, round);
+        let results: Vec<candle_core::Result<(Params, usize, f64)>> = pool.install(|| {
+            survivors
+                .par_iter()
+                .map(|&c| {
+                    let client = &clients[c];
+                    let mut rng = ChaCha8Rng::seed_from_u64(sub_seed(train.seed, &[2, round as u64, c as u64]));
+                    let mut t = AutoencoderTrainer::new(arch, &global, train.learning_rate)?;
+                    let mut loss = 0.0;
+                    for _ in 0..fl.local_epochs {
+                        loss = t.epoch(set, &client.windows, train.batch_size, &mut rng)?;
+                    }
+                    Ok((t.params()?, client.windows.len(), loss))
+                })
+                .collect()
+        });
+        let mut updates = Vec::new();
+        let (mut loss_sum, mut n) = (0.0, 0usize);
+        for r in results {
+            let (p, count, loss) = r?;
+            loss_sum += loss * count as f64;
+            n += count;
+            updates.push((p, count));
+        }
+        if !updates.is_empty() {
+            global = fedavg(&updates)?;
+        }
+        let record = RoundRecord {
+            round,
+            clients_selected: selected.len(),
+            clients_trained: survivors.len(),
+            clients_dropped: selected
+                .iter()
+                .filter(|c| !survivors.contains(c))
+                .map(|&c| clients[c].subject.clone())
+                .collect(),
+            mean_client_loss: if n == 0 { f64::NAN } else { loss_sum / n as f64 },
+            global_val_loss: reconstruction_mse(arch, &global, set, validation)?,
+            upload_bytes_per_client: upload,
+        };
+        on_round(&record);
+        records.push(record);
+    }
+    Ok((global, records))
+}
+
+/// The CL baseline: the same autoencoder trained centrally on all D_train windows.
+pub fn run_cl(
+    arch: &Architecture,
+    train: &TrainConfig,
+    epochs: usize,
+    set: &WindowSet,
+    windows: &[usize],
+    validation: &[usize],
+    mut on_epoch: impl FnMut(&RoundRecord),
+) -> Result<(Params, Vec<RoundRecord>), FlError> {
+    if windows.is_empty() {
+        return Err(FlError::NoClients);
+    }
+    let init = init_autoencoder(arch, &mut ChaCha8Rng::seed_from_u64(sub_seed(train.seed, &[0])));
+    let mut t = AutoencoderTrainer::new(arch, &init, train.learning_rate)?;
+    let mut rng = ChaCha8Rng::seed_from_u64(sub_seed(train.seed, &[3]));
+    let mut records = Vec::new();
+    for epoch in 1..=epochs {
+        let loss = t.epoch(set, windows, train.batch_size, &mut rng)?;
+        let params = t.params()?;
+        let record = RoundRecord {
+            round: epoch,
+            clients_selected: 1,
+            clients_trained: 1,
+            clients_dropped: vec![],
+            mean_client_loss: loss,
+            global_val_loss: reconstruction_mse(arch, &params, set, validation)?,
+            upload_bytes_per_client: 0,
+        };
+        on_epoch(&record);
+        records.push(record);
+    }
+    Ok((t.params()?, records))
+}
+
+/// The frozen encoder's output for `windows`, flattened per window to `T · latent` values
+/// (time-major, as Keras' `Flatten` of a `[T, latent]` sequence). Computed once: the encoder
+/// does not change while the classifier trains.
+pub fn latents(arch: &Architecture, params: &Params, set: &WindowSet, windows: &[usize]) -> candle_core::Result<Vec<f32>> {
+    let dev = Device::Cpu;
+    let model = Autoencoder::new(arch, params, &dev)?;
+    let mut out = Vec::with_capacity(windows.len() * set.window * arch.latent_units());
+    for chunk in windows.chunks(1024) {
+        let x = Tensor::from_vec(set.time_major(chunk), (set.window, chunk.len(), set.channels), &dev)?;
+        let z = model.encode(&x, None)?.transpose(0, 1)?.contiguous()?;
+        out.extend(z.flatten_all()?.to_vec1::<f32>()?);
+    }
+    Ok(out)
+}
+
+/// Trains the classifier on latents `[N, D]` with labels, cross-entropy on logits.
+pub fn train_classifier(
+    arch: &Architecture,
+    train: &TrainConfig,
+    latents: &[f32],
+    labels: &[u8],
+    mut on_epoch: impl FnMut(&EpochRecord),
+) -> Result<(Params, Vec<EpochRecord>), FlError> {
+    if labels.is_empty() {
+        return Err(FlError::EmptyLabeledSet);
+    }
+    let dev = Device::Cpu;
+    let d = latents.len() / labels.len();
+    let init = init_classifier(arch, &mut ChaCha8Rng::seed_from_u64(sub_seed(train.seed, &[4])));
+    let model = Classifier::new(arch, &init, &dev)?;
+    let mut opt = adam(model.vars(), train.classifier_learning_rate)?;
+    let mut rng = ChaCha8Rng::seed_from_u64(sub_seed(train.seed, &[5]));
+    let mut order: Vec<usize> = (0..labels.len()).collect();
+    let mut records = Vec::new();
+    for epoch in 1..=train.classifier_epochs {
+        order.shuffle(&mut rng);
+        let (mut total, mut correct) = (0.0, 0usize);
+        for chunk in order.chunks(train.classifier_batch_size.max(1)) {
+            let mut xs = Vec::with_capacity(chunk.len() * d);
+            let mut ys = Vec::with_capacity(chunk.len());
+            for &i in chunk {
+                xs.extend_from_slice(&latents[i * d..(i + 1) * d]);
+                ys.push(u32::from(labels[i]));
+            }
+            let x = Tensor::from_vec(xs, (chunk.len(), d), &dev)?;
+            let y = Tensor::from_vec(ys, chunk.len(), &dev)?;
+            let logits = model.forward(&x, Some(&mut rng))?;
+            let loss = candle_nn::loss::cross_entropy(&logits, &y)?;
+            opt.backward_step(&loss)?;
+            total += f64::from(loss.to_scalar::<f32>()?) * chunk.len() as f64;
+            let pred = logits.argmax(1)?;
+            correct += pred.eq(&y)?.to_dtype(DType::F32)?.sum_all()?.to_scalar::<f32>()? as usize;
+        }
+        let r = EpochRecord {
+            epoch,
+            loss: total / labels.len() as f64,
+            accuracy: correct as f64 / labels.len() as f64,
+        };
+        on_epoch(&r);
+        records.push(r);
+    }
+    Ok((model.params()?, records))
+}
+
+/// Predicted classes (argmax of the logits) of latents `[N, D]`.
+pub fn predict(arch: &Architecture, params: &Params, latents: &[f32], n: usize) -> candle_core::Result<Vec<u8>> {
+    let dev = Device::Cpu;
+    if n == 0 {
+        return Ok(vec![]);
+    }
+    let d = latents.len() / n;
+    let model = Classifier::new(arch, params, &dev)?;
+    let mut out = Vec::with_capacity(n);
+    for start in (0..n).step_by(4096) {
+        let end = (start + 4096).min(n);
+        let x = Tensor::from_slice(&latents[start * d..end * d], (end - start, d), &dev)?;
+        let p = model.forward(&x, None)?.argmax(1)?.to_vec1::<u32>()?;
+        out.extend(p.into_iter().map(|v| v as u8));
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn toy(values: &[&[f32]]) -> Params {
+        Params {
+            names: (0..values.len()).map(|k| format!("p{k}")).collect(),
+            shapes: values.iter().map(|v| vec![v.len()]).collect(),
+            values: values.iter().map(|v| v.to_vec()).collect(),
+        }
+    }
+
+    #[test]
+    fn fedavg_is_the_window_weighted_mean() {
+        let a = toy(&[&[1.0, 2.0], &[10.0]]);
+        let b = toy(&[&[3.0, -2.0], &[0.0]]);
+        let c = toy(&[&[0.0, 0.0], &[4.0]]);
+        // r = 1, 3, 4: θ = (1·a + 3·b + 4·c) / 8.
+        let avg = fedavg(&[(a, 1), (b, 3), (c, 4)]).unwrap();
+        assert_eq!(avg.values[0], vec![(1.0 + 9.0) / 8.0, (2.0 - 6.0) / 8.0]);
+        assert_eq!(avg.values[1], vec![(10.0 + 16.0) / 8.0]);
+        assert!(matches!(fedavg(&[]), Err(FlError::NoClients)));
+    }
+
+    #[test]
+    fn client_selection_is_seeded_and_honours_the_fraction() {
+        let cfg = FlConfig { rounds: 1, local_epochs: 1, client_fraction: 0.5, dropout_rate: 0.5 };
+        let (s1, v1) = select_clients(10, &cfg, 3, 1);
+        let (s2, v2) = select_clients(10, &cfg, 3, 1);
+        assert_eq!((s1.clone(), v1.clone()), (s2, v2));
+        assert_eq!(s1.len(), 5);
+        assert!(v1.iter().all(|c| s1.contains(c)));
+        let all = FlConfig { client_fraction: 1.0, dropout_rate: 0.0, ..cfg };
+        assert_eq!(select_clients(4, &all, 3, 2), (vec![0, 1, 2, 3], vec![0, 1, 2, 3]));
+    }
+
+    #[test]
+    fn local_training_lowers_the_loss() {
+        let arch = Architecture {
+            window: 8,
+            channels: 6,
+            encoder_units: vec![8, 4],
+            decoder_units: vec![8],
+            dropout: 0.0,
+            l2: 0.0,
+            classifier_units: vec![4],
+            classifier_dropout: 0.0,
+            classes: 2,
+        };
+        let n = 32;
+        let values: Vec<f32> = (0..n * 8 * 6).map(|k| 0.5 + 0.3 * ((k % 48) as f32 * 0.3).sin()).collect();
+        let meta = (0..n)
+            .map(|i| super::super::WindowMeta {
+                subject: "SA01".into(),
+                age_group: "young".into(),
+                activity: "D01".into(),
+                trial: "R01".into(),
+                start_row: i as u32,
+                label: 0,
+                split: super::super::Split::DTrain,
+            })
+            .collect();
+        let set = WindowSet { window: 8, channels: 6, meta, values };
+        let idx: Vec<usize> = (0..n).collect();
+        let init = init_autoencoder(&arch, &mut ChaCha8Rng::seed_from_u64(1));
+        let before = reconstruction_mse(&arch, &init, &set, &idx).unwrap();
+        let mut t = AutoencoderTrainer::new(&arch, &init, 1e-2).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        for _ in 0..30 {
+            t.epoch(&set, &idx, 8, &mut rng).unwrap();
+        }
+        let after = reconstruction_mse(&arch, &t.params().unwrap(), &set, &idx).unwrap();
+        assert!(after < 0.5 * before, "{before} -> {after}");
+    }
+}
