@@ -73,7 +73,8 @@ impl Default for Folder {
 impl Folder {
     fn write(&self, dir: &Path) -> PathBuf {
         std::fs::create_dir_all(dir).unwrap();
-        let (mut subject, mut age, mut activity, mut desc, mut trial) = (vec![], vec![], vec![], vec![], vec![]);
+        let (mut subject, mut age, mut activity, mut desc, mut trial) =
+            (vec![], vec![], vec![], vec![], vec![]);
         let (mut start_row, mut label, mut split, mut windows) = (vec![], vec![], vec![], vec![]);
         let mut trials_csv = String::from(
             "subject,age_group,activity,trial,split,raw_rows,resampled_rows,duration_s,n_windows,kept_windows\n",
@@ -83,7 +84,11 @@ impl Folder {
             let empty = self.empty_subjects.iter().any(|e| e.0 == s);
             for (fall, n) in [(false, self.adl_trials), (true, self.fall_trials)] {
                 for t in 0..n {
-                    let act = if fall { format!("F{:02}", t + 1) } else { format!("D{:02}", t + 1) };
+                    let act = if fall {
+                        format!("F{:02}", t + 1)
+                    } else {
+                        format!("D{:02}", t + 1)
+                    };
                     let rows = self.windows_per_trial * 10 + 30;
                     let skip = empty || (!fall && self.no_adl.contains(&s));
                     let kept = if skip { 0 } else { self.windows_per_trial };
@@ -97,7 +102,11 @@ impl Folder {
                         subject.push(s.to_string());
                         age.push(a.to_string());
                         activity.push(act.clone());
-                        desc.push(if fall { "fall".to_string() } else { "walking".to_string() });
+                        desc.push(if fall {
+                            "fall".to_string()
+                        } else {
+                            "walking".to_string()
+                        });
                         trial.push("R01".to_string());
                         start_row.push((w * 10) as u32);
                         label.push(u8::from(fall));
@@ -114,7 +123,10 @@ impl Folder {
         let n = subject.len();
         let list = Series::new("window".into(), windows);
         let array = list
-            .cast(&DataType::Array(Box::new(DataType::Float32), self.window * 6))
+            .cast(&DataType::Array(
+                Box::new(DataType::Float32),
+                self.window * 6,
+            ))
             .unwrap();
         let mut cols: Vec<Column> = vec![
             Column::new("subject".into(), subject),
@@ -150,9 +162,16 @@ impl Folder {
 
 fn run_ok(t: &CliTest, data: &Path, out: &str, extra: &[&str]) -> std::process::Output {
     let mut cmd = t.cmd();
-    cmd.args(["fl-sim", "--quiet", "--data"]).arg(data).args(["--out", out]).args(extra);
+    cmd.args(["fl-sim", "--quiet", "--data"])
+        .arg(data)
+        .args(["--out", out])
+        .args(extra);
     let o = cmd.output().unwrap();
-    assert!(o.status.success(), "fl-sim failed: {}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.status.success(),
+        "fl-sim failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     o
 }
 
@@ -160,7 +179,12 @@ fn run_ok(t: &CliTest, data: &Path, out: &str, extra: &[&str]) -> std::process::
 fn quick_run_writes_a_model_that_reproduces_its_metrics() {
     let t = CliTest::new();
     let data = Folder::default().write(&t.path("prep"));
-    run_ok(&t, &data, "run", &["--quick", "--classifier-learning-rate", "1e-3"]);
+    run_ok(
+        &t,
+        &data,
+        "run",
+        &["--quick", "--classifier-learning-rate", "1e-3"],
+    );
     let m = read_json(&t.path("run/metrics.json"));
     assert_eq!(m["mode"], "fl");
     assert_eq!(m["rounds"].as_array().unwrap().len(), 2);
@@ -169,11 +193,20 @@ fn quick_run_writes_a_model_that_reproduces_its_metrics() {
     // D = D_train ∪ D_test: 5 subjects × 5 trials × 8 windows.
     assert_eq!(m["d"]["window"]["windows"], 200);
     assert_eq!(m["d_test"]["window"]["windows"], 80);
-    let groups: Vec<&str> = m["d"]["by_age_group"].as_object().unwrap().keys().map(|k| k.as_str()).collect();
+    let groups: Vec<&str> = m["d"]["by_age_group"]
+        .as_object()
+        .unwrap()
+        .keys()
+        .map(|k| k.as_str())
+        .collect();
     assert_eq!(groups, ["elderly", "young"]);
     assert_eq!(m["d"]["events"]["fall_trials"], 10);
     // ADL hours: 15 trials of 110 rows at 20 Hz.
-    crate::common::approx(m["d"]["events"]["adl_hours"].as_f64().unwrap(), 15.0 * 5.5 / 3600.0, 1e-9);
+    crate::common::approx(
+        m["d"]["events"]["adl_hours"].as_f64().unwrap(),
+        15.0 * 5.5 / 3600.0,
+        1e-9,
+    );
     let csv = std::fs::read_to_string(t.path("run/rounds.csv")).unwrap();
     assert!(csv.starts_with("round,clients_selected,clients_trained,mean_client_loss,global_val_loss,upload_bytes_per_client\n"));
     assert_eq!(csv.lines().count(), 3);
@@ -181,7 +214,10 @@ fn quick_run_writes_a_model_that_reproduces_its_metrics() {
     let cfg = read_json(&t.path("run/model/config.json"));
     assert_eq!(cfg["preprocessing"]["window"], 40);
     assert_eq!(cfg["scaling"]["data_max"][3], 500.0);
-    assert_eq!(cfg["architecture"]["encoder_units"], serde_json::json!([64, 32]));
+    assert_eq!(
+        cfg["architecture"]["encoder_units"],
+        serde_json::json!([64, 32])
+    );
     let manifest = read_json(&t.path("run/manifest.json"));
     assert_eq!(manifest["inputs"].as_array().unwrap().len(), 4);
 
@@ -209,8 +245,12 @@ fn quick_run_writes_a_model_that_reproduces_its_metrics() {
         assert!((0.0..=1.0).contains(&p.fall_probability));
         conf[*t as usize][usize::from(p.is_fall)] += 1;
     }
-    let expected: Vec<Vec<u64>> = serde_json::from_value(m["d"]["window"]["confusion"].clone()).unwrap();
-    assert_eq!(conf.iter().map(|r| r.to_vec()).collect::<Vec<_>>(), expected);
+    let expected: Vec<Vec<u64>> =
+        serde_json::from_value(m["d"]["window"]["confusion"].clone()).unwrap();
+    assert_eq!(
+        conf.iter().map(|r| r.to_vec()).collect::<Vec<_>>(),
+        expected
+    );
 }
 
 #[test]
@@ -219,10 +259,23 @@ fn training_lowers_the_reconstruction_loss() {
     let data = Folder::default().write(&t.path("prep"));
     for mode in ["fl", "cl"] {
         let out = format!("{mode}-run");
-        run_ok(&t, &data, &out, &[
-            "--mode", mode, "--rounds", "4", "--epochs", "4", "--learning-rate", "3e-3",
-            "--classifier-epochs", "1",
-        ]);
+        run_ok(
+            &t,
+            &data,
+            &out,
+            &[
+                "--mode",
+                mode,
+                "--rounds",
+                "4",
+                "--epochs",
+                "4",
+                "--learning-rate",
+                "3e-3",
+                "--classifier-epochs",
+                "1",
+            ],
+        );
         let m = read_json(&t.path(&format!("{out}/metrics.json")));
         let r = m["rounds"].as_array().unwrap();
         assert_eq!(r.len(), 4);
@@ -239,11 +292,22 @@ fn training_lowers_the_reconstruction_loss() {
 fn same_seed_gives_identical_outputs_and_another_seed_does_not() {
     let t = CliTest::new();
     let data = Folder::default().write(&t.path("prep"));
-    let args = ["--quick", "--client-fraction", "0.7", "--dropout-rate", "0.2"];
+    let args = [
+        "--quick",
+        "--client-fraction",
+        "0.7",
+        "--dropout-rate",
+        "0.2",
+    ];
     run_ok(&t, &data, "a", &args);
     run_ok(&t, &data, "b", &[&args[..], &["--threads", "1"]].concat());
     run_ok(&t, &data, "c", &[&args[..], &["--seed", "7"]].concat());
-    for f in ["metrics.json", "rounds.csv", "model/autoencoder.safetensors", "model/classifier.safetensors"] {
+    for f in [
+        "metrics.json",
+        "rounds.csv",
+        "model/autoencoder.safetensors",
+        "model/classifier.safetensors",
+    ] {
         let a = std::fs::read(t.path(&format!("a/{f}"))).unwrap();
         let b = std::fs::read(t.path(&format!("b/{f}"))).unwrap();
         assert!(a == b, "{f} differs between two runs with one seed");
@@ -271,8 +335,18 @@ fn clients_without_windows_are_excluded_and_none_left_is_an_error() {
     assert_eq!(m["clients"].as_array().unwrap().len(), 2);
     assert!(m["rounds"][0]["clients_trained"] == 2);
 
-    let none = Folder { no_adl: vec!["SA02", "SA03", "SE02"], ..Default::default() }.write(&t.path("prep-none"));
-    let o = t.cmd().args(["fl-sim", "--quick", "--data"]).arg(&none).args(["--out", "none"]).output().unwrap();
+    let none = Folder {
+        no_adl: vec!["SA02", "SA03", "SE02"],
+        ..Default::default()
+    }
+    .write(&t.path("prep-none"));
+    let o = t
+        .cmd()
+        .args(["fl-sim", "--quick", "--data"])
+        .arg(&none)
+        .args(["--out", "none"])
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("no D_train subject has ADL windows"), "{err}");
@@ -282,20 +356,52 @@ fn clients_without_windows_are_excluded_and_none_left_is_an_error() {
 #[test]
 fn bad_input_exits_2_naming_the_file_and_column() {
     let t = CliTest::new();
-    let missing = Folder { drop_column: Some("label"), ..Default::default() }.write(&t.path("p1"));
-    let o = t.cmd().args(["fl-sim", "--quick", "--data"]).arg(&missing).args(["--out", "o1"]).output().unwrap();
+    let missing = Folder {
+        drop_column: Some("label"),
+        ..Default::default()
+    }
+    .write(&t.path("p1"));
+    let o = t
+        .cmd()
+        .args(["fl-sim", "--quick", "--data"])
+        .arg(&missing)
+        .args(["--out", "o1"])
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("windows.parquet") && err.contains("missing column \"label\""), "{err}");
+    assert!(
+        err.contains("windows.parquet") && err.contains("missing column \"label\""),
+        "{err}"
+    );
 
-    let short = Folder { window: 39, ..Default::default() }.write(&t.path("p2"));
-    let o = t.cmd().args(["fl-sim", "--quick", "--data"]).arg(&short).args(["--out", "o2"]).output().unwrap();
+    let short = Folder {
+        window: 39,
+        ..Default::default()
+    }
+    .write(&t.path("p2"));
+    let o = t
+        .cmd()
+        .args(["fl-sim", "--quick", "--data"])
+        .arg(&short)
+        .args(["--out", "o2"])
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("windows.parquet") && err.contains("column \"window\"") && err.contains("39"), "{err}");
+    assert!(
+        err.contains("windows.parquet") && err.contains("column \"window\"") && err.contains("39"),
+        "{err}"
+    );
 
     std::fs::remove_file(t.path("p1/scaler.json")).unwrap();
-    let o = t.cmd().args(["fl-sim", "--quick", "--data"]).arg(t.path("p1")).args(["--out", "o3"]).output().unwrap();
+    let o = t
+        .cmd()
+        .args(["fl-sim", "--quick", "--data"])
+        .arg(t.path("p1"))
+        .args(["--out", "o3"])
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("scaler.json is missing"));
     assert!(!t.path("o1").exists() && !t.path("o2").exists() && !t.path("o3").exists());

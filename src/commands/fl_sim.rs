@@ -159,8 +159,18 @@ struct PaperFigures {
 
 fn paper_figures(mode: Mode) -> PaperFigures {
     match mode {
-        Mode::Fl => PaperFigures { accuracy: 99.19, precision: 99.69, recall: 99.47, f1: 99.58 },
-        Mode::Cl => PaperFigures { accuracy: 99.33, precision: 99.67, recall: 99.63, f1: 99.65 },
+        Mode::Fl => PaperFigures {
+            accuracy: 99.19,
+            precision: 99.69,
+            recall: 99.47,
+            f1: 99.58,
+        },
+        Mode::Cl => PaperFigures {
+            accuracy: 99.33,
+            precision: 99.67,
+            recall: 99.63,
+            f1: 99.65,
+        },
     }
 }
 
@@ -200,12 +210,13 @@ struct PrepFolder {
     scaling: MinMaxScaling,
     scaler: serde_json::Value,
     preprocessing: serde_json::Value,
-    durations: BTreeMap<(String, String, String), f64>,
+    durations: Durations,
     d_train_subjects: BTreeSet<String>,
 }
 
 fn read_json(path: &Path) -> Result<serde_json::Value> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
     serde_json::from_str(&text).with_context(|| format!("{} is not valid JSON", path.display()))
 }
 
@@ -214,16 +225,36 @@ fn read_scaler(path: &Path) -> Result<(MinMaxScaling, serde_json::Value)> {
     let nums = |key: &str| -> Result<Vec<f64>> {
         v.get(key)
             .and_then(|x| x.as_array())
-            .with_context(|| format!("{}: missing field {key:?} (an array of numbers)", path.display()))?
+            .with_context(|| {
+                format!(
+                    "{}: missing field {key:?} (an array of numbers)",
+                    path.display()
+                )
+            })?
             .iter()
-            .map(|x| x.as_f64().with_context(|| format!("{}: field {key:?} holds a non-number", path.display())))
+            .map(|x| {
+                x.as_f64().with_context(|| {
+                    format!("{}: field {key:?} holds a non-number", path.display())
+                })
+            })
             .collect()
     };
-    let (data_min, data_max, range) = (nums("data_min")?, nums("data_max")?, nums("feature_range")?);
+    let (data_min, data_max, range) =
+        (nums("data_min")?, nums("data_max")?, nums("feature_range")?);
     if data_min.len() != 6 || data_max.len() != 6 || range.len() != 2 {
-        bail!("{}: data_min and data_max need 6 values and feature_range 2", path.display());
+        bail!(
+            "{}: data_min and data_max need 6 values and feature_range 2",
+            path.display()
+        );
     }
-    Ok((MinMaxScaling { data_min, data_max, feature_range: [range[0], range[1]] }, v))
+    Ok((
+        MinMaxScaling {
+            data_min,
+            data_max,
+            feature_range: [range[0], range[1]],
+        },
+        v,
+    ))
 }
 
 /// The window length the prep manifest declares, if it names one.
@@ -237,7 +268,8 @@ fn declared_window(preprocessing: &serde_json::Value) -> Option<usize> {
 
 fn read_windows(path: &Path, declared: Option<usize>) -> Result<(WindowSet, usize)> {
     use polars::prelude::*;
-    let file = std::fs::File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
+    let file =
+        std::fs::File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
     let df = ParquetReader::new(file)
         .finish()
         .map_err(|e| anyhow::anyhow!("{} is not a readable Parquet file: {e}", path.display()))?;
@@ -247,26 +279,39 @@ fn read_windows(path: &Path, declared: Option<usize>) -> Result<(WindowSet, usiz
     };
     let strings = |name: &str| -> Result<Vec<String>> {
         let c = col(name)?;
-        let s = c
-            .str()
-            .map_err(|_| anyhow::anyhow!("{}: column {name:?} is {}, expected strings", path.display(), c.dtype()))?;
+        let s = c.str().map_err(|_| {
+            anyhow::anyhow!(
+                "{}: column {name:?} is {}, expected strings",
+                path.display(),
+                c.dtype()
+            )
+        })?;
         s.iter()
             .enumerate()
             .map(|(i, v)| {
-                v.map(str::to_string)
-                    .with_context(|| format!("{}: column {name:?} is null in row {i}", path.display()))
+                v.map(str::to_string).with_context(|| {
+                    format!("{}: column {name:?} is null in row {i}", path.display())
+                })
             })
             .collect()
     };
     let ints = |name: &str| -> Result<Vec<i64>> {
         let c = col(name)?;
-        let cast = c
-            .cast(&DataType::Int64)
-            .map_err(|_| anyhow::anyhow!("{}: column {name:?} is {}, expected integers", path.display(), c.dtype()))?;
-        let ca = cast.i64().map_err(|e| anyhow::anyhow!("{}: column {name:?}: {e}", path.display()))?;
+        let cast = c.cast(&DataType::Int64).map_err(|_| {
+            anyhow::anyhow!(
+                "{}: column {name:?} is {}, expected integers",
+                path.display(),
+                c.dtype()
+            )
+        })?;
+        let ca = cast
+            .i64()
+            .map_err(|e| anyhow::anyhow!("{}: column {name:?}: {e}", path.display()))?;
         ca.iter()
             .enumerate()
-            .map(|(i, v)| v.with_context(|| format!("{}: column {name:?} is null in row {i}", path.display())))
+            .map(|(i, v)| {
+                v.with_context(|| format!("{}: column {name:?} is null in row {i}", path.display()))
+            })
             .collect()
     };
     let subject = strings("subject")?;
@@ -279,11 +324,18 @@ fn read_windows(path: &Path, declared: Option<usize>) -> Result<(WindowSet, usiz
     let label = ints("label")?;
     let wcol = col("window")?;
     let arr = wcol.array().map_err(|_| {
-        anyhow::anyhow!("{}: column \"window\" is {}, expected FixedSizeList<f32>", path.display(), wcol.dtype())
+        anyhow::anyhow!(
+            "{}: column \"window\" is {}, expected FixedSizeList<f32>",
+            path.display(),
+            wcol.dtype()
+        )
     })?;
     let width = arr.width();
-    if width == 0 || width % 6 != 0 {
-        bail!("{}: column \"window\" has {width} values per row, not a multiple of 6 channels", path.display());
+    if width == 0 || !width.is_multiple_of(6) {
+        bail!(
+            "{}: column \"window\" has {width} values per row, not a multiple of 6 channels",
+            path.display()
+        );
     }
     let window = width / 6;
     if let Some(d) = declared
@@ -297,32 +349,48 @@ fn read_windows(path: &Path, declared: Option<usize>) -> Result<(WindowSet, usiz
     if arr.null_count() > 0 {
         bail!("{}: column \"window\" has null rows", path.display());
     }
-    let inner = arr
-        .get_inner()
-        .cast(&DataType::Float32)
-        .map_err(|_| anyhow::anyhow!("{}: column \"window\" does not hold floats", path.display()))?;
+    let inner = arr.get_inner().cast(&DataType::Float32).map_err(|_| {
+        anyhow::anyhow!("{}: column \"window\" does not hold floats", path.display())
+    })?;
     let values: Vec<f32> = inner
         .f32()
         .map_err(|e| anyhow::anyhow!("{}: column \"window\": {e}", path.display()))?
         .iter()
         .enumerate()
         .map(|(k, v)| {
-            v.filter(|x| x.is_finite())
-                .with_context(|| format!("{}: column \"window\" row {}: null or non-finite value", path.display(), k / width))
+            v.filter(|x| x.is_finite()).with_context(|| {
+                format!(
+                    "{}: column \"window\" row {}: null or non-finite value",
+                    path.display(),
+                    k / width
+                )
+            })
         })
         .collect::<Result<_>>()?;
     let mut meta = Vec::with_capacity(subject.len());
     for i in 0..subject.len() {
         let sp = Split::parse(&split[i]).with_context(|| {
-            format!("{}: row {i}: split {:?} is not labeled, d_train or d_test", path.display(), split[i])
+            format!(
+                "{}: row {i}: split {:?} is not labeled, d_train or d_test",
+                path.display(),
+                split[i]
+            )
         })?;
         let lb = match label[i] {
             0 => 0u8,
             1 => 1u8,
-            v => bail!("{}: row {i}: label {v} is not 0 (ADL) or 1 (fall)", path.display()),
+            v => bail!(
+                "{}: row {i}: label {v} is not 0 (ADL) or 1 (fall)",
+                path.display()
+            ),
         };
-        let sr = u32::try_from(start_row[i])
-            .with_context(|| format!("{}: row {i}: start_row {} out of range", path.display(), start_row[i]))?;
+        let sr = u32::try_from(start_row[i]).with_context(|| {
+            format!(
+                "{}: row {i}: start_row {} out of range",
+                path.display(),
+                start_row[i]
+            )
+        })?;
         meta.push(WindowMeta {
             subject: subject[i].clone(),
             age_group: age_group[i].clone(),
@@ -334,28 +402,61 @@ fn read_windows(path: &Path, declared: Option<usize>) -> Result<(WindowSet, usiz
         });
     }
     let described = description.iter().filter(|d| !d.is_empty()).count();
-    Ok((WindowSet { window, channels: 6, meta, values }, described))
+    Ok((
+        WindowSet {
+            window,
+            channels: 6,
+            meta,
+            values,
+        },
+        described,
+    ))
 }
 
-fn read_trials(path: &Path) -> Result<(BTreeMap<(String, String, String), f64>, BTreeSet<String>)> {
-    let mut reader = csv::Reader::from_path(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let headers = reader.headers().with_context(|| format!("{}: no header", path.display()))?.clone();
+/// Recording length in seconds per (subject, activity, trial).
+type Durations = BTreeMap<(String, String, String), f64>;
+
+fn read_trials(path: &Path) -> Result<(Durations, BTreeSet<String>)> {
+    let mut reader =
+        csv::Reader::from_path(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let headers = reader
+        .headers()
+        .with_context(|| format!("{}: no header", path.display()))?
+        .clone();
     let idx = |name: &str| {
         headers
             .iter()
             .position(|h| h == name)
             .with_context(|| format!("{}: missing column {name:?}", path.display()))
     };
-    let (s, a, t, sp, d) = (idx("subject")?, idx("activity")?, idx("trial")?, idx("split")?, idx("duration_s")?);
+    let (s, a, t, sp, d) = (
+        idx("subject")?,
+        idx("activity")?,
+        idx("trial")?,
+        idx("split")?,
+        idx("duration_s")?,
+    );
     let mut durations = BTreeMap::new();
     let mut d_train = BTreeSet::new();
     for (line, rec) in reader.records().enumerate() {
         let rec = rec.with_context(|| format!("{}: line {}", path.display(), line + 2))?;
         let field = |k: usize| rec.get(k).unwrap_or("");
         let dur: f64 = field(d).parse().with_context(|| {
-            format!("{}: line {}: duration_s {:?} is not a number", path.display(), line + 2, field(d))
+            format!(
+                "{}: line {}: duration_s {:?} is not a number",
+                path.display(),
+                line + 2,
+                field(d)
+            )
         })?;
-        durations.insert((field(s).to_string(), field(a).to_string(), field(t).to_string()), dur);
+        durations.insert(
+            (
+                field(s).to_string(),
+                field(a).to_string(),
+                field(t).to_string(),
+            ),
+            dur,
+        );
         if field(sp) == "d_train" {
             d_train.insert(field(s).to_string());
         }
@@ -364,28 +465,42 @@ fn read_trials(path: &Path) -> Result<(BTreeMap<(String, String, String), f64>, 
 }
 
 fn read_prep(dir: &Path, manifest: &mut Manifest) -> Result<PrepFolder> {
-    let (windows_p, scaler_p, manifest_p, trials_p) =
-        (dir.join("windows.parquet"), dir.join("scaler.json"), dir.join("manifest.json"), dir.join("trials.csv"));
+    let (windows_p, scaler_p, manifest_p, trials_p) = (
+        dir.join("windows.parquet"),
+        dir.join("scaler.json"),
+        dir.join("manifest.json"),
+        dir.join("trials.csv"),
+    );
     for p in [&windows_p, &scaler_p, &manifest_p, &trials_p] {
         if !p.is_file() {
-            bail!("{} is missing (is {} a sisfall-prep output folder?)", p.display(), dir.display());
+            bail!(
+                "{} is missing (is {} a sisfall-prep output folder?)",
+                p.display(),
+                dir.display()
+            );
         }
         manifest.add_input(p)?;
     }
     let prep_manifest = read_json(&manifest_p)?;
-    let preprocessing = prep_manifest.get("parameters").cloned().unwrap_or(prep_manifest.clone());
+    let preprocessing = prep_manifest
+        .get("parameters")
+        .cloned()
+        .unwrap_or(prep_manifest.clone());
     let (scaling, scaler) = read_scaler(&scaler_p)?;
     let (set, descriptions) = read_windows(&windows_p, declared_window(&prep_manifest))?;
     let (durations, d_train_subjects) = read_trials(&trials_p)?;
-    Ok(PrepFolder { set, descriptions, scaling, scaler, preprocessing, durations, d_train_subjects })
+    Ok(PrepFolder {
+        set,
+        descriptions,
+        scaling,
+        scaler,
+        preprocessing,
+        durations,
+        d_train_subjects,
+    })
 }
 
-fn evaluate(
-    set: &WindowSet,
-    idx: &[usize],
-    predicted: &[u8],
-    durations: &BTreeMap<(String, String, String), f64>,
-) -> Evaluation {
+fn evaluate(set: &WindowSet, idx: &[usize], predicted: &[u8], durations: &Durations) -> Evaluation {
     let one = |keep: &dyn Fn(&WindowMeta) -> bool| {
         let (mut t, mut p, mut ev) = (Vec::new(), Vec::new(), Vec::new());
         for (k, &i) in idx.iter().enumerate() {
@@ -402,17 +517,27 @@ fn evaluate(
             }
         }
         let events = metrics::event_metrics(&ev, set.window as u32, |(s, a, t)| {
-            durations.get(&(s.to_string(), a.to_string(), t.to_string())).copied().unwrap_or(0.0)
+            durations
+                .get(&(s.to_string(), a.to_string(), t.to_string()))
+                .copied()
+                .unwrap_or(0.0)
         });
         (metrics::window_metrics(&t, &p), events)
     };
     let (window, events) = one(&|_| true);
-    let groups: BTreeSet<&str> = idx.iter().map(|&i| set.meta[i].age_group.as_str()).collect();
+    let groups: BTreeSet<&str> = idx
+        .iter()
+        .map(|&i| set.meta[i].age_group.as_str())
+        .collect();
     let by_age_group = groups
         .into_iter()
         .map(|g| (g.to_string(), one(&|m: &WindowMeta| m.age_group == g)))
         .collect();
-    Evaluation { window, events, by_age_group }
+    Evaluation {
+        window,
+        events,
+        by_age_group,
+    }
 }
 
 fn rounds_csv(records: &[RoundRecord]) -> String {
@@ -422,7 +547,12 @@ fn rounds_csv(records: &[RoundRecord]) -> String {
     for r in records {
         s.push_str(&format!(
             "{},{},{},{:.8},{:.8},{}\n",
-            r.round, r.clients_selected, r.clients_trained, r.mean_client_loss, r.global_val_loss, r.upload_bytes_per_client
+            r.round,
+            r.clients_selected,
+            r.clients_trained,
+            r.mean_client_loss,
+            r.global_val_loss,
+            r.upload_bytes_per_client
         ));
     }
     s
@@ -435,7 +565,10 @@ pub fn run(mut args: Args, ctx: &RunContext) -> Result<Outcome> {
         args.classifier_epochs = args.classifier_epochs.min(2);
     }
     if !(0.0..=1.0).contains(&args.client_fraction) || args.client_fraction == 0.0 {
-        bail!("--client-fraction {} must be in (0, 1]", args.client_fraction);
+        bail!(
+            "--client-fraction {} must be in (0, 1]",
+            args.client_fraction
+        );
     }
     if !(0.0..1.0).contains(&args.dropout_rate) {
         bail!("--dropout-rate {} must be in [0, 1)", args.dropout_rate);
@@ -464,16 +597,26 @@ pub fn run(mut args: Args, ctx: &RunContext) -> Result<Outcome> {
 
     // Clients: every D_train subject; one with no ADL windows cannot train and is excluded.
     let mut subjects: BTreeSet<String> = prep.d_train_subjects.clone();
-    subjects.extend(set.meta.iter().filter(|m| m.split == Split::DTrain).map(|m| m.subject.clone()));
+    subjects.extend(
+        set.meta
+            .iter()
+            .filter(|m| m.split == Split::DTrain)
+            .map(|m| m.subject.clone()),
+    );
     let mut clients = Vec::new();
     let mut excluded = Vec::new();
     for s in &subjects {
         let w = set.select(|m| m.split == Split::DTrain && m.label == 0 && &m.subject == s);
         if w.is_empty() {
-            ctx.warn(format!("client {s} has no ADL training windows in D_train and is excluded"));
+            ctx.warn(format!(
+                "client {s} has no ADL training windows in D_train and is excluded"
+            ));
             excluded.push(s.clone());
         } else {
-            clients.push(Client { subject: s.clone(), windows: w });
+            clients.push(Client {
+                subject: s.clone(),
+                windows: w,
+            });
         }
     }
     if clients.is_empty() {
@@ -488,20 +631,29 @@ pub fn run(mut args: Args, ctx: &RunContext) -> Result<Outcome> {
     let d_all = set.select(|m| m.split != Split::Labeled);
     let d_test = set.select(|m| m.split == Split::DTest);
     if labeled.is_empty() {
-        bail!("{}: the labelled set L (split \"labeled\") has no windows", args.data.join("windows.parquet").display());
+        bail!(
+            "{}: the labelled set L (split \"labeled\") has no windows",
+            args.data.join("windows.parquet").display()
+        );
     }
     let mut counts = BTreeMap::new();
     for s in [Split::Labeled, Split::DTrain, Split::DTest] {
         for (lb, name) in [(0u8, "adl"), (1u8, "fall")] {
             counts.insert(
                 format!("{}_{name}", s.as_str()),
-                set.meta.iter().filter(|m| m.split == s && m.label == lb).count(),
+                set.meta
+                    .iter()
+                    .filter(|m| m.split == s && m.label == lb)
+                    .count(),
             );
         }
     }
     ctx.info(format!(
         "fl-sim {}: {} clients, {} D_train ADL windows, {} L windows, {} D windows",
-        match args.mode { Mode::Fl => "fl", Mode::Cl => "cl" },
+        match args.mode {
+            Mode::Fl => "fl",
+            Mode::Cl => "cl",
+        },
         clients.len(),
         clients.iter().map(|c| c.windows.len()).sum::<usize>(),
         labeled.len(),
@@ -547,7 +699,10 @@ pub fn run(mut args: Args, ctx: &RunContext) -> Result<Outcome> {
             r
         }
         Mode::Cl => {
-            let windows: Vec<usize> = clients.iter().flat_map(|c| c.windows.iter().copied()).collect();
+            let windows: Vec<usize> = clients
+                .iter()
+                .flat_map(|c| c.windows.iter().copied())
+                .collect();
             let bar = progress_bar(args.epochs as u64, "epochs", ctx.quiet);
             let r = pool.install(|| {
                 train::run_cl(&arch, &tc, args.epochs, set, &windows, &validation, |r| {
@@ -556,7 +711,10 @@ pub fn run(mut args: Args, ctx: &RunContext) -> Result<Outcome> {
                     bar.suspend(|| {
                         ctx.info(format!(
                             "epoch {:>3}: loss {:.6}, D_test reconstruction {:.6} ({:.1} s)",
-                            r.round, r.mean_client_loss, r.global_val_loss, started.elapsed().as_secs_f64()
+                            r.round,
+                            r.mean_client_loss,
+                            r.global_val_loss,
+                            started.elapsed().as_secs_f64()
                         ))
                     });
                 })
@@ -569,14 +727,22 @@ pub fn run(mut args: Args, ctx: &RunContext) -> Result<Outcome> {
 
     let started_clf = std::time::Instant::now();
     let (l_latents, d_latents) = pool.install(|| -> Result<_> {
-        Ok((train::latents(&arch, &ae, set, &labeled)?, train::latents(&arch, &ae, set, &d_all)?))
+        Ok((
+            train::latents(&arch, &ae, set, &labeled)?,
+            train::latents(&arch, &ae, set, &d_all)?,
+        ))
     })?;
     let l_labels: Vec<u8> = labeled.iter().map(|&i| set.meta[i].label).collect();
     let bar = progress_bar(args.classifier_epochs as u64, "classifier", ctx.quiet);
     let (clf, clf_epochs) = pool.install(|| {
         train::train_classifier(&arch, &tc, &l_latents, &l_labels, |e| {
             bar.inc(1);
-            bar.suspend(|| ctx.info(format!("classifier epoch {:>3}: loss {:.6}, accuracy {:.4}", e.epoch, e.loss, e.accuracy)));
+            bar.suspend(|| {
+                ctx.info(format!(
+                    "classifier epoch {:>3}: loss {:.6}, accuracy {:.4}",
+                    e.epoch, e.loss, e.accuracy
+                ))
+            });
         })
     })?;
     bar.finish_and_clear();
@@ -593,7 +759,13 @@ pub fn run(mut args: Args, ctx: &RunContext) -> Result<Outcome> {
         mode: args.mode,
         seed: args.seed,
         windows: counts.clone(),
-        clients: clients.iter().map(|c| ClientInfo { subject: c.subject.clone(), windows: c.windows.len() }).collect(),
+        clients: clients
+            .iter()
+            .map(|c| ClientInfo {
+                subject: c.subject.clone(),
+                windows: c.windows.len(),
+            })
+            .collect(),
         excluded_clients: excluded.clone(),
         paper_percent: paper_figures(args.mode),
         d: d_eval,
@@ -607,7 +779,11 @@ pub fn run(mut args: Args, ctx: &RunContext) -> Result<Outcome> {
         format: MODEL_FORMAT.to_string(),
         architecture: arch.clone(),
         layout: model::LAYOUT.to_string(),
-        mode: match args.mode { Mode::Fl => "fl", Mode::Cl => "cl" }.to_string(),
+        mode: match args.mode {
+            Mode::Fl => "fl",
+            Mode::Cl => "cl",
+        }
+        .to_string(),
         seed: args.seed,
         classes: vec!["adl".into(), "fall".into()],
         channels: model::channel_names(),
@@ -618,9 +794,21 @@ pub fn run(mut args: Args, ctx: &RunContext) -> Result<Outcome> {
     output.write_json("metrics.json", &doc)?;
     output.write("rounds.csv", rounds_csv(&doc.rounds).as_bytes())?;
     output.write_json("model/config.json", &config)?;
-    output.write("model/autoencoder.safetensors", &model::to_safetensors(&ae)?)?;
-    output.write("model/classifier.safetensors", &model::to_safetensors(&clf)?)?;
-    for f in ["metrics.json", "rounds.csv", "model/config.json", "model/autoencoder.safetensors", "model/classifier.safetensors"] {
+    output.write(
+        "model/autoencoder.safetensors",
+        &model::to_safetensors(&ae)?,
+    )?;
+    output.write(
+        "model/classifier.safetensors",
+        &model::to_safetensors(&clf)?,
+    )?;
+    for f in [
+        "metrics.json",
+        "rounds.csv",
+        "model/config.json",
+        "model/autoencoder.safetensors",
+        "model/classifier.safetensors",
+    ] {
         manifest.add_output(f);
     }
     manifest.detail("windows", &counts);
@@ -643,14 +831,20 @@ pub fn run(mut args: Args, ctx: &RunContext) -> Result<Outcome> {
         "fl-sim ({}), evaluated on D ({} windows):\n",
         config.mode, w.windows
     ));
-    table.push_str(&format!("  {:<10} {:>9} {:>9}\n", "metric", "ours %", "paper %"));
+    table.push_str(&format!(
+        "  {:<10} {:>9} {:>9}\n",
+        "metric", "ours %", "paper %"
+    ));
     for (name, ours, paper) in [
         ("accuracy", w.accuracy, p.accuracy),
         ("precision", w.precision, p.precision),
         ("recall", w.recall, p.recall),
         ("f1", w.f1, p.f1),
     ] {
-        table.push_str(&format!("  {name:<10} {:>9.2} {paper:>9.2}\n", ours * 100.0));
+        table.push_str(&format!(
+            "  {name:<10} {:>9.2} {paper:>9.2}\n",
+            ours * 100.0
+        ));
     }
     table.push_str(&format!(
         "  confusion [[tn, fp], [fn, tp]] = {:?}\n  fall trials detected {}/{}; {:.2} false alarms per hour of ADL\n",

@@ -21,7 +21,11 @@ fn sigmoid(v: f32) -> f32 {
     1.0 / (1.0 + (-v).exp())
 }
 
-fn f32_slice<'a>(storage: &'a CpuStorage, layout: &Layout, what: &str) -> candle_core::Result<&'a [f32]> {
+fn f32_slice<'a>(
+    storage: &'a CpuStorage,
+    layout: &Layout,
+    what: &str,
+) -> candle_core::Result<&'a [f32]> {
     let CpuStorage::F32(data) = storage else {
         candle_core::bail!("lstm: {what} must be f32");
     };
@@ -46,7 +50,13 @@ pub struct LstmRecurrence {
 
 /// `a [m, k] · bᵀ` with `b [n, k]` (or `a · b` when `transpose_b` is false, `b [k, n]`) on
 /// candle's matmul (its gemm and thread setting), outside any autodiff graph.
-fn matmul(a: &[f32], m: usize, k: usize, b: &Tensor, transpose_b: bool) -> candle_core::Result<Vec<f32>> {
+fn matmul(
+    a: &[f32],
+    m: usize,
+    k: usize,
+    b: &Tensor,
+    transpose_b: bool,
+) -> candle_core::Result<Vec<f32>> {
     let a = Tensor::from_slice(a, (m, k), &Device::Cpu)?;
     let b = if transpose_b { b.t()? } else { b.clone() };
     a.matmul(&b)?.flatten_all()?.to_vec1::<f32>()
@@ -67,10 +77,18 @@ impl CustomOp2 for LstmRecurrence {
         let (t, b, h4) = l1.shape().dims3()?;
         let (h4w, h) = l2.shape().dims2()?;
         if h4 != h4w || h4 != 4 * h {
-            candle_core::bail!("lstm: projections {:?} do not match recurrent kernel {:?}", l1.shape(), l2.shape());
+            candle_core::bail!(
+                "lstm: projections {:?} do not match recurrent kernel {:?}",
+                l1.shape(),
+                l2.shape()
+            );
         }
         let xp = f32_slice(s1, l1, "input projections")?;
-        let w_hh = Tensor::from_slice(f32_slice(s2, l2, "recurrent kernel")?, (h4, h), &Device::Cpu)?;
+        let w_hh = Tensor::from_slice(
+            f32_slice(s2, l2, "recurrent kernel")?,
+            (h4, h),
+            &Device::Cpu,
+        )?;
         let mut hs = vec![0f32; t * b * h];
         let mut cs = vec![0f32; t * b * h];
         let mut gates = vec![0f32; t * b * h4];
@@ -78,7 +96,13 @@ impl CustomOp2 for LstmRecurrence {
             let rec = if step == 0 {
                 None
             } else {
-                Some(matmul(&hs[(step - 1) * b * h..step * b * h], b, h, &w_hh, true)?)
+                Some(matmul(
+                    &hs[(step - 1) * b * h..step * b * h],
+                    b,
+                    h,
+                    &w_hh,
+                    true,
+                )?)
             };
             for r in 0..b {
                 let base = (step * b + r) * h4;
@@ -117,7 +141,9 @@ impl CustomOp2 for LstmRecurrence {
             .lock()
             .ok()
             .and_then(|mut s| s.take())
-            .ok_or_else(|| candle_core::Error::Msg("lstm: backward without a forward pass".into()))?;
+            .ok_or_else(|| {
+                candle_core::Error::Msg("lstm: backward without a forward pass".into())
+            })?;
         let hs = res.flatten_all()?.to_vec1::<f32>()?;
         let dhs = grad_res.flatten_all()?.to_vec1::<f32>()?;
         let w_hh = w_hh.contiguous()?;
@@ -134,7 +160,11 @@ impl CustomOp2 for LstmRecurrence {
                     let k = r * h + j;
                     let (i, f, og, gg) = (g[j], g[h + j], g[2 * h + j], g[3 * h + j]);
                     let tc = saved.c[o + j].tanh();
-                    let c_prev = if step == 0 { 0.0 } else { saved.c[o - b * h + j] };
+                    let c_prev = if step == 0 {
+                        0.0
+                    } else {
+                        saved.c[o - b * h + j]
+                    };
                     let dh = dhs[o + j] + dh_next[k];
                     let dc = dc_next[k] + dh * og * (1.0 - tc * tc);
                     dzr[j] = dc * gg * i * (1.0 - i);
@@ -165,7 +195,12 @@ impl CustomOp2 for LstmRecurrence {
 /// The hidden states `[T, B, H]` of an LSTM layer given its input projections
 /// `xp = X W_ihᵀ + b` (`[T, B, 4H]`) and recurrent kernel `w_hh` (`[4H, H]`).
 pub fn lstm_recurrence(xp: &Tensor, w_hh: &Tensor) -> candle_core::Result<Tensor> {
-    xp.contiguous()?.apply_op2(&w_hh.contiguous()?, LstmRecurrence { saved: Mutex::new(None) })
+    xp.contiguous()?.apply_op2(
+        &w_hh.contiguous()?,
+        LstmRecurrence {
+            saved: Mutex::new(None),
+        },
+    )
 }
 
 #[cfg(test)]
@@ -197,10 +232,16 @@ mod tests {
     fn fused_recurrence_matches_candle_autodiff() {
         let dev = Device::Cpu;
         let (t, b, h) = (5, 3, 4);
-        let xv: Vec<f32> = (0..t * b * 4 * h).map(|k| ((k * 37 % 23) as f32 - 11.0) / 8.0).collect();
-        let wv: Vec<f32> = (0..4 * h * h).map(|k| ((k * 13 % 17) as f32 - 8.0) / 10.0).collect();
+        let xv: Vec<f32> = (0..t * b * 4 * h)
+            .map(|k| ((k * 37 % 23) as f32 - 11.0) / 8.0)
+            .collect();
+        let wv: Vec<f32> = (0..4 * h * h)
+            .map(|k| ((k * 13 % 17) as f32 - 8.0) / 10.0)
+            .collect();
         let weights = Tensor::from_vec(
-            (0..t * b * h).map(|k| (k % 7) as f32 / 3.0 - 1.0).collect::<Vec<_>>(),
+            (0..t * b * h)
+                .map(|k| (k % 7) as f32 / 3.0 - 1.0)
+                .collect::<Vec<_>>(),
             (t, b, h),
             &dev,
         )
@@ -217,7 +258,11 @@ mod tests {
             let loss = (&hs * &weights).unwrap().sqr().unwrap().sum_all().unwrap();
             let g = loss.backward().unwrap();
             let flat = |t: &Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
-            results.push((flat(&hs), flat(g.get(xp.as_tensor()).unwrap()), flat(g.get(w.as_tensor()).unwrap())));
+            results.push((
+                flat(&hs),
+                flat(g.get(xp.as_tensor()).unwrap()),
+                flat(g.get(w.as_tensor()).unwrap()),
+            ));
         }
         let close = |a: &[f32], b: &[f32]| {
             assert_eq!(a.len(), b.len());

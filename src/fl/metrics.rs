@@ -38,8 +38,17 @@ pub fn per_class(m: &[Vec<u64>]) -> Vec<Prf> {
             let actual: u64 = m[c].iter().sum();
             let precision = ratio(tp, predicted);
             let recall = ratio(tp, actual);
-            let f1 = if precision + recall == 0.0 { 0.0 } else { 2.0 * precision * recall / (precision + recall) };
-            Prf { precision, recall, f1, support: actual }
+            let f1 = if precision + recall == 0.0 {
+                0.0
+            } else {
+                2.0 * precision * recall / (precision + recall)
+            };
+            Prf {
+                precision,
+                recall,
+                f1,
+                support: actual,
+            }
         })
         .collect()
 }
@@ -60,8 +69,15 @@ pub fn macro_average(m: &[Vec<u64>]) -> Prf {
 pub fn weighted_average(m: &[Vec<u64>]) -> Prf {
     let pc = per_class(m);
     let n: u64 = pc.iter().map(|p| p.support).sum();
-    let w = |f: fn(&Prf) -> f64| pc.iter().map(|p| f(p) * p.support as f64).sum::<f64>() / n.max(1) as f64;
-    Prf { precision: w(|p| p.precision), recall: w(|p| p.recall), f1: w(|p| p.f1), support: n }
+    let w = |f: fn(&Prf) -> f64| {
+        pc.iter().map(|p| f(p) * p.support as f64).sum::<f64>() / n.max(1) as f64
+    };
+    Prf {
+        precision: w(|p| p.precision),
+        recall: w(|p| p.recall),
+        f1: w(|p| p.f1),
+        support: n,
+    }
 }
 
 pub fn accuracy(m: &[Vec<u64>]) -> f64 {
@@ -155,12 +171,20 @@ pub fn event_metrics(
     EventMetrics {
         fall_trials: falls,
         fall_trials_detected: detected,
-        event_sensitivity: if falls == 0 { f64::NAN } else { detected as f64 / falls as f64 },
+        event_sensitivity: if falls == 0 {
+            f64::NAN
+        } else {
+            detected as f64 / falls as f64
+        },
         adl_trials: adl,
         adl_hours: hours,
         false_positive_windows: fp,
         false_alarms: alarms,
-        false_alarms_per_hour: if hours > 0.0 { alarms as f64 / hours } else { f64::NAN },
+        false_alarms_per_hour: if hours > 0.0 {
+            alarms as f64 / hours
+        } else {
+            f64::NAN
+        },
     }
 }
 
@@ -169,13 +193,21 @@ mod tests {
     use super::*;
 
     fn fixture() -> serde_json::Value {
-        let p = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/fixtures/classification_metrics.json");
-        let text = std::fs::read_to_string(p).expect("shared fixture (../shared beside the repository)");
+        let p = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../shared/fixtures/classification_metrics.json"
+        );
+        let text =
+            std::fs::read_to_string(p).expect("shared fixture (../shared beside the repository)");
         serde_json::from_str(&text).unwrap()
     }
 
     fn labels(v: &serde_json::Value) -> Vec<u8> {
-        v.as_array().unwrap().iter().map(|x| x.as_u64().unwrap() as u8).collect()
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_u64().unwrap() as u8)
+            .collect()
     }
 
     #[test]
@@ -186,7 +218,9 @@ mod tests {
         let expected: Vec<Vec<u64>> = serde_json::from_value(f["confusion"].clone()).unwrap();
         assert_eq!(m, expected);
         assert!((accuracy(&m) - f["accuracy"].as_f64().unwrap()).abs() < 1e-12);
-        let close = |a: f64, b: &serde_json::Value| assert!((a - b.as_f64().unwrap()).abs() < 1e-12, "{a} vs {b}");
+        let close = |a: f64, b: &serde_json::Value| {
+            assert!((a - b.as_f64().unwrap()).abs() < 1e-12, "{a} vs {b}")
+        };
         let ma = macro_average(&m);
         close(ma.precision, &f["macro"]["precision"]);
         close(ma.recall, &f["macro"]["recall"]);
@@ -203,7 +237,12 @@ mod tests {
 
     #[test]
     fn events_count_detected_falls_and_merged_alarms() {
-        let w = |trial, start_row, label, predicted| WindowEvent { trial, start_row, label, predicted };
+        let w = |trial, start_row, label, predicted| WindowEvent {
+            trial,
+            start_row,
+            label,
+            predicted,
+        };
         let fall_a = ("SA01", "F01", "R01");
         let fall_b = ("SA01", "F02", "R01");
         let adl = ("SA01", "D01", "R01");
@@ -220,7 +259,10 @@ mod tests {
         let e = event_metrics(&ws, 40, |_| 1800.0);
         assert_eq!((e.fall_trials, e.fall_trials_detected), (2, 1));
         assert_eq!(e.event_sensitivity, 0.5);
-        assert_eq!((e.adl_trials, e.false_positive_windows, e.false_alarms), (1, 3, 2));
+        assert_eq!(
+            (e.adl_trials, e.false_positive_windows, e.false_alarms),
+            (1, 3, 2)
+        );
         assert!((e.false_alarms_per_hour - 4.0).abs() < 1e-12);
     }
 }

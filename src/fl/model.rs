@@ -65,10 +65,17 @@ with gate blocks i, f, o, g; dense.w [H, C]; classifier dense{l}.w [in, out]; cl
 = encoder output [T, latent] flattened row-major; logits [ADL, fall]";
 
 pub fn channel_names() -> Vec<String> {
-    ["acc_x_g", "acc_y_g", "acc_z_g", "gyro_x_dps", "gyro_y_dps", "gyro_z_dps"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect()
+    [
+        "acc_x_g",
+        "acc_y_g",
+        "acc_z_g",
+        "gyro_x_dps",
+        "gyro_y_dps",
+        "gyro_z_dps",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect()
 }
 
 /// Serialises parameters as safetensors bytes (candle writes only to a path, so through a
@@ -83,7 +90,8 @@ pub fn to_safetensors(params: &Params) -> Result<Vec<u8>, FlError> {
 fn from_safetensors(template: &Params, bytes: &[u8], what: &str) -> Result<Params, FlError> {
     let map = candle_core::safetensors::load_buffer(bytes, &Device::Cpu)
         .map_err(|e| FlError::Model(format!("{what}: {e}")))?;
-    Params::from_named(template, |n| map.get(n).cloned()).map_err(|e| FlError::Model(format!("{what}: {e}")))
+    Params::from_named(template, |n| map.get(n).cloned())
+        .map_err(|e| FlError::Model(format!("{what}: {e}")))
 }
 
 /// One window's classification.
@@ -102,11 +110,23 @@ pub struct FallDetector {
 }
 
 impl FallDetector {
-    pub fn from_parts(config: ModelConfig, autoencoder: &[u8], classifier: &[u8]) -> Result<Self, FlError> {
+    pub fn from_parts(
+        config: ModelConfig,
+        autoencoder: &[u8],
+        classifier: &[u8],
+    ) -> Result<Self, FlError> {
         let arch = &config.architecture;
         let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
-        let ae = from_safetensors(&init_autoencoder(arch, &mut rng), autoencoder, "autoencoder.safetensors")?;
-        let clf = from_safetensors(&init_classifier(arch, &mut rng), classifier, "classifier.safetensors")?;
+        let ae = from_safetensors(
+            &init_autoencoder(arch, &mut rng),
+            autoencoder,
+            "autoencoder.safetensors",
+        )?;
+        let clf = from_safetensors(
+            &init_classifier(arch, &mut rng),
+            classifier,
+            "classifier.safetensors",
+        )?;
         Ok(Self {
             encoder: Autoencoder::new(arch, &ae, &Device::Cpu)?,
             classifier: Classifier::new(arch, &clf, &Device::Cpu)?,
@@ -126,10 +146,18 @@ impl FallDetector {
         let config: ModelConfig = serde_json::from_slice(&read("config.json")?)
             .with_context(|| format!("invalid model config {}", cfg_path.display()))?;
         if config.format != MODEL_FORMAT {
-            anyhow::bail!("{}: format {:?}, expected {MODEL_FORMAT:?}", cfg_path.display(), config.format);
+            anyhow::bail!(
+                "{}: format {:?}, expected {MODEL_FORMAT:?}",
+                cfg_path.display(),
+                config.format
+            );
         }
-        Ok(Self::from_parts(config, &read("autoencoder.safetensors")?, &read("classifier.safetensors")?)
-            .with_context(|| format!("invalid model in {}", dir.display()))?)
+        Self::from_parts(
+            config,
+            &read("autoencoder.safetensors")?,
+            &read("classifier.safetensors")?,
+        )
+        .with_context(|| format!("invalid model in {}", dir.display()))
     }
 
     /// Values per window (`window × channels`).
@@ -140,10 +168,16 @@ impl FallDetector {
     /// Classifies windows already prepared and min-max scaled like sisfall-prep's output
     /// (`n × window × channels` floats, time-major).
     pub fn classify_scaled(&self, windows: &[f32]) -> Result<Vec<Prediction>, FlError> {
-        let (t, c) = (self.config.architecture.window, self.config.architecture.channels);
+        let (t, c) = (
+            self.config.architecture.window,
+            self.config.architecture.channels,
+        );
         let w = self.window_len();
-        if windows.len() % w != 0 {
-            return Err(FlError::WindowSize { expected: w, got: windows.len() });
+        if !windows.len().is_multiple_of(w) {
+            return Err(FlError::WindowSize {
+                expected: w,
+                got: windows.len(),
+            });
         }
         let n = windows.len() / w;
         let dev = Device::Cpu;
@@ -153,10 +187,18 @@ impl FallDetector {
             let x = Tensor::from_slice(&windows[start * w..end * w], (end - start, t, c), &dev)?
                 .transpose(0, 1)?
                 .contiguous()?;
-            let z = self.encoder.encode(&x, None)?.transpose(0, 1)?.contiguous()?.flatten_from(1)?;
+            let z = self
+                .encoder
+                .encode(&x, None)?
+                .transpose(0, 1)?
+                .contiguous()?
+                .flatten_from(1)?;
             let probs = candle_nn::ops::softmax_last_dim(&self.classifier.forward(&z, None)?)?;
             for row in probs.to_vec2::<f32>()? {
-                out.push(Prediction { fall_probability: row[1], is_fall: row[1] > row[0] });
+                out.push(Prediction {
+                    fall_probability: row[1],
+                    is_fall: row[1] > row[0],
+                });
             }
         }
         Ok(out)

@@ -90,7 +90,11 @@ impl Params {
     }
 
     fn empty() -> Self {
-        Self { names: vec![], shapes: vec![], values: vec![] }
+        Self {
+            names: vec![],
+            shapes: vec![],
+            values: vec![],
+        }
     }
 
     pub fn to_tensors(&self, dev: &Device) -> CResult<Vec<(String, Tensor)>> {
@@ -103,12 +107,18 @@ impl Params {
     }
 
     /// Rebuilds parameters from named tensors, in the order of `template`.
-    pub fn from_named(template: &Params, get: impl Fn(&str) -> Option<Tensor>) -> Result<Self, String> {
+    pub fn from_named(
+        template: &Params,
+        get: impl Fn(&str) -> Option<Tensor>,
+    ) -> Result<Self, String> {
         let mut out = Self::empty();
         for (name, shape) in template.names.iter().zip(&template.shapes) {
             let t = get(name).ok_or_else(|| format!("tensor {name} is missing"))?;
             if t.dims() != shape.as_slice() {
-                return Err(format!("tensor {name} has shape {:?}, expected {shape:?}", t.dims()));
+                return Err(format!(
+                    "tensor {name} has shape {:?}, expected {shape:?}",
+                    t.dims()
+                ));
             }
             let v = t
                 .to_dtype(DType::F32)
@@ -135,14 +145,14 @@ fn orthogonal_rows(rng: &mut ChaCha8Rng, rows: usize, cols: usize) -> Vec<f32> {
         .map(|_| (0..cols).map(|_| StandardNormal.sample(rng)).collect())
         .collect();
     for i in 0..rows {
-        for j in 0..i {
-            let d: f64 = (0..cols).map(|k| m[i][k] * m[j][k]).sum();
-            for k in 0..cols {
-                m[i][k] -= d * m[j][k];
-            }
+        let (done, rest) = m.split_at_mut(i);
+        let row = &mut rest[0];
+        for prev in done.iter() {
+            let d: f64 = row.iter().zip(prev).map(|(a, b)| a * b).sum();
+            row.iter_mut().zip(prev).for_each(|(a, b)| *a -= d * b);
         }
-        let n = m[i].iter().map(|x| x * x).sum::<f64>().sqrt().max(1e-12);
-        m[i].iter_mut().for_each(|x| *x /= n);
+        let n = row.iter().map(|x| x * x).sum::<f64>().sqrt().max(1e-12);
+        row.iter_mut().for_each(|x| *x /= n);
     }
     m.into_iter().flatten().map(|x| x as f32).collect()
 }
@@ -153,7 +163,11 @@ pub fn init_autoencoder(arch: &Architecture, rng: &mut ChaCha8Rng) -> Params {
     let mut p = Params::empty();
     for (l, (input, h)) in arch.lstm_layers().into_iter().enumerate() {
         // Stored [4H, I]; Keras' kernel is [I, 4H], same fans.
-        p.push(format!("lstm{l}.w_ih"), vec![4 * h, input], glorot(rng, input, 4 * h, 4 * h * input));
+        p.push(
+            format!("lstm{l}.w_ih"),
+            vec![4 * h, input],
+            glorot(rng, input, 4 * h, 4 * h * input),
+        );
         // Keras' recurrent kernel is [H, 4H] with orthonormal rows; ours is its transpose.
         let rec = orthogonal_rows(rng, h, 4 * h);
         let mut w_hh = vec![0f32; 4 * h * h];
@@ -168,8 +182,16 @@ pub fn init_autoencoder(arch: &Architecture, rng: &mut ChaCha8Rng) -> Params {
         p.push(format!("lstm{l}.b"), vec![4 * h], b);
     }
     let last = *arch.decoder_units.last().unwrap_or(&arch.latent_units());
-    p.push("dense.w".into(), vec![last, arch.channels], glorot(rng, last, arch.channels, last * arch.channels));
-    p.push("dense.b".into(), vec![arch.channels], vec![0.0; arch.channels]);
+    p.push(
+        "dense.w".into(),
+        vec![last, arch.channels],
+        glorot(rng, last, arch.channels, last * arch.channels),
+    );
+    p.push(
+        "dense.b".into(),
+        vec![arch.channels],
+        vec![0.0; arch.channels],
+    );
     p
 }
 
@@ -177,8 +199,17 @@ pub fn init_autoencoder(arch: &Architecture, rng: &mut ChaCha8Rng) -> Params {
 pub fn init_classifier(arch: &Architecture, rng: &mut ChaCha8Rng) -> Params {
     let mut p = Params::empty();
     let mut input = arch.window * arch.latent_units();
-    for (l, &u) in arch.classifier_units.iter().chain(std::iter::once(&arch.classes)).enumerate() {
-        p.push(format!("dense{l}.w"), vec![input, u], glorot(rng, input, u, input * u));
+    for (l, &u) in arch
+        .classifier_units
+        .iter()
+        .chain(std::iter::once(&arch.classes))
+        .enumerate()
+    {
+        p.push(
+            format!("dense{l}.w"),
+            vec![input, u],
+            glorot(rng, input, u, input * u),
+        );
         p.push(format!("dense{l}.b"), vec![u], vec![0.0; u]);
         input = u;
     }
@@ -237,14 +268,25 @@ impl Autoencoder {
         for (_, h) in arch.lstm_layers() {
             let (w_ih, w_hh, b) = (it.next(), it.next(), it.next());
             match (w_ih, w_hh, b) {
-                (Some(w_ih), Some(w_hh), Some(b)) => layers.push(LstmVars { w_ih: w_ih?, w_hh: w_hh?, b: b?, hidden: h }),
+                (Some(w_ih), Some(w_hh), Some(b)) => layers.push(LstmVars {
+                    w_ih: w_ih?,
+                    w_hh: w_hh?,
+                    b: b?,
+                    hidden: h,
+                }),
                 _ => candle_core::bail!("autoencoder parameters are incomplete"),
             }
         }
         let (Some(dense_w), Some(dense_b)) = (it.next(), it.next()) else {
             candle_core::bail!("autoencoder parameters are incomplete");
         };
-        Ok(Self { arch: arch.clone(), layers, dense_w: dense_w?, dense_b: dense_b?, template: params.clone() })
+        Ok(Self {
+            arch: arch.clone(),
+            layers,
+            dense_w: dense_w?,
+            dense_b: dense_b?,
+            template: params.clone(),
+        })
     }
 
     pub fn vars(&self) -> Vec<Var> {
@@ -320,7 +362,11 @@ impl Classifier {
         if vars.len() != 2 * (arch.classifier_units.len() + 1) {
             candle_core::bail!("classifier parameters are incomplete");
         }
-        Ok(Self { arch: arch.clone(), vars, template: params.clone() })
+        Ok(Self {
+            arch: arch.clone(),
+            vars,
+            template: params.clone(),
+        })
     }
 
     pub fn vars(&self) -> Vec<Var> {
@@ -340,7 +386,9 @@ impl Classifier {
         let layers = self.vars.len() / 2;
         let mut h = z.clone();
         for l in 0..layers {
-            h = h.matmul(self.vars[2 * l].as_tensor())?.broadcast_add(self.vars[2 * l + 1].as_tensor())?;
+            h = h
+                .matmul(self.vars[2 * l].as_tensor())?
+                .broadcast_add(self.vars[2 * l + 1].as_tensor())?;
             if l + 1 < layers {
                 h = h.relu()?;
                 if let Some(r) = rng.as_deref_mut() {

@@ -69,7 +69,13 @@ fn adam(vars: Vec<candle_core::Var>, lr: f64) -> candle_core::Result<AdamW> {
     // Keras' Adam: β1 0.9, β2 0.999, ε 1e-7; no weight decay (the L2 is in the loss).
     AdamW::new(
         vars,
-        ParamsAdamW { lr, beta1: 0.9, beta2: 0.999, eps: 1e-7, weight_decay: 0.0 },
+        ParamsAdamW {
+            lr,
+            beta1: 0.9,
+            beta2: 0.999,
+            eps: 1e-7,
+            weight_decay: 0.0,
+        },
     )
 }
 
@@ -111,7 +117,11 @@ impl AutoencoderTrainer {
         order.shuffle(rng);
         let (mut total, mut n) = (0.0, 0usize);
         for chunk in order.chunks(batch.max(1)) {
-            let x = Tensor::from_vec(set.time_major(chunk), (set.window, chunk.len(), set.channels), &self.dev)?;
+            let x = Tensor::from_vec(
+                set.time_major(chunk),
+                (set.window, chunk.len(), set.channels),
+                &self.dev,
+            )?;
             let recon = self.model.forward(&x, Some(rng))?;
             let mse = (recon - &x)?.sqr()?.mean_all()?;
             let loss = (mse + self.model.l2_penalty()?)?;
@@ -128,12 +138,21 @@ impl AutoencoderTrainer {
 }
 
 /// Mean reconstruction MSE of `params` on `windows` (no dropout).
-pub fn reconstruction_mse(arch: &Architecture, params: &Params, set: &WindowSet, windows: &[usize]) -> candle_core::Result<f64> {
+pub fn reconstruction_mse(
+    arch: &Architecture,
+    params: &Params,
+    set: &WindowSet,
+    windows: &[usize],
+) -> candle_core::Result<f64> {
     let dev = Device::Cpu;
     let model = Autoencoder::new(arch, params, &dev)?;
     let (mut total, mut n) = (0.0, 0usize);
     for chunk in windows.chunks(1024) {
-        let x = Tensor::from_vec(set.time_major(chunk), (set.window, chunk.len(), set.channels), &dev)?;
+        let x = Tensor::from_vec(
+            set.time_major(chunk),
+            (set.window, chunk.len(), set.channels),
+            &dev,
+        )?;
         let recon = model.forward(&x, None)?.detach();
         let sse = (recon - &x)?.sqr()?.sum_all()?.to_scalar::<f32>()?;
         total += f64::from(sse);
@@ -171,7 +190,12 @@ pub fn fedavg(updates: &[(Params, usize)]) -> Result<Params, FlError> {
 
 /// Which clients take part in `round`: a seeded sample of ⌈fraction · K⌉ (at least one),
 /// then each fails with probability `dropout_rate`. Returns (selected, survivors), as indices.
-pub fn select_clients(k: usize, cfg: &FlConfig, seed: u64, round: usize) -> (Vec<usize>, Vec<usize>) {
+pub fn select_clients(
+    k: usize,
+    cfg: &FlConfig,
+    seed: u64,
+    round: usize,
+) -> (Vec<usize>, Vec<usize>) {
     use rand::Rng;
     let mut rng = ChaCha8Rng::seed_from_u64(sub_seed(seed, &[1, round as u64]));
     let m = ((cfg.client_fraction * k as f64).ceil() as usize).clamp(1.min(k), k);
@@ -203,7 +227,10 @@ pub fn run_fl(
     if clients.is_empty() {
         return Err(FlError::NoClients);
     }
-    let mut global = init_autoencoder(arch, &mut ChaCha8Rng::seed_from_u64(sub_seed(train.seed, &[0])));
+    let mut global = init_autoencoder(
+        arch,
+        &mut ChaCha8Rng::seed_from_u64(sub_seed(train.seed, &[0])),
+    );
     let upload = global.count() * 4;
     let mut records = Vec::new();
     for round in 1..=fl.rounds {
@@ -213,7 +240,10 @@ pub fn run_fl(
                 .par_iter()
                 .map(|&c| {
                     let client = &clients[c];
-                    let mut rng = ChaCha8Rng::seed_from_u64(sub_seed(train.seed, &[2, round as u64, c as u64]));
+                    let mut rng = ChaCha8Rng::seed_from_u64(sub_seed(
+                        train.seed,
+                        &[2, round as u64, c as u64],
+                    ));
                     let mut t = AutoencoderTrainer::new(arch, &global, train.learning_rate)?;
                     let mut loss = 0.0;
                     for _ in 0..fl.local_epochs {
@@ -243,7 +273,11 @@ pub fn run_fl(
                 .filter(|c| !survivors.contains(c))
                 .map(|&c| clients[c].subject.clone())
                 .collect(),
-            mean_client_loss: if n == 0 { f64::NAN } else { loss_sum / n as f64 },
+            mean_client_loss: if n == 0 {
+                f64::NAN
+            } else {
+                loss_sum / n as f64
+            },
             global_val_loss: reconstruction_mse(arch, &global, set, validation)?,
             upload_bytes_per_client: upload,
         };
@@ -266,7 +300,10 @@ pub fn run_cl(
     if windows.is_empty() {
         return Err(FlError::NoClients);
     }
-    let init = init_autoencoder(arch, &mut ChaCha8Rng::seed_from_u64(sub_seed(train.seed, &[0])));
+    let init = init_autoencoder(
+        arch,
+        &mut ChaCha8Rng::seed_from_u64(sub_seed(train.seed, &[0])),
+    );
     let mut t = AutoencoderTrainer::new(arch, &init, train.learning_rate)?;
     let mut rng = ChaCha8Rng::seed_from_u64(sub_seed(train.seed, &[3]));
     let mut records = Vec::new();
@@ -291,12 +328,21 @@ pub fn run_cl(
 /// The frozen encoder's output for `windows`, flattened per window to `T · latent` values
 /// (time-major, as Keras' `Flatten` of a `[T, latent]` sequence). Computed once: the encoder
 /// does not change while the classifier trains.
-pub fn latents(arch: &Architecture, params: &Params, set: &WindowSet, windows: &[usize]) -> candle_core::Result<Vec<f32>> {
+pub fn latents(
+    arch: &Architecture,
+    params: &Params,
+    set: &WindowSet,
+    windows: &[usize],
+) -> candle_core::Result<Vec<f32>> {
     let dev = Device::Cpu;
     let model = Autoencoder::new(arch, params, &dev)?;
     let mut out = Vec::with_capacity(windows.len() * set.window * arch.latent_units());
     for chunk in windows.chunks(1024) {
-        let x = Tensor::from_vec(set.time_major(chunk), (set.window, chunk.len(), set.channels), &dev)?;
+        let x = Tensor::from_vec(
+            set.time_major(chunk),
+            (set.window, chunk.len(), set.channels),
+            &dev,
+        )?;
         let z = model.encode(&x, None)?.transpose(0, 1)?.contiguous()?;
         out.extend(z.flatten_all()?.to_vec1::<f32>()?);
     }
@@ -316,7 +362,10 @@ pub fn train_classifier(
     }
     let dev = Device::Cpu;
     let d = latents.len() / labels.len();
-    let init = init_classifier(arch, &mut ChaCha8Rng::seed_from_u64(sub_seed(train.seed, &[4])));
+    let init = init_classifier(
+        arch,
+        &mut ChaCha8Rng::seed_from_u64(sub_seed(train.seed, &[4])),
+    );
     let model = Classifier::new(arch, &init, &dev)?;
     let mut opt = adam(model.vars(), train.classifier_learning_rate)?;
     let mut rng = ChaCha8Rng::seed_from_u64(sub_seed(train.seed, &[5]));
@@ -339,7 +388,11 @@ pub fn train_classifier(
             opt.backward_step(&loss)?;
             total += f64::from(loss.to_scalar::<f32>()?) * chunk.len() as f64;
             let pred = logits.argmax(1)?;
-            correct += pred.eq(&y)?.to_dtype(DType::F32)?.sum_all()?.to_scalar::<f32>()? as usize;
+            correct += pred
+                .eq(&y)?
+                .to_dtype(DType::F32)?
+                .sum_all()?
+                .to_scalar::<f32>()? as usize;
         }
         let r = EpochRecord {
             epoch,
@@ -353,7 +406,12 @@ pub fn train_classifier(
 }
 
 /// Predicted classes (argmax of the logits) of latents `[N, D]`.
-pub fn predict(arch: &Architecture, params: &Params, latents: &[f32], n: usize) -> candle_core::Result<Vec<u8>> {
+pub fn predict(
+    arch: &Architecture,
+    params: &Params,
+    latents: &[f32],
+    n: usize,
+) -> candle_core::Result<Vec<u8>> {
     let dev = Device::Cpu;
     if n == 0 {
         return Ok(vec![]);
@@ -396,14 +454,26 @@ mod tests {
 
     #[test]
     fn client_selection_is_seeded_and_honours_the_fraction() {
-        let cfg = FlConfig { rounds: 1, local_epochs: 1, client_fraction: 0.5, dropout_rate: 0.5 };
+        let cfg = FlConfig {
+            rounds: 1,
+            local_epochs: 1,
+            client_fraction: 0.5,
+            dropout_rate: 0.5,
+        };
         let (s1, v1) = select_clients(10, &cfg, 3, 1);
         let (s2, v2) = select_clients(10, &cfg, 3, 1);
         assert_eq!((s1.clone(), v1.clone()), (s2, v2));
         assert_eq!(s1.len(), 5);
         assert!(v1.iter().all(|c| s1.contains(c)));
-        let all = FlConfig { client_fraction: 1.0, dropout_rate: 0.0, ..cfg };
-        assert_eq!(select_clients(4, &all, 3, 2), (vec![0, 1, 2, 3], vec![0, 1, 2, 3]));
+        let all = FlConfig {
+            client_fraction: 1.0,
+            dropout_rate: 0.0,
+            ..cfg
+        };
+        assert_eq!(
+            select_clients(4, &all, 3, 2),
+            (vec![0, 1, 2, 3], vec![0, 1, 2, 3])
+        );
     }
 
     #[test]
@@ -420,7 +490,9 @@ mod tests {
             classes: 2,
         };
         let n = 32;
-        let values: Vec<f32> = (0..n * 8 * 6).map(|k| 0.5 + 0.3 * ((k % 48) as f32 * 0.3).sin()).collect();
+        let values: Vec<f32> = (0..n * 8 * 6)
+            .map(|k| 0.5 + 0.3 * ((k % 48) as f32 * 0.3).sin())
+            .collect();
         let meta = (0..n)
             .map(|i| super::super::WindowMeta {
                 subject: "SA01".into(),
@@ -432,7 +504,12 @@ mod tests {
                 split: super::super::Split::DTrain,
             })
             .collect();
-        let set = WindowSet { window: 8, channels: 6, meta, values };
+        let set = WindowSet {
+            window: 8,
+            channels: 6,
+            meta,
+            values,
+        };
         let idx: Vec<usize> = (0..n).collect();
         let init = init_autoencoder(&arch, &mut ChaCha8Rng::seed_from_u64(1));
         let before = reconstruction_mse(&arch, &init, &set, &idx).unwrap();
