@@ -19,7 +19,7 @@ pub fn man_pages() -> Vec<(String, Vec<u8>)> {
         let name = sub.get_name().to_string();
         let page_cmd = sub
             .clone()
-            .name(&*Box::leak(format!("falltool-{name}").into_boxed_str()))
+            .name(format!("falltool-{name}"))
             .bin_name(format!("falltool {name}"));
         pages.push((
             format!("falltool-{name}.1"),
