@@ -5,3 +5,4 @@ mod common;
 mod conventions;
 mod fl_sim;
 mod generated;
+mod heatmap;

@@ -19,8 +19,8 @@ _falltool() {
             falltool,combine-reliability)
                 cmd="falltool__subcmd__combine__subcmd__reliability"
                 ;;
-            falltool,fl-sim)
-                cmd="falltool__subcmd__fl__subcmd__sim"
+            falltool,heatmap)
+                cmd="falltool__subcmd__heatmap"
                 ;;
             falltool,help)
                 cmd="falltool__subcmd__help"
@@ -28,8 +28,8 @@ _falltool() {
             falltool__subcmd__help,combine-reliability)
                 cmd="falltool__subcmd__help__subcmd__combine__subcmd__reliability"
                 ;;
-            falltool__subcmd__help,fl-sim)
-                cmd="falltool__subcmd__help__subcmd__fl__subcmd__sim"
+            falltool__subcmd__help,heatmap)
+                cmd="falltool__subcmd__help__subcmd__heatmap"
                 ;;
             falltool__subcmd__help,help)
                 cmd="falltool__subcmd__help__subcmd__help"
@@ -41,7 +41,7 @@ _falltool() {
 
     case "${cmd}" in
         falltool)
-            opts="-q -h -V --json --quiet --help --version combine-reliability fl-sim help"
+            opts="-q -h -V --json --quiet --help --version combine-reliability heatmap help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 1 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -55,7 +55,7 @@ _falltool() {
             return 0
             ;;
         falltool__subcmd__combine__subcmd__reliability)
-            opts="-q -h --paper --input --stage --triggers-per-day --windows-per-day --rate-hz --step --window-fp-rate --policy --draws --seed --min-recall --max-false-alarms-per-day --out --force --json --quiet --help"
+            opts="-q -h -V --paper --input --stage --triggers-per-day --windows-per-day --rate-hz --step --window-fp-rate --policy --draws --seed --min-recall --max-false-alarms-per-day --out --force --json --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -120,14 +120,18 @@ _falltool() {
             COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
             return 0
             ;;
-        falltool__subcmd__fl__subcmd__sim)
-            opts="-q -h --data --out --mode --rounds --epochs --local-epochs --client-fraction --dropout-rate --batch-size --learning-rate --classifier-epochs --classifier-batch-size --classifier-learning-rate --seed --threads --quick --force --json --quiet --help"
+        falltool__subcmd__heatmap)
+            opts="-q -h -V --fingerprint --map --out --block --x-col --y-col --rssi-cols --missing-value --range --anchor-positions --full-map --size --force --json --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
             fi
             case "${prev}" in
-                --data)
+                --fingerprint)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --map)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
@@ -135,55 +139,35 @@ _falltool() {
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
-                --mode)
-                    COMPREPLY=($(compgen -W "fl cl" -- "${cur}"))
-                    return 0
-                    ;;
-                --rounds)
+                --block)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
-                --epochs)
+                --x-col)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
-                --local-epochs)
+                --y-col)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
-                --client-fraction)
+                --rssi-cols)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
-                --dropout-rate)
+                --missing-value)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
-                --batch-size)
+                --range)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
-                --learning-rate)
+                --anchor-positions)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
-                --classifier-epochs)
-                    COMPREPLY=($(compgen -f "${cur}"))
-                    return 0
-                    ;;
-                --classifier-batch-size)
-                    COMPREPLY=($(compgen -f "${cur}"))
-                    return 0
-                    ;;
-                --classifier-learning-rate)
-                    COMPREPLY=($(compgen -f "${cur}"))
-                    return 0
-                    ;;
-                --seed)
-                    COMPREPLY=($(compgen -f "${cur}"))
-                    return 0
-                    ;;
-                --threads)
+                --size)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
@@ -195,7 +179,7 @@ _falltool() {
             return 0
             ;;
         falltool__subcmd__help)
-            opts="combine-reliability fl-sim help"
+            opts="combine-reliability heatmap help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -222,7 +206,7 @@ _falltool() {
             COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
             return 0
             ;;
-        falltool__subcmd__help__subcmd__fl__subcmd__sim)
+        falltool__subcmd__help__subcmd__heatmap)
             opts=""
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 3 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )

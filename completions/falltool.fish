@@ -29,7 +29,7 @@ complete -c falltool -n "__fish_falltool_needs_command" -s q -l quiet -d 'No pro
 complete -c falltool -n "__fish_falltool_needs_command" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c falltool -n "__fish_falltool_needs_command" -s V -l version -d 'Print version'
 complete -c falltool -n "__fish_falltool_needs_command" -f -a "combine-reliability" -d 'Combine per-stage rates or counts into the serial system\'s recall and false alarms'
-complete -c falltool -n "__fish_falltool_needs_command" -f -a "fl-sim" -d 'Train the paper\'s semi-supervised fall detector (LSTM autoencoder, federated or central, then a classifier on the frozen encoder) and evaluate it on the users\' data D'
+complete -c falltool -n "__fish_falltool_needs_command" -f -a "heatmap" -d 'Draw an RSSI heatmap per anchor over an occupancy map'
 complete -c falltool -n "__fish_falltool_needs_command" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
 complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l input -d 'Read the stages (and optionally the load) from a TOML or JSON file (by extension)' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l stage -d 'A stage, in series order: ROLE:key=value,... with ROLE detector, navigation or confirmer and the keys of the input file (e.g. detector:sensitivity=0.99,specificity=0.98 or navigation:successes=19,trials=20). Repeat for each stage' -r
@@ -49,27 +49,24 @@ complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -
 complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l json -d 'Print a machine-readable JSON summary on stdout instead of a table'
 complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
 complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -s h -l help -d 'Print help (see more with \'--help\')'
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l data -d 'sisfall-prep output folder (windows.parquet, scaler.json, trials.csv, manifest.json)' -r -F
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l out -d 'Output folder' -r -F
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l mode -d 'fl: federated autoencoder (FedAvg); cl: centralised baseline' -r -f -a "fl\t'One simulated edge client per D_train subject, FedAvg each round'
-cl\t'The same autoencoder trained centrally on all of D_train'"
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l rounds -d 'FL rounds' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l epochs -d 'CL epochs' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l local-epochs -d 'Local epochs each selected client trains per round' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l client-fraction -d 'Fraction of the clients selected each round (seeded; at least one)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l dropout-rate -d 'Probability that a selected client fails a round and sends no update (seeded)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l batch-size -d 'Autoencoder minibatch size' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l learning-rate -d 'Autoencoder Adam learning rate' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l classifier-epochs -d 'Classifier epochs on L' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l classifier-batch-size -d 'Classifier minibatch size' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l classifier-learning-rate -d 'Classifier Adam learning rate' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l seed -d 'Seed for initialisation, shuffling, dropout masks and client selection' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l threads -d 'CPU threads: in fl mode clients of a round train in parallel, one thread each; in cl mode the matrix products use this many threads. Results do not depend on it' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l quick -d 'Smoke configuration: 2 rounds / epochs and 2 classifier epochs'
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l force -d 'Replace an existing --out folder'
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l json -d 'Print a machine-readable JSON summary on stdout instead of a table'
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -s h -l help -d 'Print help (see more with \'--help\')'
-complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from combine-reliability fl-sim help" -f -a "combine-reliability" -d 'Combine per-stage rates or counts into the serial system\'s recall and false alarms'
-complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from combine-reliability fl-sim help" -f -a "fl-sim" -d 'Train the paper\'s semi-supervised fall detector (LSTM autoencoder, federated or central, then a classifier on the frozen encoder) and evaluate it on the users\' data D'
-complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from combine-reliability fl-sim help" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -s V -l version -d 'Print version'
+complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l fingerprint -d 'Fingerprint CSV (bag-to-fingerprint\'s output, or any table with --x-col/--y-col/--rssi-cols)' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l map -d 'nav2 map YAML (image, resolution, origin, negate, thresholds, mode)' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l out -d 'Output folder for the PNGs, blocks.csv, summary.json and manifest.json' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l block -d 'Block side in map pixels over which RSSI is averaged' -r
+complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l x-col -d 'Column holding x (metres, map frame)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l y-col -d 'Column holding y (metres, map frame)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l rssi-cols -d 'Anchor columns, comma-separated; a trailing * matches a prefix (rssi_*). Default: every column but Timestamp, X_Pos and Y_Pos of a bag-to-fingerprint table' -r
+complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l missing-value -d 'Treat this RSSI value as "no reading" (e.g. -100 for a table written with --fill -100)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l range -d 'Colour range LOW:HIGH in dBm (default: the block means of all anchors, to whole dB)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l anchor-positions -d 'Anchor positions to mark (CSV with columns id, x, y)' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l size -d 'Longest side of the map panel in screen pixels' -r
+complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l full-map -d 'Show the whole map (default: the measurement points plus a metre, or the known cells when no point lies on the map)'
+complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l force -d 'Replace an existing --out folder'
+complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l json -d 'Print a machine-readable JSON summary on stdout instead of a table'
+complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
+complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -s h -l help -d 'Print help (see more with \'--help\')'
+complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -s V -l version -d 'Print version'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from combine-reliability heatmap help" -f -a "combine-reliability" -d 'Combine per-stage rates or counts into the serial system\'s recall and false alarms'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from combine-reliability heatmap help" -f -a "heatmap" -d 'Draw an RSSI heatmap per anchor over an occupancy map'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from combine-reliability heatmap help" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'

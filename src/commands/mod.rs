@@ -3,6 +3,7 @@
 
 pub mod combine_reliability;
 pub mod fl_sim;
+pub mod heatmap;
 
 use std::io::Write;
 
@@ -63,6 +64,7 @@ pub fn files_doc(subcommand: &str) -> &'static [FileDoc] {
     match subcommand {
         "combine-reliability" => combine_reliability::FILES,
         "fl-sim" => fl_sim::FILES,
+        "heatmap" => heatmap::FILES,
         _ => &[],
     }
 }
