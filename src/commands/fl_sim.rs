@@ -832,18 +832,19 @@ pub fn run(mut args: Args, ctx: &RunContext) -> Result<Outcome> {
         config.mode, w.windows
     ));
     table.push_str(&format!(
-        "  {:<10} {:>9} {:>9}\n",
-        "metric", "ours %", "paper %"
+        "  {:<10} {:>12} {:>11} {:>9}\n",
+        "metric", "fall-class %", "weighted %", "paper %"
     ));
-    for (name, ours, paper) in [
-        ("accuracy", w.accuracy, p.accuracy),
-        ("precision", w.precision, p.precision),
-        ("recall", w.recall, p.recall),
-        ("f1", w.f1, p.f1),
+    for (name, ours, weighted, paper) in [
+        ("accuracy", w.accuracy, w.accuracy, p.accuracy),
+        ("precision", w.precision, w.weighted.precision, p.precision),
+        ("recall", w.recall, w.weighted.recall, p.recall),
+        ("f1", w.f1, w.weighted.f1, p.f1),
     ] {
         table.push_str(&format!(
-            "  {name:<10} {:>9.2} {paper:>9.2}\n",
-            ours * 100.0
+            "  {name:<10} {:>12.2} {:>11.2} {paper:>9.2}\n",
+            ours * 100.0,
+            weighted * 100.0
         ));
     }
     table.push_str(&format!(

@@ -95,6 +95,11 @@ pub struct WindowMetrics {
     pub f1: f64,
     /// `[[tn, fp], [fn, tp]]` (rows true ADL / fall, columns predicted).
     pub confusion: Vec<Vec<u64>>,
+    /// scikit-learn's `average="weighted"` over ADL and fall (the paper does not say which
+    /// average its table uses; its precision and recall above its accuracy fit this one).
+    pub weighted: Prf,
+    /// scikit-learn's `average="macro"`.
+    pub macro_avg: Prf,
 }
 
 pub fn window_metrics(y_true: &[u8], y_pred: &[u8]) -> WindowMetrics {
@@ -106,6 +111,8 @@ pub fn window_metrics(y_true: &[u8], y_pred: &[u8]) -> WindowMetrics {
         precision: fall.precision,
         recall: fall.recall,
         f1: fall.f1,
+        weighted: weighted_average(&m),
+        macro_avg: macro_average(&m),
         confusion: m,
     }
 }
