@@ -13,8 +13,8 @@ py="${1:-python3}"
 bin="${FALLTOOL:-${CARGO_TARGET_DIR:-$here/../../target}/release/falltool}"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
-windows=8192
-epochs=4
+windows=${WINDOWS:-4096}
+epochs=${EPOCHS:-2}
 
 "$py" "$here/make_data.py" "$work/prep" "$windows"
 echo "== Keras $(date -u +%FT%TZ), $(nproc) cores"
