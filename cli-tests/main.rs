@@ -4,5 +4,6 @@ mod bag_to_fingerprint;
 mod combine_reliability;
 mod common;
 mod conventions;
+mod fl_sim;
 mod generated;
 mod heatmap;

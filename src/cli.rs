@@ -39,6 +39,7 @@ pub struct Cli {
 pub enum Command {
     BagToFingerprint(commands::bag_to_fingerprint::Args),
     CombineReliability(commands::combine_reliability::Args),
+    FlSim(commands::fl_sim::Args),
     Heatmap(commands::heatmap::Args),
 }
 
@@ -57,6 +58,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<commands::Outcome> {
     match cli.command {
         Command::BagToFingerprint(args) => commands::bag_to_fingerprint::run(args, &ctx),
         Command::CombineReliability(args) => commands::combine_reliability::run(args, &ctx),
+        Command::FlSim(args) => commands::fl_sim::run(args, &ctx),
         Command::Heatmap(args) => commands::heatmap::run(args, &ctx),
     }
 }

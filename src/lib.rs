@@ -9,6 +9,7 @@ pub mod bag;
 pub mod cli;
 pub mod commands;
 pub mod docs;
+pub mod fl;
 pub mod io;
 pub mod map;
 pub mod pipeline;

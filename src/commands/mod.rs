@@ -3,6 +3,7 @@
 
 pub mod bag_to_fingerprint;
 pub mod combine_reliability;
+pub mod fl_sim;
 pub mod heatmap;
 
 use std::io::Write;
@@ -64,6 +65,7 @@ pub fn files_doc(subcommand: &str) -> &'static [FileDoc] {
     match subcommand {
         "bag-to-fingerprint" => bag_to_fingerprint::FILES,
         "combine-reliability" => combine_reliability::FILES,
+        "fl-sim" => fl_sim::FILES,
         "heatmap" => heatmap::FILES,
         _ => &[],
     }
