@@ -30,6 +30,7 @@ complete -c falltool -n "__fish_falltool_needs_command" -s h -l help -d 'Print h
 complete -c falltool -n "__fish_falltool_needs_command" -s V -l version -d 'Print version'
 complete -c falltool -n "__fish_falltool_needs_command" -f -a "bag-to-fingerprint" -d 'Build the paper\'s RSSI fingerprint table from a ROS 2 bag'
 complete -c falltool -n "__fish_falltool_needs_command" -f -a "combine-reliability" -d 'Combine per-stage rates or counts into the serial system\'s recall and false alarms'
+complete -c falltool -n "__fish_falltool_needs_command" -f -a "fl-sim" -d 'Train the paper\'s semi-supervised fall detector (LSTM autoencoder, federated or central, then a classifier on the frozen encoder) and evaluate it on the users\' data D'
 complete -c falltool -n "__fish_falltool_needs_command" -f -a "heatmap" -d 'Draw an RSSI heatmap per anchor over an occupancy map'
 complete -c falltool -n "__fish_falltool_needs_command" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
 complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l bag -d 'The bag: a rosbag2 folder, or a .mcap or .db3 file' -r -F
@@ -80,6 +81,28 @@ complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -
 complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
 complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -s V -l version -d 'Print version'
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l data -d 'sisfall-prep output folder (windows.parquet, scaler.json, trials.csv, manifest.json)' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l out -d 'Output folder' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l mode -d 'fl: federated autoencoder (FedAvg); cl: centralised baseline' -r -f -a "fl\t'One simulated edge client per D_train subject, FedAvg each round'
+cl\t'The same autoencoder trained centrally on all of D_train'"
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l rounds -d 'FL rounds' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l epochs -d 'CL epochs' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l local-epochs -d 'Local epochs each selected client trains per round' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l client-fraction -d 'Fraction of the clients selected each round (seeded; at least one)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l dropout-rate -d 'Probability that a selected client fails a round and sends no update (seeded)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l batch-size -d 'Autoencoder minibatch size' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l learning-rate -d 'Autoencoder Adam learning rate' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l classifier-epochs -d 'Classifier epochs on L' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l classifier-batch-size -d 'Classifier minibatch size' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l classifier-learning-rate -d 'Classifier Adam learning rate' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l seed -d 'Seed for initialisation, shuffling, dropout masks and client selection' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l threads -d 'CPU threads: in fl mode clients of a round train in parallel, one thread each; in cl mode the matrix products use this many threads. Results do not depend on it' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l quick -d 'Smoke configuration: 2 rounds / epochs and 2 classifier epochs'
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l force -d 'Replace an existing --out folder'
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l json -d 'Print a machine-readable JSON summary on stdout instead of a table'
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -s h -l help -d 'Print help (see more with \'--help\')'
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -s V -l version -d 'Print version'
 complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l fingerprint -d 'Fingerprint CSV (bag-to-fingerprint\'s output, or any table with --x-col/--y-col/--rssi-cols)' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l map -d 'nav2 map YAML (image, resolution, origin, negate, thresholds, mode)' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l out -d 'Output folder for the PNGs, blocks.csv, summary.json and manifest.json' -r -F
@@ -97,7 +120,8 @@ complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l json -d 'P
 complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
 complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -s V -l version -d 'Print version'
-complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from bag-to-fingerprint combine-reliability heatmap help" -f -a "bag-to-fingerprint" -d 'Build the paper\'s RSSI fingerprint table from a ROS 2 bag'
-complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from bag-to-fingerprint combine-reliability heatmap help" -f -a "combine-reliability" -d 'Combine per-stage rates or counts into the serial system\'s recall and false alarms'
-complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from bag-to-fingerprint combine-reliability heatmap help" -f -a "heatmap" -d 'Draw an RSSI heatmap per anchor over an occupancy map'
-complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from bag-to-fingerprint combine-reliability heatmap help" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from bag-to-fingerprint combine-reliability fl-sim heatmap help" -f -a "bag-to-fingerprint" -d 'Build the paper\'s RSSI fingerprint table from a ROS 2 bag'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from bag-to-fingerprint combine-reliability fl-sim heatmap help" -f -a "combine-reliability" -d 'Combine per-stage rates or counts into the serial system\'s recall and false alarms'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from bag-to-fingerprint combine-reliability fl-sim heatmap help" -f -a "fl-sim" -d 'Train the paper\'s semi-supervised fall detector (LSTM autoencoder, federated or central, then a classifier on the frozen encoder) and evaluate it on the users\' data D'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from bag-to-fingerprint combine-reliability fl-sim heatmap help" -f -a "heatmap" -d 'Draw an RSSI heatmap per anchor over an occupancy map'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from bag-to-fingerprint combine-reliability fl-sim heatmap help" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
