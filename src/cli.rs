@@ -38,6 +38,8 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     CombineReliability(commands::combine_reliability::Args),
+    EvalVision(commands::eval_vision::Args),
+    YoloConvert(commands::yolo_convert::Args),
 }
 
 impl Cli {
@@ -54,5 +56,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<commands::Outcome> {
     let ctx = cli.context();
     match cli.command {
         Command::CombineReliability(args) => commands::combine_reliability::run(args, &ctx),
+        Command::EvalVision(args) => commands::eval_vision::run(args, &ctx),
+        Command::YoloConvert(args) => commands::yolo_convert::run(args, &ctx),
     }
 }

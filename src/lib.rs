@@ -10,3 +10,4 @@ pub mod docs;
 pub mod io;
 pub mod plot;
 pub mod reliability;
+pub mod vision;

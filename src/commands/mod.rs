@@ -2,6 +2,8 @@
 //! Nothing below `commands` does science; nothing above it knows about files or flags.
 
 pub mod combine_reliability;
+pub mod eval_vision;
+pub mod yolo_convert;
 
 use std::io::Write;
 
@@ -61,6 +63,8 @@ pub struct FileDoc {
 pub fn files_doc(subcommand: &str) -> &'static [FileDoc] {
     match subcommand {
         "combine-reliability" => combine_reliability::FILES,
+        "eval-vision" => eval_vision::FILES,
+        "yolo-convert" => yolo_convert::FILES,
         _ => &[],
     }
 }

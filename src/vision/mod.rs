@@ -1,0 +1,25 @@
+//! Vision-based fallen-person detection (paper §"Vision-based Fallen People Detection").
+//!
+//! - [`efpds`]: the E-FPDS annotation format, its conversion to the Ultralytics YOLO layout
+//!   (resizing/letterboxing, clipping, Ultralytics' label checks) and the paper's split table
+//!   (Table `tab:fallen_count`).
+//! - [`dataset`]: reading a YOLO dataset (`data.yaml`, `labels/*.txt`).
+//! - [`preprocess`]: Ultralytics' letterbox and FastestDet's plain resize.
+//! - [`heads`]: decoding the output tensors of YOLOv8/11/12, YOLOv10, YOLOv5 and FastestDet,
+//!   class-wise NMS.
+//! - [`backend`]: ONNX inference with ONNX Runtime (`ort`, loaded dynamically) or `tract`.
+//! - [`detector`]: the detector API (load a model, detect on an image) used by eval-vision and
+//!   pipeline-run.
+//! - [`metrics`]: COCO AP (pycocotools' algorithm), Ultralytics-style AP, P/R, confusion matrix.
+//! - [`plots`]: the paper's PNG figures.
+
+pub mod backend;
+pub mod dataset;
+pub mod detector;
+pub mod efpds;
+pub mod heads;
+pub mod metrics;
+pub mod plots;
+pub mod preprocess;
+
+pub use detector::{Detection, Detector, DetectorOptions};
