@@ -3,4 +3,6 @@
 mod combine_reliability;
 mod common;
 mod conventions;
+mod eval_vision;
 mod generated;
+mod yolo_convert;
