@@ -90,11 +90,21 @@ fn every_ultralytics_head_decodes_to_the_known_boxes() {
         let m = &r["models"][i];
         assert_eq!(m["backend"], "tract");
         // pycocotools divides by tp + fp + eps, so a perfect AP is 1 - 2e-16.
-        approx(m["metrics"]["mean"]["map50_coco"].as_f64().unwrap(), 1.0, 1e-12);
-        approx(m["metrics"]["mean"]["map50_95_coco"].as_f64().unwrap(), 1.0, 1e-12);
+        approx(
+            m["metrics"]["mean"]["map50_coco"].as_f64().unwrap(),
+            1.0,
+            1e-12,
+        );
+        approx(
+            m["metrics"]["mean"]["map50_95_coco"].as_f64().unwrap(),
+            1.0,
+            1e-12,
+        );
+        // Ultralytics integrates up to recall 1, where its envelope drops to 0: a perfect AP
+        // is 0.995 there.
         approx(
             m["metrics"]["mean"]["map50_ultralytics"].as_f64().unwrap(),
-            1.0,
+            0.995,
             1e-9,
         );
         assert_eq!(m["metrics"]["mean"]["precision"], 1.0);
@@ -158,7 +168,13 @@ fn a_raised_confidence_changes_precision_recall_but_not_ap() {
     assert_eq!(pc[0]["recall"], 1.0);
     assert_eq!(pc[1]["recall"], 0.0);
     assert_eq!(pc[1]["n_det"], 0);
-    approx(r["models"][0]["metrics"]["mean"]["map50_coco"].as_f64().unwrap(), 1.0, 1e-12);
+    approx(
+        r["models"][0]["metrics"]["mean"]["map50_coco"]
+            .as_f64()
+            .unwrap(),
+        1.0,
+        1e-12,
+    );
 }
 
 #[test]
@@ -493,4 +509,97 @@ fn real_fastestdet_finds_people_in_its_sample_photo() {
     let m = read_json(&t.path("E/metrics.json"));
     assert_eq!(m["models"][0]["head"], "fastestdet");
     assert_eq!(m["models"][0]["input_size"], serde_json::json!([352, 352]));
+}
+
+#[test]
+fn multi_stage_trains_four_classifiers_on_fastestdet_features() {
+    let t = CliTest::new();
+    let fp1 = image::open(shared("data/images/fp1.png")).unwrap();
+    let fp2 = image::open(shared("data/images/fp2.png")).unwrap();
+    // Train: 8 crops of each sample image (image labels fallen / not fallen); test: originals.
+    for i in 0..8u32 {
+        for (name, img, class) in [("fp1", &fp1, 0), ("fp2", &fp2, 1)] {
+            let crop = img.crop_imm(i * 8, i * 4, 576, 432);
+            let rel = format!("M/images/train/{name}_{i}.png");
+            std::fs::create_dir_all(t.path("M/images/train")).unwrap();
+            crop.save(t.path(&rel)).unwrap();
+            t.write(
+                &format!("M/labels/train/{name}_{i}.txt"),
+                &format!("{class} 0.5 0.6 0.6 0.3\n"),
+            );
+        }
+    }
+    std::fs::create_dir_all(t.path("M/images/test")).unwrap();
+    fp1.save(t.path("M/images/test/fp1.png")).unwrap();
+    fp2.save(t.path("M/images/test/fp2.png")).unwrap();
+    t.write("M/labels/test/fp1.txt", "0 0.45 0.76 0.47 0.15\n");
+    t.write("M/labels/test/fp2.txt", "1 0.5 0.65 0.9 0.27\n");
+    t.write(
+        "M/data.yaml",
+        "path: .\ntrain: images/train\ntest: images/test\nnames:\n  0: fallen\n  1: not_fallen\n",
+    );
+    let out = t
+        .cmd()
+        .args([
+            "eval-vision",
+            "--multi-stage",
+            "--data",
+            "M/data.yaml",
+            "--out",
+            "O",
+        ])
+        .args(["--backend", "tract", "--json", "-q", "--model"])
+        .arg(shared("data/models/fastestdet/FastestDet.onnx"))
+        .assert()
+        .success()
+        .get_output()
+        .clone();
+    let r = stdout_json(&out);
+    let m = &r[0];
+    assert_eq!(
+        (m["train_images"].as_u64(), m["test_images"].as_u64()),
+        (Some(16), Some(2))
+    );
+    assert_eq!(
+        (m["train_fallen"].as_u64(), m["test_fallen"].as_u64()),
+        (Some(8), Some(1))
+    );
+    let names: Vec<&str> = m["classifiers"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["classifier"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "RandomForest",
+            "LogisticRegression",
+            "GradientBoosting",
+            "SVM"
+        ]
+    );
+    for c in m["classifiers"].as_array().unwrap() {
+        let cm: Vec<Vec<u64>> = serde_json::from_value(c["metrics"]["confusion"].clone()).unwrap();
+        assert_eq!(cm.iter().flatten().sum::<u64>(), 2);
+        let acc = c["metrics"]["accuracy"].as_f64().unwrap();
+        assert_eq!(acc, (cm[0][0] + cm[1][1]) as f64 / 2.0);
+    }
+    let feats = std::fs::read_to_string(t.path("O/FastestDet/features_test.csv")).unwrap();
+    let header = feats.lines().next().unwrap();
+    assert!(header.starts_with("image,label_fallen,n_person,n_chair,n_bed,n_couch,n_relevant"));
+    assert_eq!(feats.lines().count(), 3);
+    // FastestDet sees the person in fp1.
+    let fp1_row: Vec<&str> = feats.lines().nth(1).unwrap().split(',').collect();
+    assert_eq!(fp1_row[0], "fp1.png");
+    assert_eq!(fp1_row[1], "1");
+    for png in [
+        "multi_stage_pr.png",
+        "multi_stage_roc.png",
+        "confusion_GradientBoosting.png",
+    ] {
+        assert!(t.path(&format!("O/FastestDet/{png}")).is_file(), "{png}");
+    }
+    let avg = std::fs::read_to_string(t.path("O/classifier_averages.csv")).unwrap();
+    assert_eq!(avg.lines().count(), 5);
 }

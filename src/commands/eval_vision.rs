@@ -9,7 +9,9 @@ use serde::Serialize;
 use super::{FileDoc, Outcome, RunContext};
 use crate::io::{Manifest, OutputDir, progress_bar};
 use crate::vision::backend::{self, BackendChoice};
+use crate::vision::classify::{self, ClassifierKind, ClassifierReport};
 use crate::vision::dataset::{self, YoloLabel};
+use crate::vision::features::{FEATURE_NAMES, extract_features};
 use crate::vision::heads::{Head, NmsParams};
 use crate::vision::metrics::{self, DetBox, DetectionMetrics, GtBox};
 use crate::vision::{Detector, DetectorOptions, plots};
@@ -31,13 +33,19 @@ pub const FILES: &[FileDoc] = &[
         path: "OUT/metrics.json (--out)",
         what: "Per model: backend, head, size, class mapping, per-class and mean precision and \
                recall at --conf, COCO AP50 and AP50-95 (pycocotools' algorithm) and \
-               Ultralytics-style AP50 and AP50-95, confusion matrix, PR curves, mean time per \
-               image of model load, pre-processing, inference and post-processing.",
+               Ultralytics-style AP50 and AP50-95, confusion matrix, PR curves. No times: \
+               the file is byte-identical between runs on the same inputs.",
+    },
+    FileDoc {
+        path: "OUT/timing.json",
+        what: "Per model: model load time and the mean time per image of pre-processing, \
+               inference and post-processing over --runs passes (also in the --json summary).",
     },
     FileDoc {
         path: "OUT/comparison.csv",
-        what: "One row per model: size, mAP50 and mAP50-95 (COCO and Ultralytics-style), \
-               precision, recall, times in ms.",
+        what: "The comparison table (paper's Table tab:yolo_performance): one row per model: \
+               size, mAP50 and mAP50-95 (COCO and Ultralytics-style), precision, recall, times \
+               in ms.",
     },
     FileDoc {
         path: "OUT/map50_vs_inference_time.png, OUT/map50_vs_model_size.png, OUT/map50_ranking.png",
@@ -137,9 +145,26 @@ pub struct Args {
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
 
-    /// Evaluate only the first N images of the split (sorted by path).
+    /// Evaluate only the first N images of the split (sorted by path); with --multi-stage
+    /// also of the train split.
     #[arg(long, value_name = "N")]
     pub limit: Option<usize>,
+
+    /// Multi-stage mode (paper §"Multi Stage Detection"): each --model is a COCO detector;
+    /// its boxes at --conf on the train split and on --split become extract_features vectors
+    /// and random forest, logistic regression, gradient boosting and SVM classifiers are
+    /// trained on train and reported on --split (image label: fallen if any person is fallen).
+    /// No end-to-end detection metrics are computed in this mode.
+    #[arg(long)]
+    pub multi_stage: bool,
+
+    /// The train split for --multi-stage.
+    #[arg(long, default_value = "train")]
+    pub train_split: String,
+
+    /// Seed of the multi-stage classifiers.
+    #[arg(long, default_value_t = 42)]
+    pub seed: u64,
 
     /// Replace an existing --out folder.
     #[arg(long)]
@@ -335,7 +360,10 @@ pub struct ModelReport {
     pub model_classes: Vec<String>,
     /// Model class → dataset class (null: not evaluated).
     pub class_mapping: Vec<Option<String>>,
-    pub timing: Timing,
+    /// Wall-clock times (left out of metrics.json, which stays byte-identical between runs;
+    /// in timing.json and the summary).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub timing: Option<Timing>,
     pub metrics: DetectionMetrics,
 }
 
@@ -488,7 +516,7 @@ fn evaluate_model(
                 .iter()
                 .map(|m| m.map(|i| data_names[i].clone()))
                 .collect(),
-            timing,
+            timing: Some(timing),
             metrics,
         },
         records,
@@ -500,7 +528,7 @@ fn comparison_csv(models: &[ModelReport]) -> String {
         "model,backend,head,size_mb,map50_coco,map50_95_coco,map50_ultralytics,map50_95_ultralytics,precision,recall,load_ms,preprocess_ms,inference_ms,postprocess_ms,total_ms\n",
     );
     for m in models {
-        let t = &m.timing;
+        let t = m.timing.unwrap_or_default();
         s.push_str(&format!(
             "{},{},{},{:.3},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.3},{:.3},{:.3},{:.3},{:.3}\n",
             m.name,
@@ -554,7 +582,7 @@ fn render_table(r: &Report) -> String {
         "post ms"
     );
     for m in &r.models {
-        let (mm, t) = (&m.metrics.mean, &m.timing);
+        let (mm, t) = (&m.metrics.mean, m.timing.unwrap_or_default());
         let _ = writeln!(
             s,
             "{:<28} {:>7} {:>5} {:>8.2} {:>7.3} {:>7.3} {:>8.4} {:>8.4} {:>7.4} {:>7.4} {:>8.1} {:>8.2} {:>8.2} {:>8.2}",
@@ -656,6 +684,18 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
         threads: args.threads,
     };
     let model_names = unique_names(&args.model);
+    if args.multi_stage {
+        return run_multi_stage(
+            &args,
+            ctx,
+            out,
+            manifest,
+            &images,
+            &data_names,
+            &opts,
+            &model_names,
+        );
+    }
     let mut reports = Vec::new();
     for (model, name) in args.model.iter().zip(&model_names) {
         let (report, records) =
@@ -712,7 +752,7 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
             "mAP50 vs inference time",
             "inference time per image (ms)",
             "mAP50 (COCO)",
-            &points(|r| r.timing.inference_s * 1e3),
+            &points(|r| r.timing.map_or(0.0, |t| t.inference_s) * 1e3),
         )?,
     )?;
     out.write(
@@ -742,10 +782,21 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
         onnxruntime_library: backend::ort_library().map(|p| p.display().to_string()),
         models: reports,
     };
-    out.write_json("metrics.json", &report)?;
+    let timing: BTreeMap<&str, Option<Timing>> = report
+        .models
+        .iter()
+        .map(|m| (m.name.as_str(), m.timing))
+        .collect();
+    out.write_json("timing.json", &timing)?;
+    let mut untimed = report.clone();
+    for m in &mut untimed.models {
+        m.timing = None;
+    }
+    out.write_json("metrics.json", &untimed)?;
     out.write("comparison.csv", comparison_csv(&report.models).as_bytes())?;
     for f in [
         "metrics.json",
+        "timing.json",
         "comparison.csv",
         "map50_vs_inference_time.png",
         "map50_vs_model_size.png",
@@ -756,10 +807,274 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     manifest.detail("images", report.images);
     manifest.detail("ground_truth_boxes", report.ground_truth_boxes);
     manifest.detail("onnxruntime_library", &report.onnxruntime_library);
+    manifest.detail("timing", &timing);
     manifest.finish();
     out.write_json("manifest.json", &manifest)?;
     let dir = out.commit()?;
     ctx.info(format!("wrote {}", dir.display()));
     ctx.print_summary(&report, &render_table(&report))?;
+    Ok(Outcome::Success)
+}
+
+/// Features of every image of a split through one detector.
+fn split_features(
+    det: &mut Detector,
+    images: &[SplitImage],
+    conf: f32,
+    label: &str,
+    ctx: &RunContext,
+) -> Result<Vec<Vec<f64>>> {
+    let mut nms = det.nms();
+    nms.conf = conf;
+    det.set_nms(nms);
+    let bar = progress_bar(images.len() as u64, label, ctx.quiet);
+    let mut out = Vec::with_capacity(images.len());
+    for im in images {
+        let img = image::open(&im.path)
+            .with_context(|| format!("image {} does not decode", im.path.display()))?
+            .to_rgb8();
+        let dets = det
+            .detect(&img)
+            .with_context(|| format!("detector on {}", im.path.display()))?;
+        out.push(extract_features(&dets, im.width, im.height).to_vec());
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    Ok(out)
+}
+
+fn features_csv(images: &[SplitImage], x: &[Vec<f64>], y: &[usize]) -> String {
+    let mut s = format!("image,label_fallen,{}\n", FEATURE_NAMES.join(","));
+    for ((im, row), label) in images.iter().zip(x).zip(y) {
+        let name = im
+            .path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let vals: Vec<String> = row.iter().map(|v| format!("{v:.6}")).collect();
+        s.push_str(&format!("{name},{label},{}\n", vals.join(",")));
+    }
+    s
+}
+
+#[derive(Debug, Clone, Serialize)]
+struct MultiStageModel {
+    model: String,
+    path: String,
+    backend: &'static str,
+    head: &'static str,
+    train_images: usize,
+    test_images: usize,
+    train_fallen: usize,
+    test_fallen: usize,
+    classifiers: Vec<ClassifierReport>,
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run_multi_stage(
+    args: &Args,
+    ctx: &RunContext,
+    out: OutputDir,
+    mut manifest: Manifest,
+    test_images: &[SplitImage],
+    data_names: &[String],
+    opts: &DetectorOptions,
+    model_names: &[String],
+) -> Result<Outcome> {
+    let Some(fallen) = data_names.iter().position(|n| n == "fallen") else {
+        bail!(
+            "--multi-stage needs a dataset class named \"fallen\" (classes: {})",
+            data_names.join(", ")
+        );
+    };
+    let mut train_images = load_split(&args.data, &args.train_split, data_names.len())?;
+    if let Some(n) = args.limit {
+        train_images.truncate(n);
+    }
+    let image_label = |im: &SplitImage| usize::from(im.labels.iter().any(|l| l.class == fallen));
+    let y_train: Vec<usize> = train_images.iter().map(image_label).collect();
+    let y_test: Vec<usize> = test_images.iter().map(image_label).collect();
+    let mut models = Vec::new();
+    for (path, name) in args.model.iter().zip(model_names) {
+        let mut det = Detector::load(path, opts)
+            .with_context(|| format!("cannot load model {}", path.display()))?;
+        if !det.names().iter().any(|n| n == "person") {
+            bail!(
+                "--multi-stage: model {} has no COCO \"person\" class (classes: {})",
+                path.display(),
+                det.names().join(", ")
+            );
+        }
+        ctx.info(format!(
+            "{name}: {} backend, {} head; features of {} train and {} {} images",
+            det.backend().as_str(),
+            det.head().as_str(),
+            train_images.len(),
+            test_images.len(),
+            args.split
+        ));
+        let x_train = split_features(&mut det, &train_images, args.conf, name, ctx)?;
+        let x_test = split_features(&mut det, test_images, args.conf, name, ctx)?;
+        out.write(
+            format!("{name}/features_{}.csv", args.train_split),
+            features_csv(&train_images, &x_train, &y_train).as_bytes(),
+        )?;
+        out.write(
+            format!("{name}/features_{}.csv", args.split),
+            features_csv(test_images, &x_test, &y_test).as_bytes(),
+        )?;
+        let mut reports = Vec::new();
+        for kind in ClassifierKind::ALL {
+            let r = classify::train_and_test(kind, &x_train, &y_train, &x_test, &y_test, args.seed)
+                .with_context(|| format!("{name}: {}", kind.as_str()))?;
+            out.write(
+                format!("{name}/confusion_{}.png", kind.as_str()),
+                &plots::confusion_matrix_axes(
+                    &format!("{name} + {}", kind.as_str()),
+                    &["not fallen".to_string(), "fallen".to_string()],
+                    &r.metrics.confusion,
+                    "predicted",
+                    "true",
+                )?,
+            )?;
+            reports.push(r);
+        }
+        let pr: Vec<plots::Curve> = reports
+            .iter()
+            .map(|r| plots::Curve {
+                label: format!("{} AP {:.3}", r.classifier, r.average_precision),
+                x: r.pr_recall.clone(),
+                y: r.pr_precision.clone(),
+            })
+            .collect();
+        out.write(
+            format!("{name}/multi_stage_pr.png"),
+            &plots::line_plot(
+                &format!("{name}: PR curves (fallen)"),
+                "recall",
+                "precision",
+                &pr,
+            )?,
+        )?;
+        let rocs: Vec<plots::Curve> = reports
+            .iter()
+            .map(|r| plots::Curve {
+                label: format!("{} AUC {:.3}", r.classifier, r.roc_auc),
+                x: r.roc_fpr.clone(),
+                y: r.roc_tpr.clone(),
+            })
+            .collect();
+        out.write(
+            format!("{name}/multi_stage_roc.png"),
+            &plots::line_plot(
+                &format!("{name}: ROC curves (fallen)"),
+                "false positive rate",
+                "true positive rate",
+                &rocs,
+            )?,
+        )?;
+        models.push(MultiStageModel {
+            model: name.clone(),
+            path: path.display().to_string(),
+            backend: det.backend().as_str(),
+            head: det.head().as_str(),
+            train_images: train_images.len(),
+            test_images: test_images.len(),
+            train_fallen: y_train.iter().sum(),
+            test_fallen: y_test.iter().sum(),
+            classifiers: reports,
+        });
+    }
+    let mut csv = String::from(
+        "model,classifier,accuracy,macro_precision,macro_recall,macro_f1,weighted_precision,weighted_recall,weighted_f1,average_precision,roc_auc\n",
+    );
+    let mut table = format!(
+        "{:<24} {:<20} {:>6} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>6} {:>6}\n",
+        "YOLO model",
+        "classifier",
+        "ACC",
+        "macroPR",
+        "macroRE",
+        "macroF1",
+        "wPR",
+        "wRE",
+        "wF1",
+        "AP",
+        "AUC"
+    );
+    for m in &models {
+        for r in &m.classifiers {
+            let k = &r.metrics;
+            csv.push_str(&format!(
+                "{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6}\n",
+                m.model,
+                r.classifier,
+                k.accuracy,
+                k.macro_precision,
+                k.macro_recall,
+                k.macro_f1,
+                k.weighted_precision,
+                k.weighted_recall,
+                k.weighted_f1,
+                r.average_precision,
+                r.roc_auc
+            ));
+            table.push_str(&format!(
+                "{:<24} {:<20} {:>6.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>6.3} {:>6.3}\n",
+                m.model,
+                r.classifier,
+                k.accuracy,
+                k.macro_precision,
+                k.macro_recall,
+                k.macro_f1,
+                k.weighted_precision,
+                k.weighted_recall,
+                k.weighted_f1,
+                r.average_precision,
+                r.roc_auc
+            ));
+        }
+    }
+    // The paper's Table tab:classifier_averages: per classifier, macro metrics averaged over
+    // the YOLO models.
+    let mut avg = String::from("classifier,precision,recall,f1,accuracy\n");
+    for kind in ClassifierKind::ALL {
+        let rs: Vec<&ClassifierReport> = models
+            .iter()
+            .flat_map(|m| m.classifiers.iter())
+            .filter(|r| r.classifier == kind.as_str())
+            .collect();
+        let n = rs.len().max(1) as f64;
+        let mean = |f: fn(&ClassifierReport) -> f64| rs.iter().map(|r| f(r)).sum::<f64>() / n;
+        avg.push_str(&format!(
+            "{},{:.6},{:.6},{:.6},{:.6}\n",
+            kind.as_str(),
+            mean(|r| r.metrics.macro_precision),
+            mean(|r| r.metrics.macro_recall),
+            mean(|r| r.metrics.macro_f1),
+            mean(|r| r.metrics.accuracy)
+        ));
+    }
+    out.write("multi_stage.csv", csv.as_bytes())?;
+    out.write("classifier_averages.csv", avg.as_bytes())?;
+    out.write_json("multi_stage.json", &models)?;
+    for f in [
+        "multi_stage.csv",
+        "classifier_averages.csv",
+        "multi_stage.json",
+    ] {
+        manifest.add_output(f);
+    }
+    for m in &models {
+        manifest.add_output(format!("{}/", m.model));
+    }
+    manifest.detail("train_images", train_images.len());
+    manifest.detail("test_images", test_images.len());
+    manifest.detail("feature_names", FEATURE_NAMES);
+    manifest.finish();
+    out.write_json("manifest.json", &manifest)?;
+    let dir = out.commit()?;
+    ctx.info(format!("wrote {}", dir.display()));
+    ctx.print_summary(&models, &table)?;
     Ok(Outcome::Success)
 }

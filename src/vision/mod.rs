@@ -11,12 +11,16 @@
 //! - [`detector`]: the detector API (load a model, detect on an image) used by eval-vision and
 //!   pipeline-run.
 //! - [`metrics`]: COCO AP (pycocotools' algorithm), Ultralytics-style AP, P/R, confusion matrix.
+//! - [`features`]: the paper's `extract_features` vector for the multi-stage classifier.
+//! - [`classify`]: the multi-stage classifiers and their metrics.
 //! - [`plots`]: the paper's PNG figures.
 
 pub mod backend;
+pub mod classify;
 pub mod dataset;
 pub mod detector;
 pub mod efpds;
+pub mod features;
 pub mod heads;
 pub mod metrics;
 pub mod plots;
