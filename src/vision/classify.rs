@@ -88,6 +88,7 @@ pub struct ClassMetrics {
 }
 
 /// Accuracy, precision/recall/F1 per class, macro and weighted means, confusion matrix.
+#[allow(clippy::needless_range_loop)] // cm[t][k] reads clearer than zipped iterators
 pub fn classification_metrics(
     y_true: &[usize],
     y_pred: &[usize],
@@ -493,6 +494,7 @@ impl GradientBoosting {
 }
 
 /// Least-squares split search on residuals; leaves take the Newton step Σr / Σp(1−p).
+#[allow(clippy::needless_range_loop)] // j indexes the feature column of every row
 fn build_tree(x: &[Vec<f64>], r: &[f64], p: &[f64], idx: &[usize], depth: usize) -> Node {
     let leaf = || {
         let num: f64 = idx.iter().map(|&i| r[i]).sum();

@@ -95,16 +95,16 @@ pub fn parse_annotation(text: &str, width: u32, height: u32) -> ParsedAnnotation
             issue(format!("{f:?} is not a number"));
             continue;
         }
-        let class = match values[0] {
-            c if c == 1.0 => PersonClass::Fallen,
-            c if c == -1.0 => PersonClass::NotFallen,
-            _ => {
-                issue(format!(
-                    "unknown class {} (E-FPDS uses 1 fallen, -1 not fallen)",
-                    fields[0]
-                ));
-                continue;
-            }
+        let class = if values[0] == 1.0 {
+            PersonClass::Fallen
+        } else if values[0] == -1.0 {
+            PersonClass::NotFallen
+        } else {
+            issue(format!(
+                "unknown class {} (E-FPDS uses 1 fallen, -1 not fallen)",
+                fields[0]
+            ));
+            continue;
         };
         let [_, left, right, top, bottom] = values;
         if left > right {
