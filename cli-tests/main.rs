@@ -5,4 +5,5 @@ mod common;
 mod conventions;
 mod eval_vision;
 mod generated;
+mod heatmap;
 mod yolo_convert;

@@ -19,26 +19,20 @@ _falltool() {
             falltool,combine-reliability)
                 cmd="falltool__subcmd__combine__subcmd__reliability"
                 ;;
-            falltool,eval-vision)
-                cmd="falltool__subcmd__eval__subcmd__vision"
+            falltool,heatmap)
+                cmd="falltool__subcmd__heatmap"
                 ;;
             falltool,help)
                 cmd="falltool__subcmd__help"
                 ;;
-            falltool,yolo-convert)
-                cmd="falltool__subcmd__yolo__subcmd__convert"
-                ;;
             falltool__subcmd__help,combine-reliability)
                 cmd="falltool__subcmd__help__subcmd__combine__subcmd__reliability"
                 ;;
-            falltool__subcmd__help,eval-vision)
-                cmd="falltool__subcmd__help__subcmd__eval__subcmd__vision"
+            falltool__subcmd__help,heatmap)
+                cmd="falltool__subcmd__help__subcmd__heatmap"
                 ;;
             falltool__subcmd__help,help)
                 cmd="falltool__subcmd__help__subcmd__help"
-                ;;
-            falltool__subcmd__help,yolo-convert)
-                cmd="falltool__subcmd__help__subcmd__yolo__subcmd__convert"
                 ;;
             *)
                 ;;
@@ -47,7 +41,7 @@ _falltool() {
 
     case "${cmd}" in
         falltool)
-            opts="-q -h -V --json --quiet --help --version combine-reliability eval-vision yolo-convert help"
+            opts="-q -h -V --json --quiet --help --version combine-reliability heatmap help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 1 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -61,7 +55,7 @@ _falltool() {
             return 0
             ;;
         falltool__subcmd__combine__subcmd__reliability)
-            opts="-q -h --paper --input --stage --triggers-per-day --windows-per-day --rate-hz --step --window-fp-rate --policy --draws --seed --min-recall --max-false-alarms-per-day --out --force --json --quiet --help"
+            opts="-q -h -V --paper --input --stage --triggers-per-day --windows-per-day --rate-hz --step --window-fp-rate --policy --draws --seed --min-recall --max-false-alarms-per-day --out --force --json --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -126,22 +120,18 @@ _falltool() {
             COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
             return 0
             ;;
-        falltool__subcmd__eval__subcmd__vision)
-            opts="-q -h --model --data --split --out --backend --head --conf --ap-conf --iou --max-det --class-map --names --imgsz --runs --threads --limit --multi-stage --train-split --seed --force --json --quiet --help"
+        falltool__subcmd__heatmap)
+            opts="-q -h -V --fingerprint --map --out --block --x-col --y-col --rssi-cols --missing-value --range --anchor-positions --full-map --size --force --json --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
             fi
             case "${prev}" in
-                --model)
+                --fingerprint)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
-                --data)
-                    COMPREPLY=($(compgen -f "${cur}"))
-                    return 0
-                    ;;
-                --split)
+                --map)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
@@ -149,59 +139,35 @@ _falltool() {
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
-                --backend)
-                    COMPREPLY=($(compgen -W "auto ort tract" -- "${cur}"))
-                    return 0
-                    ;;
-                --head)
-                    COMPREPLY=($(compgen -W "v8 v10 v5 fastestdet" -- "${cur}"))
-                    return 0
-                    ;;
-                --conf)
+                --block)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
-                --ap-conf)
+                --x-col)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
-                --iou)
+                --y-col)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
-                --max-det)
+                --rssi-cols)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
-                --class-map)
+                --missing-value)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
-                --names)
+                --range)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
-                --imgsz)
+                --anchor-positions)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
-                --runs)
-                    COMPREPLY=($(compgen -f "${cur}"))
-                    return 0
-                    ;;
-                --threads)
-                    COMPREPLY=($(compgen -f "${cur}"))
-                    return 0
-                    ;;
-                --limit)
-                    COMPREPLY=($(compgen -f "${cur}"))
-                    return 0
-                    ;;
-                --train-split)
-                    COMPREPLY=($(compgen -f "${cur}"))
-                    return 0
-                    ;;
-                --seed)
+                --size)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
@@ -213,7 +179,7 @@ _falltool() {
             return 0
             ;;
         falltool__subcmd__help)
-            opts="combine-reliability eval-vision yolo-convert help"
+            opts="combine-reliability heatmap help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -240,7 +206,7 @@ _falltool() {
             COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
             return 0
             ;;
-        falltool__subcmd__help__subcmd__eval__subcmd__vision)
+        falltool__subcmd__help__subcmd__heatmap)
             opts=""
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 3 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
@@ -261,62 +227,6 @@ _falltool() {
                 return 0
             fi
             case "${prev}" in
-                *)
-                    COMPREPLY=()
-                    ;;
-            esac
-            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
-            return 0
-            ;;
-        falltool__subcmd__help__subcmd__yolo__subcmd__convert)
-            opts=""
-            if [[ ${cur} == -* || ${COMP_CWORD} -eq 3 ]] ; then
-                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
-                return 0
-            fi
-            case "${prev}" in
-                *)
-                    COMPREPLY=()
-                    ;;
-            esac
-            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
-            return 0
-            ;;
-        falltool__subcmd__yolo__subcmd__convert)
-            opts="-q -h --input --out --imgsz --resize --train --val --test --strict --force --json --quiet --help"
-            if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
-                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
-                return 0
-            fi
-            case "${prev}" in
-                --input)
-                    COMPREPLY=($(compgen -f "${cur}"))
-                    return 0
-                    ;;
-                --out)
-                    COMPREPLY=($(compgen -f "${cur}"))
-                    return 0
-                    ;;
-                --imgsz)
-                    COMPREPLY=($(compgen -f "${cur}"))
-                    return 0
-                    ;;
-                --resize)
-                    COMPREPLY=($(compgen -W "letterbox fit stretch" -- "${cur}"))
-                    return 0
-                    ;;
-                --train)
-                    COMPREPLY=($(compgen -f "${cur}"))
-                    return 0
-                    ;;
-                --val)
-                    COMPREPLY=($(compgen -f "${cur}"))
-                    return 0
-                    ;;
-                --test)
-                    COMPREPLY=($(compgen -f "${cur}"))
-                    return 0
-                    ;;
                 *)
                     COMPREPLY=()
                     ;;

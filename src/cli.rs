@@ -21,7 +21,7 @@ Exit status: 0 success; 1 a check requested on the command line failed; 2 an err
 unreadable file, invalid flag).";
 
 #[derive(Debug, Parser)]
-#[command(name = "falltool", version, about = ABOUT, long_about = LONG_ABOUT)]
+#[command(name = "falltool", version, propagate_version = true, about = ABOUT, long_about = LONG_ABOUT)]
 pub struct Cli {
     /// Print a machine-readable JSON summary on stdout instead of a table.
     #[arg(long, global = true)]
@@ -40,6 +40,7 @@ pub enum Command {
     CombineReliability(commands::combine_reliability::Args),
     EvalVision(commands::eval_vision::Args),
     YoloConvert(commands::yolo_convert::Args),
+    Heatmap(commands::heatmap::Args),
 }
 
 impl Cli {
@@ -58,5 +59,6 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<commands::Outcome> {
         Command::CombineReliability(args) => commands::combine_reliability::run(args, &ctx),
         Command::EvalVision(args) => commands::eval_vision::run(args, &ctx),
         Command::YoloConvert(args) => commands::yolo_convert::run(args, &ctx),
+        Command::Heatmap(args) => commands::heatmap::run(args, &ctx),
     }
 }

@@ -3,6 +3,7 @@
 
 pub mod combine_reliability;
 pub mod eval_vision;
+pub mod heatmap;
 pub mod yolo_convert;
 
 use std::io::Write;
@@ -65,6 +66,7 @@ pub fn files_doc(subcommand: &str) -> &'static [FileDoc] {
         "combine-reliability" => combine_reliability::FILES,
         "eval-vision" => eval_vision::FILES,
         "yolo-convert" => yolo_convert::FILES,
+        "heatmap" => heatmap::FILES,
         _ => &[],
     }
 }
