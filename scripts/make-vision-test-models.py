@@ -3,7 +3,7 @@
 
 Each graph takes `images` [1, 3, 64, 64] and returns a constant output of a known head layout
 (plus 0 x the input mean, so the input is used): the expected boxes are written below.
-Requires `pip install onnx` (made with onnx 1.20, opset 13). Usage:
+Requires `pip install onnx` (made with onnx 1.23.2, opset 13). Usage:
     python3 scripts/make-vision-test-models.py
 """
 import os
