@@ -5,5 +5,7 @@ mod combine_reliability;
 mod common;
 mod conventions;
 mod fl_sim;
+mod eval_vision;
 mod generated;
 mod heatmap;
+mod yolo_convert;

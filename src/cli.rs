@@ -40,6 +40,8 @@ pub enum Command {
     BagToFingerprint(commands::bag_to_fingerprint::Args),
     CombineReliability(commands::combine_reliability::Args),
     FlSim(commands::fl_sim::Args),
+    EvalVision(commands::eval_vision::Args),
+    YoloConvert(commands::yolo_convert::Args),
     Heatmap(commands::heatmap::Args),
 }
 
@@ -59,6 +61,8 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<commands::Outcome> {
         Command::BagToFingerprint(args) => commands::bag_to_fingerprint::run(args, &ctx),
         Command::CombineReliability(args) => commands::combine_reliability::run(args, &ctx),
         Command::FlSim(args) => commands::fl_sim::run(args, &ctx),
+        Command::EvalVision(args) => commands::eval_vision::run(args, &ctx),
+        Command::YoloConvert(args) => commands::yolo_convert::run(args, &ctx),
         Command::Heatmap(args) => commands::heatmap::run(args, &ctx),
     }
 }

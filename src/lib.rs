@@ -15,3 +15,4 @@ pub mod map;
 pub mod pipeline;
 pub mod plot;
 pub mod reliability;
+pub mod vision;

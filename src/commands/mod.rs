@@ -4,7 +4,9 @@
 pub mod bag_to_fingerprint;
 pub mod combine_reliability;
 pub mod fl_sim;
+pub mod eval_vision;
 pub mod heatmap;
+pub mod yolo_convert;
 
 use std::io::Write;
 
@@ -66,6 +68,8 @@ pub fn files_doc(subcommand: &str) -> &'static [FileDoc] {
         "bag-to-fingerprint" => bag_to_fingerprint::FILES,
         "combine-reliability" => combine_reliability::FILES,
         "fl-sim" => fl_sim::FILES,
+        "eval-vision" => eval_vision::FILES,
+        "yolo-convert" => yolo_convert::FILES,
         "heatmap" => heatmap::FILES,
         _ => &[],
     }
