@@ -8,5 +8,6 @@ pub mod cli;
 pub mod commands;
 pub mod docs;
 pub mod io;
+pub mod localize;
 pub mod plot;
 pub mod reliability;

@@ -1,0 +1,200 @@
+//! The paper's "MLP" row: scikit-learn's `MLPRegressor` (ReLU hidden layers, identity output
+//! predicting x and y together, squared loss ½·mean + ½·α·|W|²/batch, Adam, mini-batches of
+//! min(200, n), stop when the epoch loss has not improved by `tol` for `patience` epochs),
+//! trained with candle. Weights start Glorot-uniform from a seeded ChaCha generator and batches
+//! are shuffled by it, so the same seed gives the same network.
+
+use candle_core::{DType, Device, Tensor, Var};
+use candle_nn::{AdamW, Optimizer, ParamsAdamW};
+use rand::seq::SliceRandom;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+/// Hyper-parameters (scikit-learn's names and defaults).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct MlpParams {
+    pub hidden: Vec<usize>,
+    /// L2 penalty.
+    pub alpha: f64,
+    pub learning_rate: f64,
+    pub max_epochs: usize,
+    pub batch_size: usize,
+    pub tol: f64,
+    pub patience: usize,
+}
+
+impl Default for MlpParams {
+    fn default() -> Self {
+        Self {
+            hidden: vec![100],
+            alpha: 1e-4,
+            learning_rate: 1e-3,
+            max_epochs: 200,
+            batch_size: 200,
+            tol: 1e-4,
+            patience: 10,
+        }
+    }
+}
+
+/// A trained network: per layer a row-major weight matrix (inputs × outputs) and biases.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mlp {
+    pub sizes: Vec<usize>,
+    pub weights: Vec<Vec<f64>>,
+    pub biases: Vec<Vec<f64>>,
+    pub epochs: usize,
+    pub final_loss: f64,
+}
+
+#[derive(Debug, thiserror::Error)]
+#[error("MLP training failed: {0}")]
+pub struct MlpError(#[from] candle_core::Error);
+
+impl Mlp {
+    pub fn fit(x: &[f64], p: usize, y: &[f64], k: usize, params: &MlpParams, seed: u64) -> Result<Self, MlpError> {
+        let n = y.len() / k;
+        let dev = Device::Cpu;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut sizes = vec![p];
+        sizes.extend(params.hidden.iter().copied().filter(|&h| h > 0));
+        sizes.push(k);
+        let mut vars = Vec::new();
+        for w in sizes.windows(2) {
+            let (fan_in, fan_out) = (w[0], w[1]);
+            let bound = (6.0 / (fan_in + fan_out) as f64).sqrt();
+            let wv: Vec<f64> = (0..fan_in * fan_out).map(|_| rng.random_range(-bound..bound)).collect();
+            let bv: Vec<f64> = (0..fan_out).map(|_| rng.random_range(-bound..bound)).collect();
+            vars.push(Var::from_tensor(&Tensor::from_vec(wv, (fan_in, fan_out), &dev)?)?);
+            vars.push(Var::from_tensor(&Tensor::from_vec(bv, fan_out, &dev)?)?);
+        }
+        let mut opt = AdamW::new(
+            vars.clone(),
+            ParamsAdamW {
+                lr: params.learning_rate,
+                beta1: 0.9,
+                beta2: 0.999,
+                eps: 1e-8,
+                weight_decay: 0.0,
+            },
+        )?;
+        let batch = params.batch_size.clamp(1, n.max(1));
+        let mut order: Vec<usize> = (0..n).collect();
+        let mut best = f64::INFINITY;
+        let mut stale = 0usize;
+        let mut epochs = 0;
+        let mut last = f64::NAN;
+        for _ in 0..params.max_epochs {
+            epochs += 1;
+            order.shuffle(&mut rng);
+            let mut epoch_loss = 0.0;
+            for chunk in order.chunks(batch) {
+                let bx: Vec<f64> = chunk.iter().flat_map(|&r| x[r * p..(r + 1) * p].iter().copied()).collect();
+                let by: Vec<f64> = chunk.iter().flat_map(|&r| y[r * k..(r + 1) * k].iter().copied()).collect();
+                let bx = Tensor::from_vec(bx, (chunk.len(), p), &dev)?;
+                let by = Tensor::from_vec(by, (chunk.len(), k), &dev)?;
+                let out = forward(&vars, &bx)?;
+                let data_loss = (out - by)?.sqr()?.mean_all()?.affine(0.5, 0.0)?;
+                let mut penalty = Tensor::zeros((), DType::F64, &dev)?;
+                for w in vars.iter().step_by(2) {
+                    penalty = (penalty + w.as_tensor().sqr()?.sum_all()?)?;
+                }
+                let loss = (&data_loss + penalty.affine(0.5 * params.alpha / chunk.len() as f64, 0.0)?)?;
+                opt.backward_step(&loss)?;
+                epoch_loss += loss.to_scalar::<f64>()? * chunk.len() as f64;
+            }
+            last = epoch_loss / n as f64;
+            if !last.is_finite() {
+                break;
+            }
+            if last > best - params.tol {
+                stale += 1;
+            } else {
+                stale = 0;
+            }
+            best = best.min(last);
+            if stale > params.patience {
+                break;
+            }
+        }
+        let mut weights = Vec::new();
+        let mut biases = Vec::new();
+        for pair in vars.chunks(2) {
+            weights.push(pair[0].as_tensor().flatten_all()?.to_vec1::<f64>()?);
+            biases.push(pair[1].as_tensor().to_vec1::<f64>()?);
+        }
+        Ok(Self {
+            sizes,
+            weights,
+            biases,
+            epochs,
+            final_loss: last,
+        })
+    }
+
+    /// Forward pass on one row in plain Rust (no tensors needed at prediction time).
+    pub fn predict_row(&self, row: &[f64]) -> Vec<f64> {
+        let mut a = row.to_vec();
+        let layers = self.weights.len();
+        for (l, (w, b)) in self.weights.iter().zip(&self.biases).enumerate() {
+            let (fan_in, fan_out) = (self.sizes[l], self.sizes[l + 1]);
+            let mut z = b.clone();
+            for (i, ai) in a.iter().enumerate().take(fan_in) {
+                let wr = &w[i * fan_out..(i + 1) * fan_out];
+                for (zj, wij) in z.iter_mut().zip(wr) {
+                    *zj += ai * wij;
+                }
+            }
+            if l + 1 < layers {
+                z.iter_mut().for_each(|v| *v = v.max(0.0));
+            }
+            a = z;
+        }
+        a
+    }
+}
+
+fn forward(vars: &[Var], x: &Tensor) -> candle_core::Result<Tensor> {
+    let mut a = x.clone();
+    let layers = vars.len() / 2;
+    for l in 0..layers {
+        a = a.matmul(vars[2 * l].as_tensor())?.broadcast_add(vars[2 * l + 1].as_tensor())?;
+        if l + 1 < layers {
+            a = a.relu()?;
+        }
+    }
+    Ok(a)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn learns_a_smooth_two_output_map_deterministically() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let n = 400;
+        let x: Vec<f64> = (0..n * 2).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let y: Vec<f64> = x.chunks(2).flat_map(|r| [2.0 * r[0] + r[1], r[0] * r[1] + 3.0]).collect();
+        let params = MlpParams {
+            hidden: vec![32],
+            max_epochs: 200,
+            batch_size: 20,
+            ..Default::default()
+        };
+        let a = Mlp::fit(&x, 2, &y, 2, &params, 11).unwrap();
+        let b = Mlp::fit(&x, 2, &y, 2, &params, 11).unwrap();
+        assert_eq!(a, b);
+        let mse: f64 = x
+            .chunks(2)
+            .zip(y.chunks(2))
+            .map(|(r, t)| {
+                let p = a.predict_row(r);
+                (p[0] - t[0]).powi(2) + (p[1] - t[1]).powi(2)
+            })
+            .sum::<f64>()
+            / n as f64;
+        assert!(mse < 0.05, "training MSE {mse}");
+    }
+}
