@@ -4,3 +4,4 @@ mod combine_reliability;
 mod common;
 mod conventions;
 mod generated;
+mod train_localizer;
