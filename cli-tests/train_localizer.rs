@@ -21,11 +21,32 @@ fn calib_subset(t: &CliTest, step: usize) -> std::path::PathBuf {
 }
 
 const CALIB_FLAGS: &[&str] = &[
-    "--x-col", "x", "--y-col", "y", "--rssi-cols", "rssi_*", "--time-col", "ts", "--time-unit", "ns",
-    "--group-gap", "60",
+    "--x-col",
+    "x",
+    "--y-col",
+    "y",
+    "--rssi-cols",
+    "rssi_*",
+    "--time-col",
+    "ts",
+    "--time-unit",
+    "ns",
+    "--group-gap",
+    "60",
 ];
 
-const FAST: &[&str] = &["--rf-trees", "10", "--gb-trees", "20", "--mlp-epochs", "30", "--gp-fit-subset", "150", "--gp-max-train", "400"];
+const FAST: &[&str] = &[
+    "--rf-trees",
+    "10",
+    "--gb-trees",
+    "20",
+    "--mlp-epochs",
+    "30",
+    "--gp-fit-subset",
+    "150",
+    "--gp-max-train",
+    "400",
+];
 
 #[test]
 fn trains_all_six_models_on_real_calibration_data() {
@@ -40,10 +61,18 @@ fn trains_all_six_models_on_real_calibration_data() {
         .args(["--out", "loc", "--threads", "2"])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let summary = stdout_json(&out);
     assert_eq!(summary["anchors"].as_array().unwrap().len(), 6);
-    assert_eq!(summary["sessions"].as_array().unwrap().len(), 4, "four recording sessions from time gaps");
+    assert_eq!(
+        summary["sessions"].as_array().unwrap().len(),
+        4,
+        "four recording sessions from time gaps"
+    );
     let rows = summary["results"].as_array().unwrap();
     // 6 models x 2 feature sets x 2 protocols.
     assert_eq!(rows.len(), 24);
@@ -60,16 +89,29 @@ fn trains_all_six_models_on_real_calibration_data() {
     // The flat is about 8 x 7 m: every model must beat predicting the middle of the room.
     let rf_holdout = rows
         .iter()
-        .find(|r| r["model"] == "random-forest" && r["protocol"] == "holdout" && r["feature_set"] == "with-new-features")
+        .find(|r| {
+            r["model"] == "random-forest"
+                && r["protocol"] == "holdout"
+                && r["feature_set"] == "with-new-features"
+        })
         .unwrap();
     assert!(rf_holdout["mean_distance_error"].as_f64().unwrap() < 2.0);
-    let loso = rows.iter().find(|r| r["protocol"] == "leave-one-session-out").unwrap();
+    let loso = rows
+        .iter()
+        .find(|r| r["protocol"] == "leave-one-session-out")
+        .unwrap();
     assert_eq!(loso["folds"], 4);
-    assert_eq!(loso["test_rows"].as_u64().unwrap() as usize, summary["rows"].as_u64().unwrap() as usize);
+    assert_eq!(
+        loso["test_rows"].as_u64().unwrap() as usize,
+        summary["rows"].as_u64().unwrap() as usize
+    );
 
     let results_csv = std::fs::read_to_string(t.path("loc/results.csv")).unwrap();
     assert_eq!(results_csv.lines().count(), 25);
-    for png in ["loc/error_cdf_holdout.png", "loc/error_cdf_leave-one-session-out.png"] {
+    for png in [
+        "loc/error_cdf_holdout.png",
+        "loc/error_cdf_leave-one-session-out.png",
+    ] {
         let bytes = std::fs::read(t.path(png)).unwrap();
         assert_eq!(&bytes[1..4], b"PNG");
     }
@@ -79,7 +121,10 @@ fn trains_all_six_models_on_real_calibration_data() {
     assert_eq!(model["model"], summary["chosen"]["model"]);
     let manifest = read_json(&t.path("loc/manifest.json"));
     assert_eq!(manifest["details"]["timings"].as_array().unwrap().len(), 24);
-    assert_eq!(manifest["inputs"][0]["bytes"].as_u64().unwrap(), std::fs::metadata(&csv).unwrap().len());
+    assert_eq!(
+        manifest["inputs"][0]["bytes"].as_u64().unwrap(),
+        std::fs::metadata(&csv).unwrap().len()
+    );
 }
 
 #[test]
@@ -92,12 +137,33 @@ fn saved_model_predicts_and_runs_are_reproducible() {
             .args(["-q", "train-localizer", "--fingerprint"])
             .arg(&csv)
             .args(CALIB_FLAGS)
-            .args(["--models", "rf,dt,gb", "--rf-trees", "8", "--gb-trees", "10", "--select", "random-forest:new", "--out", dir])
+            .args([
+                "--models",
+                "rf,dt,gb",
+                "--rf-trees",
+                "8",
+                "--gb-trees",
+                "10",
+                "--select",
+                "random-forest:new",
+                "--out",
+                dir,
+            ])
             .output()
             .unwrap();
-        assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
+        assert!(
+            ok.status.success(),
+            "{}",
+            String::from_utf8_lossy(&ok.stderr)
+        );
     }
-    for f in ["results.csv", "results.json", "split.csv", "model/localizer.json", "model/model.safetensors"] {
+    for f in [
+        "results.csv",
+        "results.json",
+        "split.csv",
+        "model/localizer.json",
+        "model/model.safetensors",
+    ] {
         assert_eq!(
             std::fs::read(t.path(&format!("a/{f}"))).unwrap(),
             std::fs::read(t.path(&format!("b/{f}"))).unwrap(),
@@ -111,12 +177,22 @@ fn saved_model_predicts_and_runs_are_reproducible() {
     // Predict on the training rows themselves: a forest refitted on all rows is close there.
     let out = t
         .cmd()
-        .args(["--json", "train-localizer", "--model", "a/model", "--predict"])
+        .args([
+            "--json",
+            "train-localizer",
+            "--model",
+            "a/model",
+            "--predict",
+        ])
         .arg(&csv)
         .args(["--x-col", "x", "--y-col", "y", "--out", "pred.csv"])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let s = stdout_json(&out);
     let mde = s["mean_distance_error"].as_f64().unwrap();
     assert!(mde < 0.6, "in-sample MDE {mde}");
@@ -129,10 +205,21 @@ fn saved_model_predicts_and_runs_are_reproducible() {
     t.write("scan.csv", "rssi_1,rssi_4,beacon_x\n-55,-60,-40\n");
     let out = t
         .cmd()
-        .args(["--json", "train-localizer", "--model", "a/model", "--predict", "scan.csv"])
+        .args([
+            "--json",
+            "train-localizer",
+            "--model",
+            "a/model",
+            "--predict",
+            "scan.csv",
+        ])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let s = stdout_json(&out);
     let p = &s["predictions"][0];
     assert!(p["x_pred"].as_f64().unwrap().is_finite() && p["y_pred"].as_f64().unwrap().is_finite());
@@ -146,7 +233,11 @@ fn small_csv() -> String {
         let x = (i % 8) as f64;
         let y = ((i / 8) % 5) as f64;
         let g = if i < 40 { "s1" } else { "s2" };
-        s.push_str(&format!("{i},{x},{y},{},{},,{g}\n", -40.0 - 5.0 * x, -40.0 - 5.0 * y));
+        s.push_str(&format!(
+            "{i},{x},{y},{},{},,{g}\n",
+            -40.0 - 5.0 * x,
+            -40.0 - 5.0 * y
+        ));
     }
     s
 }
@@ -157,10 +248,27 @@ fn bag_to_fingerprint_layout_and_constant_column() {
     t.write("fp.csv", &small_csv());
     let out = t
         .cmd()
-        .args(["--json", "train-localizer", "--fingerprint", "fp.csv", "--group-col", "session", "--models", "dt,rf", "--rf-trees", "5", "--out", "o"])
+        .args([
+            "--json",
+            "train-localizer",
+            "--fingerprint",
+            "fp.csv",
+            "--group-col",
+            "session",
+            "--models",
+            "dt,rf",
+            "--rf-trees",
+            "5",
+            "--out",
+            "o",
+        ])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let s = stdout_json(&out);
     // Timestamp and the session column are not anchors; a3 is never heard.
     assert_eq!(s["anchors"], serde_json::json!(["a1", "a2", "a3"]));
@@ -171,48 +279,101 @@ fn bag_to_fingerprint_layout_and_constant_column() {
         .as_array()
         .unwrap()
         .iter()
-        .find(|r| r["model"] == "decision-tree" && r["protocol"] == "holdout" && r["feature_set"] == "raw")
+        .find(|r| {
+            r["model"] == "decision-tree" && r["protocol"] == "holdout" && r["feature_set"] == "raw"
+        })
         .unwrap()
         .clone();
     // RSSI is an exact function of the grid position and every position was visited twice:
     // a held-out point whose twin is in the training part is recovered exactly.
-    assert!(tree["median_distance_error"].as_f64().unwrap() < 1e-9, "{tree}");
+    assert!(
+        tree["median_distance_error"].as_f64().unwrap() < 1e-9,
+        "{tree}"
+    );
     let loso = s["results"]
         .as_array()
         .unwrap()
         .iter()
-        .find(|r| r["model"] == "decision-tree" && r["protocol"] == "leave-one-session-out" && r["feature_set"] == "raw")
+        .find(|r| {
+            r["model"] == "decision-tree"
+                && r["protocol"] == "leave-one-session-out"
+                && r["feature_set"] == "raw"
+        })
         .unwrap()
         .clone();
-    assert!(loso["mean_distance_error"].as_f64().unwrap() < 1e-9, "{loso}");
+    assert!(
+        loso["mean_distance_error"].as_f64().unwrap() < 1e-9,
+        "{loso}"
+    );
 }
 
 #[test]
 fn bad_inputs_are_clear_errors() {
     let t = CliTest::new();
     t.write("nonum.csv", "X_Pos,Y_Pos,a1\n1,2,-50\n3,4,strong\n");
-    let out = t.cmd().args(["train-localizer", "--fingerprint", "nonum.csv", "--out", "o"]).output().unwrap();
+    let out = t
+        .cmd()
+        .args([
+            "train-localizer",
+            "--fingerprint",
+            "nonum.csv",
+            "--out",
+            "o",
+        ])
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("line 3") && err.contains("\"a1\"") && err.contains("strong"), "{err}");
+    assert!(
+        err.contains("line 3") && err.contains("\"a1\"") && err.contains("strong"),
+        "{err}"
+    );
     assert!(!t.path("o").exists());
 
     t.write("norssi.csv", "X_Pos,Y_Pos\n1,2\n");
-    let out = t.cmd().args(["train-localizer", "--fingerprint", "norssi.csv", "--out", "o"]).output().unwrap();
+    let out = t
+        .cmd()
+        .args([
+            "train-localizer",
+            "--fingerprint",
+            "norssi.csv",
+            "--out",
+            "o",
+        ])
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("no RSSI columns"));
 
     t.write("few.csv", "X_Pos,Y_Pos,a1\n1,2,-50\n3,4,-60\n");
-    let out = t.cmd().args(["train-localizer", "--fingerprint", "few.csv", "--out", "o"]).output().unwrap();
+    let out = t
+        .cmd()
+        .args(["train-localizer", "--fingerprint", "few.csv", "--out", "o"])
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("needs at least"), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("needs at least"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 
     let mut one_session = small_csv();
     one_session = one_session.replace(",s2\n", ",s1\n");
     t.write("one.csv", &one_session);
     let out = t
         .cmd()
-        .args(["train-localizer", "--fingerprint", "one.csv", "--group-col", "session", "--models", "dt", "--out", "o"])
+        .args([
+            "train-localizer",
+            "--fingerprint",
+            "one.csv",
+            "--group-col",
+            "session",
+            "--models",
+            "dt",
+            "--out",
+            "o",
+        ])
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
@@ -220,13 +381,31 @@ fn bad_inputs_are_clear_errors() {
 
     let out = t
         .cmd()
-        .args(["train-localizer", "--fingerprint", "one.csv", "--rssi-cols", "rssi_*", "--out", "o"])
+        .args([
+            "train-localizer",
+            "--fingerprint",
+            "one.csv",
+            "--rssi-cols",
+            "rssi_*",
+            "--out",
+            "o",
+        ])
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("matches no column"));
 
-    let out = t.cmd().args(["train-localizer", "--model", "nowhere", "--predict", "one.csv"]).output().unwrap();
+    let out = t
+        .cmd()
+        .args([
+            "train-localizer",
+            "--model",
+            "nowhere",
+            "--predict",
+            "one.csv",
+        ])
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("localizer.json"));
 }

@@ -16,7 +16,8 @@ use crate::localize::mlp::MlpParams;
 use crate::localize::svr::SvrParams;
 use crate::localize::tree::TreeParams;
 use crate::localize::{
-    DEFAULT_MISSING_RSSI, FeatureSet, Fingerprint, Hyperparameters, Localizer, Metrics, ModelKind, Protocol,
+    DEFAULT_MISSING_RSSI, FeatureSet, Fingerprint, Hyperparameters, Localizer, Metrics, ModelKind,
+    Protocol,
 };
 
 pub const FILES: &[FileDoc] = &[
@@ -92,7 +93,12 @@ leave-one-session-out when it ran, else under holdout (or --select), refitted on
 #[command(after_help = AFTER_HELP)]
 pub struct Args {
     /// Fingerprint CSV to train on (bag-to-fingerprint's format or any CSV with a column map).
-    #[arg(long, value_name = "CSV", required_unless_present = "predict", conflicts_with = "predict")]
+    #[arg(
+        long,
+        value_name = "CSV",
+        required_unless_present = "predict",
+        conflicts_with = "predict"
+    )]
     pub fingerprint: Option<PathBuf>,
 
     /// Output folder (training) or predictions CSV (with --predict; optional there).
@@ -232,7 +238,12 @@ fn hyperparameters(args: &Args) -> Result<Hyperparameters> {
         .split(',')
         .map(|s| s.trim().parse::<usize>())
         .collect::<Result<Vec<_>, _>>()
-        .with_context(|| format!("--mlp-hidden {:?}: expected comma-separated layer sizes", args.mlp_hidden))?;
+        .with_context(|| {
+            format!(
+                "--mlp-hidden {:?}: expected comma-separated layer sizes",
+                args.mlp_hidden
+            )
+        })?;
     if args.gb_subsample <= 0.0 || args.gb_subsample > 1.0 {
         bail!("--gb-subsample {} must be in (0, 1]", args.gb_subsample);
     }
@@ -309,8 +320,9 @@ fn parse_features(text: &str) -> Result<Vec<FeatureSet>> {
     }
     let mut out = Vec::new();
     for t in text.split(',').filter(|t| !t.trim().is_empty()) {
-        let f = FeatureSet::parse(t)
-            .with_context(|| format!("--features: unknown feature set {t:?} (expected raw, with-new-features)"))?;
+        let f = FeatureSet::parse(t).with_context(|| {
+            format!("--features: unknown feature set {t:?} (expected raw, with-new-features)")
+        })?;
         if !out.contains(&f) {
             out.push(f);
         }
@@ -345,7 +357,10 @@ fn wildcard(pattern: &str, text: &str) -> bool {
 }
 
 fn is_missing(cell: &str) -> bool {
-    matches!(cell.to_ascii_lowercase().as_str(), "" | "nan" | "na" | "null" | "none")
+    matches!(
+        cell.to_ascii_lowercase().as_str(),
+        "" | "nan" | "na" | "null" | "none"
+    )
 }
 
 fn parse_number(cell: &str, line: usize, column: &str, path: &Path) -> Result<f64> {
@@ -363,7 +378,10 @@ struct Table {
 }
 
 fn read_table(path: &Path, bytes: &[u8]) -> Result<Table> {
-    let mut reader = csv::ReaderBuilder::new().flexible(false).trim(csv::Trim::All).from_reader(bytes);
+    let mut reader = csv::ReaderBuilder::new()
+        .flexible(false)
+        .trim(csv::Trim::All)
+        .from_reader(bytes);
     let header: Vec<String> = reader
         .headers()
         .with_context(|| format!("{}: cannot read the CSV header", path.display()))?
@@ -372,19 +390,29 @@ fn read_table(path: &Path, bytes: &[u8]) -> Result<Table> {
         .collect();
     let mut records = Vec::new();
     for (i, rec) in reader.records().enumerate() {
-        let rec = rec.with_context(|| format!("{}: malformed CSV record {}", path.display(), i + 1))?;
+        let rec =
+            rec.with_context(|| format!("{}: malformed CSV record {}", path.display(), i + 1))?;
         let line = rec.position().map_or(i + 2, |p| p.line() as usize);
         records.push((line, rec));
     }
     Ok(Table { header, records })
 }
 
-fn find_col(header: &[String], given: Option<&str>, defaults: &[&str], what: &str, path: &Path) -> Result<usize> {
+fn find_col(
+    header: &[String],
+    given: Option<&str>,
+    defaults: &[&str],
+    what: &str,
+    path: &Path,
+) -> Result<usize> {
     if let Some(name) = given {
-        return header
-            .iter()
-            .position(|h| h == name)
-            .with_context(|| format!("{}: no column {name:?} for {what} (columns: {})", path.display(), header.join(", ")));
+        return header.iter().position(|h| h == name).with_context(|| {
+            format!(
+                "{}: no column {name:?} for {what} (columns: {})",
+                path.display(),
+                header.join(", ")
+            )
+        });
     }
     defaults
         .iter()
@@ -399,7 +427,12 @@ fn find_col(header: &[String], given: Option<&str>, defaults: &[&str], what: &st
         })
 }
 
-fn select_rssi_cols(header: &[String], spec: Option<&str>, excluded: &[usize], path: &Path) -> Result<Vec<usize>> {
+fn select_rssi_cols(
+    header: &[String],
+    spec: Option<&str>,
+    excluded: &[usize],
+    path: &Path,
+) -> Result<Vec<usize>> {
     let mut cols = Vec::new();
     match spec {
         Some(spec) => {
@@ -408,7 +441,11 @@ fn select_rssi_cols(header: &[String], spec: Option<&str>, excluded: &[usize], p
                     .filter(|i| !excluded.contains(i) && wildcard(pat, &header[*i]))
                     .collect();
                 if matched.is_empty() {
-                    bail!("{}: --rssi-cols {pat:?} matches no column (columns: {})", path.display(), header.join(", "));
+                    bail!(
+                        "{}: --rssi-cols {pat:?} matches no column (columns: {})",
+                        path.display(),
+                        header.join(", ")
+                    );
                 }
                 for m in matched {
                     if !cols.contains(&m) {
@@ -455,10 +492,15 @@ fn load_fingerprint(args: &Args, path: &Path, bytes: &[u8]) -> Result<Fingerprin
     excluded.extend(gc);
     let tc = match &args.time_col {
         Some(name) => Some(find_col(h, Some(name), &[], "time", path)?),
-        None => ["Timestamp", "ts"].iter().find_map(|d| h.iter().position(|c| c == d)),
+        None => ["Timestamp", "ts"]
+            .iter()
+            .find_map(|d| h.iter().position(|c| c == d)),
     };
     if args.group_gap.is_some() && tc.is_none() {
-        bail!("{}: --group-gap needs a time column (--time-col)", path.display());
+        bail!(
+            "{}: --group-gap needs a time column (--time-col)",
+            path.display()
+        );
     }
     excluded.extend(tc);
     let rc = select_rssi_cols(h, args.rssi_cols.as_deref(), &excluded, path)?;
@@ -473,13 +515,21 @@ fn load_fingerprint(args: &Args, path: &Path, bytes: &[u8]) -> Result<Fingerprin
         for (c, target) in [(xc, &mut fp.x), (yc, &mut fp.y)] {
             let v = cell(c);
             if is_missing(v) {
-                bail!("{}: line {line}, column {:?}: the position is missing", path.display(), h[c]);
+                bail!(
+                    "{}: line {line}, column {:?}: the position is missing",
+                    path.display(),
+                    h[c]
+                );
             }
             target.push(parse_number(v, *line, &h[c], path)?);
         }
         for &c in &rc {
             let v = cell(c);
-            fp.rssi.push(if is_missing(v) { f64::NAN } else { parse_number(v, *line, &h[c], path)? });
+            fp.rssi.push(if is_missing(v) {
+                f64::NAN
+            } else {
+                parse_number(v, *line, &h[c], path)?
+            });
         }
         if let Some(g) = gc {
             groups.push(cell(g).to_string());
@@ -551,7 +601,9 @@ fn run_train(args: &Args, ctx: &RunContext) -> Result<Outcome> {
     let out = OutputDir::create(out_dir, args.force)?;
     let mut manifest = Manifest::start("train-localizer", args, Some(args.seed));
     let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-    manifest.inputs.push(crate::io::InputFile::from_bytes(path, &bytes));
+    manifest
+        .inputs
+        .push(crate::io::InputFile::from_bytes(path, &bytes));
     let fp = load_fingerprint(args, path, &bytes)?;
     let hyper = hyperparameters(args)?;
     let models = parse_models(&args.models)?;
@@ -609,15 +661,21 @@ fn run_train(args: &Args, ctx: &RunContext) -> Result<Outcome> {
     let chosen = match &args.select {
         Some(spec) => {
             let (m, f) = spec.split_once(':').unwrap_or((spec.as_str(), ""));
-            let model = ModelKind::parse(m).with_context(|| format!("--select: unknown model {m:?}"))?;
+            let model =
+                ModelKind::parse(m).with_context(|| format!("--select: unknown model {m:?}"))?;
             let feature_set = if f.is_empty() {
                 ev.rows
                     .iter()
                     .filter(|r| r.model == model && Some(r.protocol) == ev.primary_protocol())
-                    .min_by(|a, b| a.metrics.mean_distance_error.total_cmp(&b.metrics.mean_distance_error))
+                    .min_by(|a, b| {
+                        a.metrics
+                            .mean_distance_error
+                            .total_cmp(&b.metrics.mean_distance_error)
+                    })
                     .map_or(FeatureSet::WithNewFeatures, |r| r.feature_set)
             } else {
-                FeatureSet::parse(f).with_context(|| format!("--select: unknown feature set {f:?}"))?
+                FeatureSet::parse(f)
+                    .with_context(|| format!("--select: unknown feature set {f:?}"))?
             };
             Chosen {
                 model,
@@ -645,7 +703,15 @@ fn run_train(args: &Args, ctx: &RunContext) -> Result<Outcome> {
         fp.len()
     ));
     let all: Vec<usize> = (0..fp.len()).collect();
-    let localizer = Localizer::train(&fp, &all, chosen.model, chosen.feature_set, args.missing_rssi, &hyper, args.seed)?;
+    let localizer = Localizer::train(
+        &fp,
+        &all,
+        chosen.model,
+        chosen.feature_set,
+        args.missing_rssi,
+        &hyper,
+        args.seed,
+    )?;
     let model_dir = out.subdir("model")?;
     localizer.write_to(&model_dir)?;
 
@@ -662,10 +728,16 @@ fn run_train(args: &Args, ctx: &RunContext) -> Result<Outcome> {
     };
     out.write_json("results.json", &summary)?;
     out.write("split.csv", split_csv(&fp, &ev).as_bytes())?;
-    let mut outputs = vec!["results.csv", "results.json", "split.csv", "model/localizer.json", "model/model.safetensors"]
-        .into_iter()
-        .map(String::from)
-        .collect::<Vec<_>>();
+    let mut outputs = vec![
+        "results.csv",
+        "results.json",
+        "split.csv",
+        "model/localizer.json",
+        "model/model.safetensors",
+    ]
+    .into_iter()
+    .map(String::from)
+    .collect::<Vec<_>>();
     for &protocol in &cfg.protocols {
         let panels: Vec<Panel> = cfg
             .feature_sets
@@ -680,7 +752,11 @@ fn run_train(args: &Args, ctx: &RunContext) -> Result<Outcome> {
                     .iter()
                     .filter_map(|&m| {
                         ev.errors.get(&(protocol, m, set)).map(|e| Curve {
-                            label: format!("{} (MDE {:.2} m)", m.paper_name(), e.iter().sum::<f64>() / e.len().max(1) as f64),
+                            label: format!(
+                                "{} (MDE {:.2} m)",
+                                m.paper_name(),
+                                e.iter().sum::<f64>() / e.len().max(1) as f64
+                            ),
                             errors: e.clone(),
                         })
                     })
@@ -688,7 +764,10 @@ fn run_train(args: &Args, ctx: &RunContext) -> Result<Outcome> {
             })
             .collect();
         let name = format!("error_cdf_{}.png", protocol.as_str());
-        let png = error_cdf_png(&format!("Localization error CDF, {}", protocol.as_str()), &panels)?;
+        let png = error_cdf_png(
+            &format!("Localization error CDF, {}", protocol.as_str()),
+            &panels,
+        )?;
         out.write(&name, &png)?;
         outputs.push(name);
     }
@@ -737,10 +816,18 @@ fn results_csv(rows: &[crate::localize::ResultRow]) -> String {
 
 fn split_csv(fp: &Fingerprint, ev: &crate::localize::Evaluation) -> String {
     let mut s = String::from("row,session,holdout\n");
-    let test: std::collections::BTreeSet<usize> = ev.holdout.as_ref().map(|f| f.test.iter().copied().collect()).unwrap_or_default();
+    let test: std::collections::BTreeSet<usize> = ev
+        .holdout
+        .as_ref()
+        .map(|f| f.test.iter().copied().collect())
+        .unwrap_or_default();
     for i in 0..fp.len() {
         let g = fp.groups.as_ref().map_or("", |g| g[i].as_str());
-        let _ = writeln!(s, "{i},{g},{}", if test.contains(&i) { "test" } else { "train" });
+        let _ = writeln!(
+            s,
+            "{i},{g},{}",
+            if test.contains(&i) { "test" } else { "train" }
+        );
     }
     s
 }
@@ -804,17 +891,27 @@ fn run_predict(args: &Args, ctx: &RunContext) -> Result<Outcome> {
         && o.exists()
         && !args.force
     {
-        bail!("output {} already exists (use --force to overwrite it)", o.display());
+        bail!(
+            "output {} already exists (use --force to overwrite it)",
+            o.display()
+        );
     }
     let mut manifest = Manifest::start("train-localizer", args, Some(args.seed));
     let localizer = Localizer::load(model_dir)?;
     manifest.add_input(&model_dir.join("localizer.json"))?;
     manifest.add_input(&model_dir.join("model.safetensors"))?;
     let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-    manifest.inputs.push(crate::io::InputFile::from_bytes(path, &bytes));
+    manifest
+        .inputs
+        .push(crate::io::InputFile::from_bytes(path, &bytes));
     let table = read_table(path, &bytes)?;
     let h = &table.header;
-    let cols: Vec<Option<usize>> = localizer.meta.anchors.iter().map(|a| h.iter().position(|c| c == a)).collect();
+    let cols: Vec<Option<usize>> = localizer
+        .meta
+        .anchors
+        .iter()
+        .map(|a| h.iter().position(|c| c == a))
+        .collect();
     if cols.iter().all(Option::is_none) {
         bail!(
             "{}: no RSSI columns: none of the model's anchors ({}) is a column (columns: {})",
@@ -832,7 +929,11 @@ fn run_predict(args: &Args, ctx: &RunContext) -> Result<Outcome> {
         .map(|(a, _)| a.as_str())
         .collect();
     if !absent.is_empty() {
-        ctx.warn(format!("{}: anchors without a column, treated as not heard: {}", path.display(), absent.join(", ")));
+        ctx.warn(format!(
+            "{}: anchors without a column, treated as not heard: {}",
+            path.display(),
+            absent.join(", ")
+        ));
     }
     let xc = find_col(h, args.x_col.as_deref(), &["X_Pos", "x"], "x", path).ok();
     let yc = find_col(h, args.y_col.as_deref(), &["Y_Pos", "y"], "y", path).ok();
@@ -842,7 +943,11 @@ fn run_predict(args: &Args, ctx: &RunContext) -> Result<Outcome> {
         let mut rssi = Vec::with_capacity(cols.len());
         for (c, a) in cols.iter().zip(&localizer.meta.anchors) {
             let v = c.map_or("", |c| rec.get(c).unwrap_or(""));
-            rssi.push(if is_missing(v) { f64::NAN } else { parse_number(v, *line, a, path)? });
+            rssi.push(if is_missing(v) {
+                f64::NAN
+            } else {
+                parse_number(v, *line, a, path)?
+            });
         }
         let (xp, yp) = localizer.predict_ordered(&rssi)?;
         let truth = match truth_cols {
@@ -851,7 +956,10 @@ fn run_predict(args: &Args, ctx: &RunContext) -> Result<Outcome> {
                 if is_missing(xv) || is_missing(yv) {
                     None
                 } else {
-                    Some((parse_number(xv, *line, &h[xc], path)?, parse_number(yv, *line, &h[yc], path)?))
+                    Some((
+                        parse_number(xv, *line, &h[xc], path)?,
+                        parse_number(yv, *line, &h[yc], path)?,
+                    ))
                 }
             }
             None => None,
@@ -867,11 +975,19 @@ fn run_predict(args: &Args, ctx: &RunContext) -> Result<Outcome> {
     }
     let errors: Vec<f64> = preds.iter().filter_map(|p| p.error).collect();
     let mde = (!errors.is_empty()).then(|| errors.iter().sum::<f64>() / errors.len() as f64);
-    let mut csv_text = String::from(if truth_cols.is_some() { "row,x_pred,y_pred,x,y,error\n" } else { "row,x_pred,y_pred\n" });
+    let mut csv_text = String::from(if truth_cols.is_some() {
+        "row,x_pred,y_pred,x,y,error\n"
+    } else {
+        "row,x_pred,y_pred\n"
+    });
     for p in &preds {
         match (p.x, p.y, p.error) {
             (Some(x), Some(y), Some(e)) => {
-                let _ = writeln!(csv_text, "{},{:.6},{:.6},{x},{y},{e:.6}", p.row, p.x_pred, p.y_pred);
+                let _ = writeln!(
+                    csv_text,
+                    "{},{:.6},{:.6},{x},{y},{e:.6}",
+                    p.row, p.x_pred, p.y_pred
+                );
             }
             _ if truth_cols.is_some() => {
                 let _ = writeln!(csv_text, "{},{:.6},{:.6},,,", p.row, p.x_pred, p.y_pred);

@@ -80,7 +80,9 @@ pub fn error_cdf_png(title: &str, panels: &[Panel]) -> Result<Vec<u8>, PlotError
                     .draw_series(LineSeries::new(points, color.stroke_width(2)))
                     .map_err(err)?
                     .label(curve.label.clone())
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(3)));
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(3))
+                    });
             }
             chart
                 .configure_series_labels()

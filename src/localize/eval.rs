@@ -142,7 +142,11 @@ pub struct Evaluation {
 }
 
 /// Runs every requested model × feature set × protocol. `progress` is told each step.
-pub fn evaluate(fp: &Fingerprint, cfg: &EvalConfig, progress: &dyn Fn(&str)) -> Result<Evaluation, LocalizeError> {
+pub fn evaluate(
+    fp: &Fingerprint,
+    cfg: &EvalConfig,
+    progress: &dyn Fn(&str),
+) -> Result<Evaluation, LocalizeError> {
     if fp.anchors.is_empty() {
         return Err(LocalizeError::NoAnchors);
     }
@@ -156,7 +160,10 @@ pub fn evaluate(fp: &Fingerprint, cfg: &EvalConfig, progress: &dyn Fn(&str)) -> 
                 plans.push((protocol, vec![fold]));
             }
             Protocol::LeaveOneSessionOut => {
-                let groups = fp.groups.as_ref().ok_or(LocalizeError::TooFewGroups { have: 0 })?;
+                let groups = fp
+                    .groups
+                    .as_ref()
+                    .ok_or(LocalizeError::TooFewGroups { have: 0 })?;
                 let folds = leave_one_session_out(groups)?;
                 ev.sessions = folds.iter().map(|f| f.name.clone()).collect();
                 plans.push((protocol, folds));
@@ -174,10 +181,16 @@ pub fn evaluate(fp: &Fingerprint, cfg: &EvalConfig, progress: &dyn Fn(&str)) -> 
                     let mut xtr = fp.features(&fold.train, set, cfg.missing_rssi);
                     let mut xte = fp.features(&fold.test, set, cfg.missing_rssi);
                     let scaler = MinMaxScaler::fit(&xtr, p);
-                    let constant: Vec<String> = scaler.constant_columns().into_iter().map(|j| names[j].clone()).collect();
+                    let constant: Vec<String> = scaler
+                        .constant_columns()
+                        .into_iter()
+                        .map(|j| names[j].clone())
+                        .collect();
                     if !constant.is_empty() {
-                        ev.constant_features
-                            .insert(format!("{}/{}/{}", protocol.as_str(), fold.name, set.as_str()), constant);
+                        ev.constant_features.insert(
+                            format!("{}/{}/{}", protocol.as_str(), fold.name, set.as_str()),
+                            constant,
+                        );
                     }
                     scaler.transform_in_place(&mut xtr);
                     scaler.transform_in_place(&mut xte);
@@ -185,7 +198,12 @@ pub fn evaluate(fp: &Fingerprint, cfg: &EvalConfig, progress: &dyn Fn(&str)) -> 
                 })
                 .collect();
             for &kind in &cfg.models {
-                progress(&format!("{} / {} / {}", protocol.as_str(), set.as_str(), kind.as_str()));
+                progress(&format!(
+                    "{} / {} / {}",
+                    protocol.as_str(),
+                    set.as_str(),
+                    kind.as_str()
+                ));
                 let (mut fit_s, mut pred_s) = (0.0, 0.0);
                 let mut truth = Vec::new();
                 let mut pred = Vec::new();
@@ -198,12 +216,16 @@ pub fn evaluate(fp: &Fingerprint, cfg: &EvalConfig, progress: &dyn Fn(&str)) -> 
                     fit_s += (t1 - t0).as_secs_f64();
                     pred_s += t1.elapsed().as_secs_f64();
                     let d = distance_errors(yte, &yp);
-                    per_fold.insert(fold.name.clone(), d.iter().sum::<f64>() / d.len().max(1) as f64);
+                    per_fold.insert(
+                        fold.name.clone(),
+                        d.iter().sum::<f64>() / d.len().max(1) as f64,
+                    );
                     truth.extend_from_slice(yte);
                     pred.extend(yp);
                 }
                 let metrics = Metrics::compute(&truth, &pred);
-                ev.errors.insert((*protocol, kind, set), distance_errors(&truth, &pred));
+                ev.errors
+                    .insert((*protocol, kind, set), distance_errors(&truth, &pred));
                 ev.rows.push(ResultRow {
                     model: kind,
                     model_name: kind.paper_name(),
@@ -239,7 +261,11 @@ impl Evaluation {
         self.rows
             .iter()
             .filter(|r| r.protocol == primary && r.metrics.mean_distance_error.is_finite())
-            .min_by(|a, b| a.metrics.mean_distance_error.total_cmp(&b.metrics.mean_distance_error))
+            .min_by(|a, b| {
+                a.metrics
+                    .mean_distance_error
+                    .total_cmp(&b.metrics.mean_distance_error)
+            })
     }
 }
 
@@ -256,17 +282,26 @@ mod tests {
         all.sort_unstable();
         assert_eq!(all, (0..10).collect::<Vec<_>>());
         assert_eq!(holdout_split(10, 0.25, 1).unwrap().test, f.test);
-        assert!(matches!(holdout_split(2, 0.2, 1), Err(LocalizeError::TooFewRows { .. })));
+        assert!(matches!(
+            holdout_split(2, 0.2, 1),
+            Err(LocalizeError::TooFewRows { .. })
+        ));
     }
 
     #[test]
     fn sessions_make_one_fold_each() {
         let g: Vec<String> = ["b", "a", "b", "c"].iter().map(|s| s.to_string()).collect();
         let folds = leave_one_session_out(&g).unwrap();
-        assert_eq!(folds.iter().map(|f| f.name.as_str()).collect::<Vec<_>>(), ["a", "b", "c"]);
+        assert_eq!(
+            folds.iter().map(|f| f.name.as_str()).collect::<Vec<_>>(),
+            ["a", "b", "c"]
+        );
         assert_eq!(folds[1].test, vec![0, 2]);
         assert_eq!(folds[1].train, vec![1, 3]);
         let one: Vec<String> = vec!["s".into(); 5];
-        assert!(matches!(leave_one_session_out(&one), Err(LocalizeError::TooFewGroups { have: 1 })));
+        assert!(matches!(
+            leave_one_session_out(&one),
+            Err(LocalizeError::TooFewGroups { have: 1 })
+        ));
     }
 }

@@ -212,7 +212,8 @@ fn solve(kernel: &Kernel, x: &[f64], p: usize, y: &[f64], k: usize) -> Option<(f
     cho_solve(&l, n, &mut alpha, k);
     let fit: f64 = y.iter().zip(&alpha).map(|(a, b)| a * b).sum();
     let logdet: f64 = (0..n).map(|i| l[i * n + i].ln()).sum();
-    let lml = -0.5 * fit - k as f64 * logdet - 0.5 * (k * n) as f64 * (2.0 * std::f64::consts::PI).ln();
+    let lml =
+        -0.5 * fit - k as f64 * logdet - 0.5 * (k * n) as f64 * (2.0 * std::f64::consts::PI).ln();
     Some((lml, alpha))
 }
 
@@ -227,7 +228,9 @@ fn normalise(y: &[f64], k: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
         // A constant target keeps scale 1, as scikit-learn's `_handle_zeros_in_scale`.
         std[c] = if v > 0.0 { v.sqrt() } else { 1.0 };
     }
-    let z = (0..n * k).map(|i| (y[i] - mean[i % k]) / std[i % k]).collect();
+    let z = (0..n * k)
+        .map(|i| (y[i] - mean[i % k]) / std[i % k])
+        .collect();
     (z, mean, std)
 }
 
@@ -245,7 +248,12 @@ fn kernel_from(theta: &[f64; 3]) -> Kernel {
 }
 
 /// Nelder–Mead minimisation of `f` from `start`, at most `max_evals` evaluations.
-fn nelder_mead(f: impl Fn(&[f64; 3]) -> f64, start: [f64; 3], step: f64, max_evals: usize) -> [f64; 3] {
+fn nelder_mead(
+    f: impl Fn(&[f64; 3]) -> f64,
+    start: [f64; 3],
+    step: f64,
+    max_evals: usize,
+) -> [f64; 3] {
     let mut simplex: Vec<([f64; 3], f64)> = Vec::with_capacity(4);
     simplex.push((start, f(&start)));
     for d in 0..3 {
@@ -284,7 +292,11 @@ fn nelder_mead(f: impl Fn(&[f64; 3]) -> f64, start: [f64; 3], step: f64, max_eva
         } else if fr < simplex[2].1 {
             simplex[3] = (r, fr);
         } else {
-            let c = if fr < worst.1 { along(-0.5) } else { along(0.5) };
+            let c = if fr < worst.1 {
+                along(-0.5)
+            } else {
+                along(0.5)
+            };
             let fc = f(&c);
             evals += 1;
             if fc < worst.1.min(fr) {
@@ -307,7 +319,14 @@ fn nelder_mead(f: impl Fn(&[f64; 3]) -> f64, start: [f64; 3], step: f64, max_eva
 
 impl GaussianProcess {
     /// Fits on row-major `x` (n × p) and `y` (n × k).
-    pub fn fit(x: &[f64], p: usize, y: &[f64], k: usize, params: &GpParams, seed: u64) -> Result<Self, GpError> {
+    pub fn fit(
+        x: &[f64],
+        p: usize,
+        y: &[f64],
+        k: usize,
+        params: &GpParams,
+        seed: u64,
+    ) -> Result<Self, GpError> {
         let n = y.len() / k.max(1);
         if n == 0 || p == 0 {
             return Err(GpError::Empty);
@@ -386,7 +405,11 @@ mod tests {
         for i in 0..n {
             for j in 0..=i {
                 let s: f64 = (0..=j).map(|t| l[i * n + t] * l[j * n + t]).sum();
-                assert!((s - k[i * n + j]).abs() < 1e-10, "({i},{j}): {s} vs {}", k[i * n + j]);
+                assert!(
+                    (s - k[i * n + j]).abs() < 1e-10,
+                    "({i},{j}): {s} vs {}",
+                    k[i * n + j]
+                );
             }
         }
         let mut bad = vec![1.0, 2.0, 2.0, 1.0];
@@ -397,12 +420,20 @@ mod tests {
     fn normalised_gp_recovers_a_function_far_from_zero() {
         // Targets around 100 m: a GP without normalisation would shrink towards 0.
         let n = 120;
-        let x: Vec<f64> = (0..n).map(|i| -1.0 + 2.0 * i as f64 / (n - 1) as f64).collect();
-        let y: Vec<f64> = x.iter().flat_map(|v| [100.0 + 3.0 * (2.0 * v).sin(), -50.0 + v]).collect();
+        let x: Vec<f64> = (0..n)
+            .map(|i| -1.0 + 2.0 * i as f64 / (n - 1) as f64)
+            .collect();
+        let y: Vec<f64> = x
+            .iter()
+            .flat_map(|v| [100.0 + 3.0 * (2.0 * v).sin(), -50.0 + v])
+            .collect();
         let gp = GaussianProcess::fit(&x, 1, &y, 2, &GpParams::default(), 1).unwrap();
         for t in [-0.9, -0.3, 0.25, 0.8] {
             let pred = gp.predict_row(&[t]);
-            assert!((pred[0] - (100.0 + 3.0 * (2.0 * t).sin())).abs() < 0.05, "{pred:?}");
+            assert!(
+                (pred[0] - (100.0 + 3.0 * (2.0 * t).sin())).abs() < 0.05,
+                "{pred:?}"
+            );
             assert!((pred[1] - (-50.0 + t)).abs() < 0.05, "{pred:?}");
         }
         assert!(gp.kernel.noise < 0.01);

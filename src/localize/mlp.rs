@@ -53,7 +53,14 @@ pub struct Mlp {
 pub struct MlpError(#[from] candle_core::Error);
 
 impl Mlp {
-    pub fn fit(x: &[f64], p: usize, y: &[f64], k: usize, params: &MlpParams, seed: u64) -> Result<Self, MlpError> {
+    pub fn fit(
+        x: &[f64],
+        p: usize,
+        y: &[f64],
+        k: usize,
+        params: &MlpParams,
+        seed: u64,
+    ) -> Result<Self, MlpError> {
         let n = y.len() / k;
         let dev = Device::Cpu;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -64,9 +71,17 @@ impl Mlp {
         for w in sizes.windows(2) {
             let (fan_in, fan_out) = (w[0], w[1]);
             let bound = (6.0 / (fan_in + fan_out) as f64).sqrt();
-            let wv: Vec<f64> = (0..fan_in * fan_out).map(|_| rng.random_range(-bound..bound)).collect();
-            let bv: Vec<f64> = (0..fan_out).map(|_| rng.random_range(-bound..bound)).collect();
-            vars.push(Var::from_tensor(&Tensor::from_vec(wv, (fan_in, fan_out), &dev)?)?);
+            let wv: Vec<f64> = (0..fan_in * fan_out)
+                .map(|_| rng.random_range(-bound..bound))
+                .collect();
+            let bv: Vec<f64> = (0..fan_out)
+                .map(|_| rng.random_range(-bound..bound))
+                .collect();
+            vars.push(Var::from_tensor(&Tensor::from_vec(
+                wv,
+                (fan_in, fan_out),
+                &dev,
+            )?)?);
             vars.push(Var::from_tensor(&Tensor::from_vec(bv, fan_out, &dev)?)?);
         }
         let mut opt = AdamW::new(
@@ -90,8 +105,14 @@ impl Mlp {
             order.shuffle(&mut rng);
             let mut epoch_loss = 0.0;
             for chunk in order.chunks(batch) {
-                let bx: Vec<f64> = chunk.iter().flat_map(|&r| x[r * p..(r + 1) * p].iter().copied()).collect();
-                let by: Vec<f64> = chunk.iter().flat_map(|&r| y[r * k..(r + 1) * k].iter().copied()).collect();
+                let bx: Vec<f64> = chunk
+                    .iter()
+                    .flat_map(|&r| x[r * p..(r + 1) * p].iter().copied())
+                    .collect();
+                let by: Vec<f64> = chunk
+                    .iter()
+                    .flat_map(|&r| y[r * k..(r + 1) * k].iter().copied())
+                    .collect();
                 let bx = Tensor::from_vec(bx, (chunk.len(), p), &dev)?;
                 let by = Tensor::from_vec(by, (chunk.len(), k), &dev)?;
                 let out = forward(&vars, &bx)?;
@@ -100,7 +121,8 @@ impl Mlp {
                 for w in vars.iter().step_by(2) {
                     penalty = (penalty + w.as_tensor().sqr()?.sum_all()?)?;
                 }
-                let loss = (&data_loss + penalty.affine(0.5 * params.alpha / chunk.len() as f64, 0.0)?)?;
+                let loss =
+                    (&data_loss + penalty.affine(0.5 * params.alpha / chunk.len() as f64, 0.0)?)?;
                 opt.backward_step(&loss)?;
                 epoch_loss += loss.to_scalar::<f64>()? * chunk.len() as f64;
             }
@@ -159,7 +181,9 @@ fn forward(vars: &[Var], x: &Tensor) -> candle_core::Result<Tensor> {
     let mut a = x.clone();
     let layers = vars.len() / 2;
     for l in 0..layers {
-        a = a.matmul(vars[2 * l].as_tensor())?.broadcast_add(vars[2 * l + 1].as_tensor())?;
+        a = a
+            .matmul(vars[2 * l].as_tensor())?
+            .broadcast_add(vars[2 * l + 1].as_tensor())?;
         if l + 1 < layers {
             a = a.relu()?;
         }
@@ -176,7 +200,10 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         let n = 400;
         let x: Vec<f64> = (0..n * 2).map(|_| rng.random_range(-1.0..1.0)).collect();
-        let y: Vec<f64> = x.chunks(2).flat_map(|r| [2.0 * r[0] + r[1], r[0] * r[1] + 3.0]).collect();
+        let y: Vec<f64> = x
+            .chunks(2)
+            .flat_map(|r| [2.0 * r[0] + r[1], r[0] * r[1] + 3.0])
+            .collect();
         let params = MlpParams {
             hidden: vec![32],
             max_epochs: 200,

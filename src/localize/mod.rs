@@ -43,7 +43,10 @@ pub enum LocalizeError {
     )]
     TooFewGroups { have: usize },
     #[error("{model}: {message}")]
-    Model { model: &'static str, message: String },
+    Model {
+        model: &'static str,
+        message: String,
+    },
     #[error("saved model: {0}")]
     SavedModel(String),
     #[error("expected {expected} RSSI values (one per anchor), got {got}")]
@@ -258,8 +261,18 @@ impl Metrics {
     /// `truth` and `pred` are row-major (x, y) pairs.
     pub fn compute(truth: &[f64], pred: &[f64]) -> Self {
         let m = truth.len().max(1) as f64;
-        let mae = truth.iter().zip(pred).map(|(t, p)| (t - p).abs()).sum::<f64>() / m;
-        let mse = truth.iter().zip(pred).map(|(t, p)| (t - p).powi(2)).sum::<f64>() / m;
+        let mae = truth
+            .iter()
+            .zip(pred)
+            .map(|(t, p)| (t - p).abs())
+            .sum::<f64>()
+            / m;
+        let mse = truth
+            .iter()
+            .zip(pred)
+            .map(|(t, p)| (t - p).powi(2))
+            .sum::<f64>()
+            / m;
         let d = distance_errors(truth, pred);
         let n = d.len();
         Self {

@@ -158,29 +158,52 @@ impl Fitted {
                     || SvrAxis::fit(x, p, &ax, &hyper.svr),
                     || SvrAxis::fit(x, p, &ay, &hyper.svr),
                 );
-                Fitted::Svr([fx.map_err(|e| model_err(kind, e))?, fy.map_err(|e| model_err(kind, e))?])
+                Fitted::Svr([
+                    fx.map_err(|e| model_err(kind, e))?,
+                    fy.map_err(|e| model_err(kind, e))?,
+                ])
             }
-            ModelKind::RandomForest => {
-                Fitted::RandomForest(Forest::fit(x, p, y, 2, hyper.rf_trees, true, &hyper.rf, seed))
-            }
+            ModelKind::RandomForest => Fitted::RandomForest(Forest::fit(
+                x,
+                p,
+                y,
+                2,
+                hyper.rf_trees,
+                true,
+                &hyper.rf,
+                seed,
+            )),
             ModelKind::DecisionTree => {
                 let rows: Vec<usize> = (0..n).collect();
                 let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed);
                 Fitted::DecisionTree(Tree::fit(x, p, y, 2, &rows, &hyper.decision_tree, &mut rng))
             }
-            ModelKind::Mlp => Fitted::Mlp(Mlp::fit(x, p, y, 2, &hyper.mlp, seed).map_err(|e| model_err(kind, e))?),
+            ModelKind::Mlp => {
+                Fitted::Mlp(Mlp::fit(x, p, y, 2, &hyper.mlp, seed).map_err(|e| model_err(kind, e))?)
+            }
             ModelKind::GradientBoosting => {
                 let (ax, ay) = (axis(0), axis(1));
                 let boost = |t: &[f64], stream: u64| {
-                    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed);
+                    let mut rng =
+                        <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed);
                     rng.set_stream(stream);
-                    Boosted::fit(x, p, t, hyper.gb_trees, hyper.gb_learning_rate, hyper.gb_subsample, &hyper.gb, &mut rng)
+                    Boosted::fit(
+                        x,
+                        p,
+                        t,
+                        hyper.gb_trees,
+                        hyper.gb_learning_rate,
+                        hyper.gb_subsample,
+                        &hyper.gb,
+                        &mut rng,
+                    )
                 };
                 let (bx, by) = rayon::join(|| boost(&ax, 1), || boost(&ay, 2));
                 Fitted::GradientBoosting([bx, by])
             }
             ModelKind::GaussianProcess => Fitted::GaussianProcess(
-                GaussianProcess::fit(x, p, y, 2, &hyper.gp, seed).map_err(|e| model_err(kind, e))?,
+                GaussianProcess::fit(x, p, y, 2, &hyper.gp, seed)
+                    .map_err(|e| model_err(kind, e))?,
             ),
         })
     }
@@ -223,7 +246,9 @@ impl Fitted {
     /// Row-major (x, y) predictions for row-major features, rows in parallel.
     pub fn predict(&self, x: &[f64], p: usize) -> Vec<f64> {
         use rayon::prelude::*;
-        x.par_chunks(p).flat_map_iter(|r| self.predict_row(r)).collect()
+        x.par_chunks(p)
+            .flat_map_iter(|r| self.predict_row(r))
+            .collect()
     }
 
     /// Small numbers kept in `localizer.json`.
@@ -234,7 +259,9 @@ impl Fitted {
             }),
             Fitted::RandomForest(f) => serde_json::json!({ "trees": f.trees.len() }),
             Fitted::DecisionTree(t) => serde_json::json!({ "nodes": t.node_count() }),
-            Fitted::Mlp(m) => serde_json::json!({ "sizes": m.sizes, "epochs": m.epochs, "final_loss": m.final_loss }),
+            Fitted::Mlp(m) => {
+                serde_json::json!({ "sizes": m.sizes, "epochs": m.epochs, "final_loss": m.final_loss })
+            }
             Fitted::GradientBoosting([a, b]) => serde_json::json!({
                 "init": [a.init, b.init], "learning_rate": a.learning_rate, "trees": [a.trees.len(), b.trees.len()],
             }),
@@ -250,15 +277,27 @@ impl Fitted {
         match self {
             Fitted::Svr(axes) => {
                 for (name, ax) in ["x", "y"].iter().zip(axes) {
-                    a.f64(&format!("{name}.support"), ax.support.clone(), vec![ax.weights.len(), ax.p]);
-                    a.f64(&format!("{name}.weights"), ax.weights.clone(), vec![ax.weights.len()]);
+                    a.f64(
+                        &format!("{name}.support"),
+                        ax.support.clone(),
+                        vec![ax.weights.len(), ax.p],
+                    );
+                    a.f64(
+                        &format!("{name}.weights"),
+                        ax.weights.clone(),
+                        vec![ax.weights.len()],
+                    );
                 }
             }
             Fitted::RandomForest(f) => a.trees("forest", &f.trees),
             Fitted::DecisionTree(t) => a.trees("tree", std::slice::from_ref(t)),
             Fitted::Mlp(m) => {
                 for (l, (w, b)) in m.weights.iter().zip(&m.biases).enumerate() {
-                    a.f64(&format!("layer{l}.weight"), w.clone(), vec![m.sizes[l], m.sizes[l + 1]]);
+                    a.f64(
+                        &format!("layer{l}.weight"),
+                        w.clone(),
+                        vec![m.sizes[l], m.sizes[l + 1]],
+                    );
                     a.f64(&format!("layer{l}.bias"), b.clone(), vec![m.sizes[l + 1]]);
                 }
             }
@@ -276,15 +315,20 @@ impl Fitted {
         a
     }
 
-    fn from_parts(kind: ModelKind, scalars: &serde_json::Value, arrays: &Arrays, p: usize) -> Result<Self, LocalizeError> {
+    fn from_parts(
+        kind: ModelKind,
+        scalars: &serde_json::Value,
+        arrays: &Arrays,
+        p: usize,
+    ) -> Result<Self, LocalizeError> {
         let s = |key: &str| -> Result<serde_json::Value, LocalizeError> {
-            scalars
-                .get(key)
-                .cloned()
-                .ok_or_else(|| LocalizeError::SavedModel(format!("localizer.json lacks model.{key}")))
+            scalars.get(key).cloned().ok_or_else(|| {
+                LocalizeError::SavedModel(format!("localizer.json lacks model.{key}"))
+            })
         };
         let de = |key: &str| -> Result<Vec<f64>, LocalizeError> {
-            serde_json::from_value(s(key)?).map_err(|e| LocalizeError::SavedModel(format!("model.{key}: {e}")))
+            serde_json::from_value(s(key)?)
+                .map_err(|e| LocalizeError::SavedModel(format!("model.{key}: {e}")))
         };
         Ok(match kind {
             ModelKind::Svr => {
@@ -300,7 +344,10 @@ impl Fitted {
                         bias: b,
                     })
                 };
-                Fitted::Svr([axis("x", bias[0])?, axis("y", *bias.get(1).unwrap_or(&0.0))?])
+                Fitted::Svr([
+                    axis("x", bias[0])?,
+                    axis("y", *bias.get(1).unwrap_or(&0.0))?,
+                ])
             }
             ModelKind::RandomForest => Fitted::RandomForest(Forest {
                 trees: arrays.get_trees("forest", 2)?,
@@ -342,7 +389,10 @@ impl Fitted {
                         trees: arrays.get_trees(name, 1)?,
                     })
                 };
-                Fitted::GradientBoosting([axis("x", init[0])?, axis("y", *init.get(1).unwrap_or(&0.0))?])
+                Fitted::GradientBoosting([
+                    axis("x", init[0])?,
+                    axis("y", *init.get(1).unwrap_or(&0.0))?,
+                ])
             }
             ModelKind::GaussianProcess => {
                 let kernel: Kernel = serde_json::from_value(s("kernel")?)
@@ -419,23 +469,36 @@ impl Arrays {
         let threshold = self.get_f64(&format!("{name}.threshold"))?;
         let value = self.get_f64(&format!("{name}.value"))?;
         let nodes = feature.len();
-        if left.len() != nodes || right.len() != nodes || threshold.len() != nodes || value.len() != nodes * outputs {
-            return Err(LocalizeError::SavedModel(format!("{name}: array lengths disagree")));
+        if left.len() != nodes
+            || right.len() != nodes
+            || threshold.len() != nodes
+            || value.len() != nodes * outputs
+        {
+            return Err(LocalizeError::SavedModel(format!(
+                "{name}: array lengths disagree"
+            )));
         }
         let mut trees = Vec::new();
         for w in offsets.windows(2) {
             let (a, b) = (w[0] as usize, w[1] as usize);
             if a >= b || b > nodes {
-                return Err(LocalizeError::SavedModel(format!("{name}: bad tree offsets")));
+                return Err(LocalizeError::SavedModel(format!(
+                    "{name}: bad tree offsets"
+                )));
             }
             let len = (b - a) as i64;
-            let children_ok = feature[a..b]
-                .iter()
-                .zip(&left[a..b])
-                .zip(&right[a..b])
-                .all(|((&f, &l), &r)| f < 0 || ((0..len).contains(&l) && (0..len).contains(&r) && l > 0 && r > 0));
+            let children_ok =
+                feature[a..b]
+                    .iter()
+                    .zip(&left[a..b])
+                    .zip(&right[a..b])
+                    .all(|((&f, &l), &r)| {
+                        f < 0 || ((0..len).contains(&l) && (0..len).contains(&r) && l > 0 && r > 0)
+                    });
             if !children_ok {
-                return Err(LocalizeError::SavedModel(format!("{name}: child index out of range")));
+                return Err(LocalizeError::SavedModel(format!(
+                    "{name}: child index out of range"
+                )));
             }
             trees.push(Tree {
                 feature: feature[a..b].to_vec(),
@@ -454,10 +517,16 @@ impl Arrays {
         let mut out = HashMap::new();
         let err = |e: candle_core::Error| LocalizeError::SavedModel(e.to_string());
         for (k, (v, shape)) in &self.f64s {
-            out.insert(k.clone(), Tensor::from_vec(v.clone(), shape.as_slice(), &dev).map_err(err)?);
+            out.insert(
+                k.clone(),
+                Tensor::from_vec(v.clone(), shape.as_slice(), &dev).map_err(err)?,
+            );
         }
         for (k, v) in &self.i64s {
-            out.insert(k.clone(), Tensor::from_vec(v.clone(), v.len(), &dev).map_err(err)?);
+            out.insert(
+                k.clone(),
+                Tensor::from_vec(v.clone(), v.len(), &dev).map_err(err)?,
+            );
         }
         Ok(out)
     }
@@ -470,12 +539,17 @@ impl Arrays {
             let flat = t.flatten_all().map_err(err)?;
             match flat.dtype() {
                 candle_core::DType::F64 => {
-                    a.f64s.insert(k, (flat.to_vec1::<f64>().map_err(err)?, shape));
+                    a.f64s
+                        .insert(k, (flat.to_vec1::<f64>().map_err(err)?, shape));
                 }
                 candle_core::DType::I64 => {
                     a.i64s.insert(k, flat.to_vec1::<i64>().map_err(err)?);
                 }
-                other => return Err(LocalizeError::SavedModel(format!("{k}: unexpected dtype {other:?}"))),
+                other => {
+                    return Err(LocalizeError::SavedModel(format!(
+                        "{k}: unexpected dtype {other:?}"
+                    )));
+                }
             }
         }
         Ok(a)
@@ -538,7 +612,12 @@ impl Localizer {
             model: kind,
             feature_set: set,
             anchors: fp.anchors.clone(),
-            anchor_columns: fp.anchors.iter().enumerate().map(|(i, a)| (a.clone(), i)).collect(),
+            anchor_columns: fp
+                .anchors
+                .iter()
+                .enumerate()
+                .map(|(i, a)| (a.clone(), i))
+                .collect(),
             feature_names: set.names(&fp.anchors),
             missing_rssi,
             scaler,
@@ -573,20 +652,23 @@ impl Localizer {
                 ordered[c] = *v;
             }
         }
-        self.predict_ordered(&ordered).unwrap_or((f64::NAN, f64::NAN))
+        self.predict_ordered(&ordered)
+            .unwrap_or((f64::NAN, f64::NAN))
     }
 
     /// Writes `localizer.json` and `model.safetensors` into `dir` (an existing folder; the
     /// command stages it).
     pub fn write_to(&self, dir: &Path) -> anyhow::Result<()> {
         use anyhow::Context;
-        let mut json = serde_json::to_vec_pretty(&self.meta).context("cannot serialize localizer.json")?;
+        let mut json =
+            serde_json::to_vec_pretty(&self.meta).context("cannot serialize localizer.json")?;
         json.push(b'\n');
         std::fs::write(dir.join("localizer.json"), json)
             .with_context(|| format!("cannot write {}", dir.join("localizer.json").display()))?;
         let tensors = self.fitted.arrays().to_tensors()?;
         let path = dir.join("model.safetensors");
-        candle_core::safetensors::save(&tensors, &path).with_context(|| format!("cannot write {}", path.display()))?;
+        candle_core::safetensors::save(&tensors, &path)
+            .with_context(|| format!("cannot write {}", path.display()))?;
         Ok(())
     }
 
@@ -594,23 +676,35 @@ impl Localizer {
     pub fn load(dir: &Path) -> anyhow::Result<Self> {
         use anyhow::Context;
         let meta_path = dir.join("localizer.json");
-        let text = std::fs::read_to_string(&meta_path)
-            .with_context(|| format!("cannot read {} (is {} a train-localizer model folder?)", meta_path.display(), dir.display()))?;
+        let text = std::fs::read_to_string(&meta_path).with_context(|| {
+            format!(
+                "cannot read {} (is {} a train-localizer model folder?)",
+                meta_path.display(),
+                dir.display()
+            )
+        })?;
         let st_path = dir.join("model.safetensors");
-        let bytes = std::fs::read(&st_path).with_context(|| format!("cannot read {}", st_path.display()))?;
-        Self::from_parts(&text, &bytes).with_context(|| format!("invalid model in {}", dir.display()))
+        let bytes = std::fs::read(&st_path)
+            .with_context(|| format!("cannot read {}", st_path.display()))?;
+        Self::from_parts(&text, &bytes)
+            .with_context(|| format!("invalid model in {}", dir.display()))
     }
 
     /// Builds a localizer from the two files' contents.
     pub fn from_parts(localizer_json: &str, safetensors: &[u8]) -> Result<Self, LocalizeError> {
-        let meta: ModelMeta =
-            serde_json::from_str(localizer_json).map_err(|e| LocalizeError::SavedModel(format!("localizer.json: {e}")))?;
+        let meta: ModelMeta = serde_json::from_str(localizer_json)
+            .map_err(|e| LocalizeError::SavedModel(format!("localizer.json: {e}")))?;
         if meta.format != FORMAT {
-            return Err(LocalizeError::SavedModel(format!("unknown format {:?} (expected {FORMAT})", meta.format)));
+            return Err(LocalizeError::SavedModel(format!(
+                "unknown format {:?} (expected {FORMAT})",
+                meta.format
+            )));
         }
         let p = meta.feature_set.width(meta.anchors.len());
         if meta.scaler.data_min.len() != p || meta.scaler.data_max.len() != p {
-            return Err(LocalizeError::SavedModel("scaler width does not match the feature set".into()));
+            return Err(LocalizeError::SavedModel(
+                "scaler width does not match the feature set".into(),
+            ));
         }
         let tensors = candle_core::safetensors::load_buffer(safetensors, &Device::Cpu)
             .map_err(|e| LocalizeError::SavedModel(format!("model.safetensors: {e}")))?;

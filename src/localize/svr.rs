@@ -53,7 +53,11 @@ pub fn scale_gamma(x: &[f64], p: usize) -> f64 {
     let n = x.len() as f64;
     let mean = x.iter().sum::<f64>() / n;
     let var = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n;
-    if var > 0.0 { 1.0 / (p as f64 * var) } else { 1.0 }
+    if var > 0.0 {
+        1.0 / (p as f64 * var)
+    } else {
+        1.0
+    }
 }
 
 impl SvrAxis {
@@ -76,7 +80,9 @@ impl SvrAxis {
         let bias: f64 = serde_json::from_value(value["b"].clone())
             .map_err(|e| SvrError::Layout(format!("b: {e}")))?;
         if instances.len() != weights.len() || instances.iter().any(|r| r.len() != p) {
-            return Err(SvrError::Layout("support vectors and weights disagree".into()));
+            return Err(SvrError::Layout(
+                "support vectors and weights disagree".into(),
+            ));
         }
         Ok(Self {
             gamma,
@@ -103,7 +109,9 @@ mod tests {
 
     #[test]
     fn own_prediction_matches_smartcore() {
-        let x: Vec<f64> = (0..80).map(|i| ((i * 7) % 23) as f64 / 11.5 - 1.0).collect();
+        let x: Vec<f64> = (0..80)
+            .map(|i| ((i * 7) % 23) as f64 / 11.5 - 1.0)
+            .collect();
         let p = 2;
         let target: Vec<f64> = x.chunks(p).map(|r| 3.0 * r[0] - r[1] * r[1]).collect();
         let params = SvrParams::default();

@@ -240,7 +240,12 @@ impl<'a> Builder<'a> {
     /// The split that most reduces the summed squared error over all outputs:
     /// (feature, threshold, samples going left). `None` if no split improves (pure node or
     /// constant features).
-    fn best_split(&self, features: &[usize], start: usize, end: usize) -> Option<(usize, f64, usize)> {
+    fn best_split(
+        &self,
+        features: &[usize],
+        start: usize,
+        end: usize,
+    ) -> Option<(usize, f64, usize)> {
         let k = self.k;
         let n = end - start;
         let min_leaf = self.params.min_samples_leaf.max(1);
@@ -494,7 +499,10 @@ mod tests {
         }
         // Thresholds may differ (smartcore's are also midpoints, but ties break differently),
         // so a few test points on the far side of a boundary are allowed.
-        assert!(agree >= 195, "only {agree}/200 predictions agree with smartcore");
+        assert!(
+            agree >= 195,
+            "only {agree}/200 predictions agree with smartcore"
+        );
     }
 
     #[test]
