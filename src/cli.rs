@@ -35,6 +35,8 @@ pub struct Cli {
     pub command: Command,
 }
 
+// Each variant holds one subcommand's flags; the enum is built once per run, so size is moot.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Subcommand)]
 pub enum Command {
     CombineReliability(commands::combine_reliability::Args),

@@ -90,6 +90,9 @@ pub fn leave_one_session_out(groups: &[String]) -> Result<Vec<Fold>, LocalizeErr
     Ok(folds)
 }
 
+/// Scaled training features, training targets, scaled test features, test targets.
+type PreparedFold = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
+
 /// What to evaluate.
 #[derive(Debug, Clone)]
 pub struct EvalConfig {
@@ -175,7 +178,7 @@ pub fn evaluate(
             let p = set.width(fp.anchors.len());
             let names = set.names(&fp.anchors);
             // Scale each fold once per feature set, shared by all models.
-            let prepared: Vec<(Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>)> = folds
+            let prepared: Vec<PreparedFold> = folds
                 .iter()
                 .map(|fold| {
                     let mut xtr = fp.features(&fold.train, set, cfg.missing_rssi);

@@ -304,8 +304,8 @@ fn nelder_mead(
             } else {
                 let best = simplex[0].0;
                 for s in simplex.iter_mut().skip(1) {
-                    for d in 0..3 {
-                        s.0[d] = best[d] + 0.5 * (s.0[d] - best[d]);
+                    for (v, b) in s.0.iter_mut().zip(best) {
+                        *v = b + 0.5 * (*v - b);
                     }
                     s.1 = f(&s.0);
                     evals += 1;

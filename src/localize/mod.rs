@@ -210,11 +210,10 @@ impl MinMaxScaler {
         let p = self.data_min.len();
         let (lo, hi) = self.feature_range;
         for row in x.chunks_mut(p) {
-            for j in 0..p {
-                let range = self.data_max[j] - self.data_min[j];
+            for ((v, min), max) in row.iter_mut().zip(&self.data_min).zip(&self.data_max) {
+                let range = max - min;
                 let range = if range == 0.0 { 1.0 } else { range };
-                let scale = (hi - lo) / range;
-                row[j] = lo + (row[j] - self.data_min[j]) * scale;
+                *v = lo + (*v - min) * (hi - lo) / range;
             }
         }
     }

@@ -343,6 +343,7 @@ pub struct Forest {
 }
 
 impl Forest {
+    #[allow(clippy::too_many_arguments)]
     pub fn fit(
         x: &[f64],
         p: usize,
@@ -394,6 +395,7 @@ pub struct Boosted {
 }
 
 impl Boosted {
+    #[allow(clippy::too_many_arguments)]
     pub fn fit(
         x: &[f64],
         p: usize,
