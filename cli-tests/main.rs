@@ -9,3 +9,4 @@ mod eval_vision;
 mod generated;
 mod heatmap;
 mod yolo_convert;
+mod train_localizer;

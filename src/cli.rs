@@ -35,6 +35,8 @@ pub struct Cli {
     pub command: Command,
 }
 
+// Each variant holds one subcommand's flags; the enum is built once per run, so size is moot.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Subcommand)]
 pub enum Command {
     BagToFingerprint(commands::bag_to_fingerprint::Args),
@@ -43,6 +45,7 @@ pub enum Command {
     EvalVision(commands::eval_vision::Args),
     YoloConvert(commands::yolo_convert::Args),
     Heatmap(commands::heatmap::Args),
+    TrainLocalizer(commands::train_localizer::Args),
 }
 
 impl Cli {
@@ -64,5 +67,6 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<commands::Outcome> {
         Command::EvalVision(args) => commands::eval_vision::run(args, &ctx),
         Command::YoloConvert(args) => commands::yolo_convert::run(args, &ctx),
         Command::Heatmap(args) => commands::heatmap::run(args, &ctx),
+        Command::TrainLocalizer(args) => commands::train_localizer::run(args, &ctx),
     }
 }

@@ -13,6 +13,7 @@ pub mod fl;
 pub mod io;
 pub mod map;
 pub mod pipeline;
+pub mod localize;
 pub mod plot;
 pub mod reliability;
 pub mod vision;

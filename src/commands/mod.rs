@@ -7,6 +7,7 @@ pub mod fl_sim;
 pub mod eval_vision;
 pub mod heatmap;
 pub mod yolo_convert;
+pub mod train_localizer;
 
 use std::io::Write;
 
@@ -71,6 +72,7 @@ pub fn files_doc(subcommand: &str) -> &'static [FileDoc] {
         "eval-vision" => eval_vision::FILES,
         "yolo-convert" => yolo_convert::FILES,
         "heatmap" => heatmap::FILES,
+        "train-localizer" => train_localizer::FILES,
         _ => &[],
     }
 }
