@@ -38,6 +38,7 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     CombineReliability(commands::combine_reliability::Args),
+    SisfallPrep(commands::sisfall_prep::Args),
 }
 
 impl Cli {
@@ -54,5 +55,6 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<commands::Outcome> {
     let ctx = cli.context();
     match cli.command {
         Command::CombineReliability(args) => commands::combine_reliability::run(args, &ctx),
+        Command::SisfallPrep(args) => commands::sisfall_prep::run(args, &ctx),
     }
 }

@@ -7,6 +7,7 @@
 pub mod cli;
 pub mod commands;
 pub mod docs;
+pub mod imu;
 pub mod io;
 pub mod plot;
 pub mod reliability;

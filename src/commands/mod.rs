@@ -2,6 +2,7 @@
 //! Nothing below `commands` does science; nothing above it knows about files or flags.
 
 pub mod combine_reliability;
+pub mod sisfall_prep;
 
 use std::io::Write;
 
@@ -61,6 +62,7 @@ pub struct FileDoc {
 pub fn files_doc(subcommand: &str) -> &'static [FileDoc] {
     match subcommand {
         "combine-reliability" => combine_reliability::FILES,
+        "sisfall-prep" => sisfall_prep::FILES,
         _ => &[],
     }
 }

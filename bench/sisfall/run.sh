@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Benchmark: `falltool sisfall-prep --preset paper` against the pandas/NumPy script doing the
+# same processing, on the full SisFall dataset, on this machine, in one run. Prints wall time
+# and peak memory (GNU time -v) of each, then checks that the outputs agree.
+#
+# Usage: bench/sisfall/run.sh [SISFALL_ROOT]   (default: unpacks to /var/tmp/falltool-data)
+# Needs: the release binary (cargo build --release), python3 with numpy, pandas, pyarrow.
+set -euo pipefail
+here=$(cd "$(dirname "$0")" && pwd)
+repo=$(cd "$here/../.." && pwd)
+root=${1:-$("$repo/../shared/scripts/unpack-sisfall.sh")}
+bin=${FALLTOOL:-${CARGO_TARGET_DIR:-$repo/target}/release/falltool}
+out=$repo/bench/out/sisfall
+mkdir -p "$out"
+[ -x "$bin" ] || { echo "build first: cargo build --release ($bin missing)" >&2; exit 2; }
+
+measure() { # name, command...
+  local name=$1; shift
+  /usr/bin/time -v "$@" 2> "$out/$name.time" >/dev/null || { cat "$out/$name.time" >&2; exit 1; }
+  local wall mem
+  wall=$(grep 'Elapsed (wall clock)' "$out/$name.time" | awk '{print $NF}')
+  mem=$(grep 'Maximum resident set size' "$out/$name.time" | awk '{print $NF}')
+  printf '%-34s wall %10s   peak RSS %8.1f MiB\n' "$name" "$wall" "$(echo "$mem / 1024" | bc -l)"
+}
+
+echo "data: $root ($(find "$root" -name '*_R*.txt' | wc -l) trial files); machine: $(nproc) cores"
+# Warm the page cache so that both read from memory.
+cat "$root"/*/*.txt > /dev/null
+measure "falltool (2 threads)" env RAYON_NUM_THREADS=2 "$bin" -q sisfall-prep --preset paper \
+  --input "$root" --out "$out/falltool" --force
+measure "falltool (1 thread)" env RAYON_NUM_THREADS=1 "$bin" -q sisfall-prep --preset paper \
+  --input "$root" --out "$out/falltool-1" --force
+rm -rf "$out/python"
+measure "python pandas/numpy (1 process)" python3 "$here/prep_paper.py" "$root" "$out/python" \
+  --splits-from "$out/falltool/manifest.json"
+python3 "$here/compare.py" "$out/falltool" "$out/python"

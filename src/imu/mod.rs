@@ -1,0 +1,22 @@
+//! The IMU side of the paper's offline phase (Section "Dataset" and "Semi-Supervised
+//! Federated Fall Detection"): SisFall trials → physical units → resampled, smoothed series →
+//! overlapping windows → labels, fall-window selection, subject splits and min-max scaling.
+//!
+//! Everything here takes and returns plain Rust values; `commands::sisfall_prep` does the files.
+
+pub mod catalog;
+pub mod parse;
+pub mod prep;
+pub mod scaler;
+pub mod signal;
+pub mod split;
+
+pub use catalog::{ACTIVITIES, Activity, AgeGroup, TrialName, parse_trial_name};
+pub use parse::{COLUMNS, LineErrorKind, ParseError, parse_sisfall};
+pub use prep::{
+    Accel, CHANNELS, CHANNEL_NAMES, FallWindows, Preprocessing, ProcessedTrial, Resampling,
+    SISFALL_RATE_HZ, Smoother, momentum_kept_windows, process_trial, to_physical, window_count,
+};
+pub use scaler::MinMaxScaler;
+pub use signal::{Ewm, SignalError};
+pub use split::{Split, split_subjects, split_windows};

@@ -1,0 +1,142 @@
+//! Min-max scaling to a feature range, with scikit-learn `MinMaxScaler` semantics (the paper
+//! scales sensor values to [−1, 1]).
+
+use serde::{Deserialize, Serialize};
+
+/// A fitted `MinMaxScaler`: x' = x · scale + min, scale = (hi − lo) / (data_max − data_min),
+/// min = lo − data_min · scale; a constant feature gets range 1 (scikit-learn's rule), so it
+/// maps to `lo`. Values outside the fitted range leave the feature range (no clipping).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MinMaxScaler {
+    pub feature_range: (f64, f64),
+    pub data_min: Vec<f64>,
+    pub data_max: Vec<f64>,
+    pub scale: Vec<f64>,
+    pub min: Vec<f64>,
+    /// Samples (rows) the scaler was fitted on.
+    pub n_samples_seen: u64,
+}
+
+impl MinMaxScaler {
+    /// An unfitted scaler over `features` features (min +∞, max −∞).
+    pub fn new(features: usize, feature_range: (f64, f64)) -> Self {
+        Self {
+            feature_range,
+            data_min: vec![f64::INFINITY; features],
+            data_max: vec![f64::NEG_INFINITY; features],
+            scale: vec![1.0; features],
+            min: vec![0.0; features],
+            n_samples_seen: 0,
+        }
+    }
+
+    /// Updates the running minima and maxima with one sample (like `partial_fit`).
+    pub fn observe(&mut self, row: &[f64]) {
+        for ((lo, hi), &v) in self.data_min.iter_mut().zip(&mut self.data_max).zip(row) {
+            *lo = lo.min(v);
+            *hi = hi.max(v);
+        }
+        self.n_samples_seen += 1;
+    }
+
+    /// Merges another partial fit (for parallel fitting; min/max is order-independent).
+    pub fn merge(&mut self, other: &Self) {
+        for i in 0..self.data_min.len() {
+            self.data_min[i] = self.data_min[i].min(other.data_min[i]);
+            self.data_max[i] = self.data_max[i].max(other.data_max[i]);
+        }
+        self.n_samples_seen += other.n_samples_seen;
+    }
+
+    /// Computes scale and offset from the observed range.
+    pub fn finish(&mut self) {
+        let (lo, hi) = self.feature_range;
+        for i in 0..self.data_min.len() {
+            let mut range = self.data_max[i] - self.data_min[i];
+            if range == 0.0 || !range.is_finite() {
+                range = 1.0;
+            }
+            self.scale[i] = (hi - lo) / range;
+            self.min[i] = lo - self.data_min[i] * self.scale[i];
+            if !self.data_min[i].is_finite() {
+                self.min[i] = lo;
+            }
+        }
+    }
+
+    /// Fits on rows of samples.
+    pub fn fit<'a>(
+        rows: impl IntoIterator<Item = &'a [f64]>,
+        features: usize,
+        range: (f64, f64),
+    ) -> Self {
+        let mut s = Self::new(features, range);
+        for r in rows {
+            s.observe(r);
+        }
+        s.finish();
+        s
+    }
+
+    #[inline]
+    pub fn transform_value(&self, feature: usize, x: f64) -> f64 {
+        x * self.scale[feature] + self.min[feature]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rows(v: &serde_json::Value) -> Vec<Vec<f64>> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|r| {
+                r.as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|x| x.as_f64().unwrap())
+                    .collect()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn matches_sklearn_minmax_fixture() {
+        let p = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/fixtures/minmax.json");
+        let fx: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+        let train = rows(&fx["train"]);
+        let s = MinMaxScaler::fit(train.iter().map(Vec::as_slice), 3, (-1.0, 1.0));
+        for (data, key) in [(&train, "train_scaled"), (&rows(&fx["test"]), "test_scaled")] {
+            let want = rows(&fx[key]);
+            for (r, w) in data.iter().zip(&want) {
+                for f in 0..3 {
+                    let got = s.transform_value(f, r[f]);
+                    assert!((got - w[f]).abs() <= 1e-9, "{key}: {got} vs {}", w[f]);
+                }
+            }
+        }
+        // Test data may leave [-1, 1]: the fixture's test set does.
+        assert!(
+            rows(&fx["test_scaled"])
+                .iter()
+                .flatten()
+                .any(|v| v.abs() > 1.0)
+        );
+    }
+
+    #[test]
+    fn constant_feature_maps_to_lower_bound_and_merge_equals_fit() {
+        let data = [vec![2.0, 1.0], vec![2.0, 3.0], vec![2.0, -1.0]];
+        let s = MinMaxScaler::fit(data.iter().map(Vec::as_slice), 2, (-1.0, 1.0));
+        assert_eq!(s.transform_value(0, 2.0), -1.0);
+        assert_eq!(s.transform_value(1, 3.0), 1.0);
+        let mut a = MinMaxScaler::fit(data[..1].iter().map(Vec::as_slice), 2, (-1.0, 1.0));
+        let b = MinMaxScaler::fit(data[1..].iter().map(Vec::as_slice), 2, (-1.0, 1.0));
+        a.merge(&b);
+        a.finish();
+        assert_eq!(a, s);
+    }
+}
