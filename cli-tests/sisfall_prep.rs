@@ -532,10 +532,12 @@ fn poly_resampling_and_savgol_run_and_preset_refuses_processing_flags() {
     assert_eq!(smoothing[1]["filter"], "savgol");
     assert_eq!(m["details"]["preprocessing"]["accel"], "mma8451q");
     let df = read_windows(&t.path("prep"));
-    // MMA8451Q at rest reads about -1 g on its y axis (first window, first sample).
+    // Sitting still at the start, the MMA8451Q reads about 1 g along y (row 50 of the first
+    // window, clear of the zero-padded edge that resample_poly attenuates).
     let w = window_values(&df, 0);
     assert_eq!(w.len(), 600);
-    assert!((w[1] + 1.0).abs() < 0.2, "{}", w[1]);
+    assert!((w[50 * 6 + 1].abs() - 1.0).abs() < 0.2, "{}", w[50 * 6 + 1]);
+    assert!(w[1].abs() < w[50 * 6 + 1].abs(), "edge attenuation of the zero padding");
 
     t.cmd()
         .args(["sisfall-prep", "--preset", "paper", "--rate", "50", "--out", "x"])
