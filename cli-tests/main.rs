@@ -3,5 +3,5 @@
 mod combine_reliability;
 mod common;
 mod conventions;
-mod sisfall_prep;
 mod generated;
+mod sisfall_prep;

@@ -42,11 +42,7 @@ fn window_values(df: &DataFrame, row: usize) -> Vec<f32> {
 fn rows_of_trial(df: &DataFrame, trial_file: &str) -> Vec<usize> {
     let (subject, rest) = trial_file.split_once('/').unwrap();
     let parts: Vec<&str> = rest.trim_end_matches(".txt").split('_').collect();
-    let (sub, act, tri) = (
-        strs(df, "subject"),
-        strs(df, "activity"),
-        strs(df, "trial"),
-    );
+    let (sub, act, tri) = (strs(df, "subject"), strs(df, "activity"), strs(df, "trial"));
     (0..df.height())
         .filter(|&i| sub[i] == subject && act[i] == parts[0] && tri[i] == parts[2])
         .collect()
@@ -81,7 +77,14 @@ fn paper_preset_on_two_real_subjects() {
     let t = CliTest::new();
     let out = t
         .cmd()
-        .args(["sisfall-prep", "--preset", "paper", "--json", "--out", "prep"])
+        .args([
+            "sisfall-prep",
+            "--preset",
+            "paper",
+            "--json",
+            "--out",
+            "prep",
+        ])
         .arg("--input")
         .arg(subset())
         .output()
@@ -221,7 +224,10 @@ fn paper_preset_on_two_real_subjects() {
         if name == "note" {
             continue;
         }
-        let got: Vec<u32> = rows_of_trial(&df, name).iter().map(|&i| starts[i]).collect();
+        let got: Vec<u32> = rows_of_trial(&df, name)
+            .iter()
+            .map(|&i| starts[i])
+            .collect();
         let want: Vec<u32> = want["kept_windows"]
             .as_array()
             .unwrap()
@@ -248,14 +254,20 @@ fn paper_preset_on_two_real_subjects() {
             assert_eq!(d["counts"][sp][lname].as_u64().unwrap(), n, "{sp} {lname}");
         }
     }
-    assert_eq!(d["leakage"]["d_test_windows_sharing_a_trial_with_training"], 0);
+    assert_eq!(
+        d["leakage"]["d_test_windows_sharing_a_trial_with_training"],
+        0
+    );
     assert_eq!(d["preprocessing"]["rate_hz"], 20.0);
     assert_eq!(d["preprocessing"]["resampling"], "linear");
     assert_eq!(d["preprocessing"]["window"], 40);
 
     // Scaler: fitted on L ∪ D_train, so those windows span exactly [-1, 1] per channel.
     let scaler = read_json(&dir.join("scaler.json"));
-    assert_eq!(scaler["fitted_on"], serde_json::json!(["labeled", "d_train"]));
+    assert_eq!(
+        scaler["fitted_on"],
+        serde_json::json!(["labeled", "d_train"])
+    );
     assert_eq!(scaler["applied"], true);
     let mut lo = [f32::INFINITY; 6];
     let mut hi = [f32::NEG_INFINITY; 6];
@@ -290,7 +302,16 @@ fn unscaled_windows_equal_the_authors_pipeline() {
     t.cmd()
         .args(["sisfall-prep", "--no-scale", "--fall-windows", "all", "-q"])
         .args(["--rate", "20", "--resample", "linear", "--smooth", "ewm"])
-        .args(["--ewm-span", "5", "--ewm-adjust", "false", "--window", "40", "--step", "10"])
+        .args([
+            "--ewm-span",
+            "5",
+            "--ewm-adjust",
+            "false",
+            "--window",
+            "40",
+            "--step",
+            "10",
+        ])
         .arg("--input")
         .arg(&root)
         .args(["--out", "prep"])
@@ -384,10 +405,17 @@ fn malformed_files_exit_2_naming_file_and_line() {
         ),
         (
             "SA01/D01_SA01_R01.txt",
-            format!("{}1,2,3,4,5,6,7,8,9,10;\r\n", lines(5).replace('\n', "\r\n")),
+            format!(
+                "{}1,2,3,4,5,6,7,8,9,10;\r\n",
+                lines(5).replace('\n', "\r\n")
+            ),
             "line 6: expected 9 comma-separated values, found 10",
         ),
-        ("SA01/D01_SA01_R01.txt", String::new(), "line 1: the file has no data rows"),
+        (
+            "SA01/D01_SA01_R01.txt",
+            String::new(),
+            "line 1: the file has no data rows",
+        ),
         (
             "SA01/D01_SA01_R01.txt",
             format!("{}1,2,3,4,5,6,7,8,9\n", lines(2)),
@@ -439,7 +467,10 @@ fn skip_bad_skips_counts_and_lists_and_short_trials_are_counted() {
         .unwrap();
     assert_eq!(out.status.code(), Some(0));
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains("skipping SA01/D01_SA01_R01.txt"), "{stderr}");
+    assert!(
+        stderr.contains("skipping SA01/D01_SA01_R01.txt"),
+        "{stderr}"
+    );
     let s = stdout_json(&out);
     assert_eq!(s["skipped_files"], 2);
     assert_eq!(s["trials"], 3);
@@ -458,7 +489,10 @@ fn skip_bad_skips_counts_and_lists_and_short_trials_are_counted() {
             .unwrap()
             .contains("line 5")
     );
-    assert_eq!(d["short_trials"], serde_json::json!(["SA01/D03_SA01_R01.txt"]));
+    assert_eq!(
+        d["short_trials"],
+        serde_json::json!(["SA01/D03_SA01_R01.txt"])
+    );
     assert_eq!(d["ignored_files"], serde_json::json!(["SA01/notes.md"]));
     let csv = std::fs::read_to_string(t.path("prep/trials.csv")).unwrap();
     let short = csv.lines().find(|l| l.contains("D03")).unwrap();
@@ -479,7 +513,14 @@ fn window_split_is_leaky_and_the_leak_is_measured() {
     );
     let out = t
         .cmd()
-        .args(["sisfall-prep", "--split", "windows", "--json", "--out", "prep"])
+        .args([
+            "sisfall-prep",
+            "--split",
+            "windows",
+            "--json",
+            "--out",
+            "prep",
+        ])
         .arg("--input")
         .arg(&root)
         .output()
@@ -489,7 +530,12 @@ fn window_split_is_leaky_and_the_leak_is_measured() {
     let leak = &s["leakage"];
     let test_windows = leak["d_test_windows"].as_u64().unwrap();
     assert!(test_windows > 0);
-    assert!(leak["d_test_windows_overlapping_training_windows"].as_u64().unwrap() > 0);
+    assert!(
+        leak["d_test_windows_overlapping_training_windows"]
+            .as_u64()
+            .unwrap()
+            > 0
+    );
     let df = read_windows(&t.path("prep"));
     let split = strs(&df, "split");
     assert_eq!(
@@ -516,16 +562,34 @@ fn poly_resampling_and_savgol_run_and_preset_refuses_processing_flags() {
     let out = t
         .cmd()
         .args(["sisfall-prep", "--resample", "poly", "--rate", "50"])
-        .args(["--smooth", "ewm,savgol", "--accel", "mma8451q", "--window", "100"])
+        .args([
+            "--smooth",
+            "ewm,savgol",
+            "--accel",
+            "mma8451q",
+            "--window",
+            "100",
+        ])
         .args(["--step", "50", "--json", "--no-scale", "--out", "prep"])
         .arg("--input")
         .arg(&root)
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let csv = std::fs::read_to_string(t.path("prep/trials.csv")).unwrap();
     // 2400 rows at 200 Hz -> 600 at 50 Hz -> (600 - 100) / 50 + 1 = 11 windows.
-    assert!(csv.lines().nth(1).unwrap().ends_with(",2400,600,12.0,11,11"), "{csv}");
+    assert!(
+        csv.lines()
+            .nth(1)
+            .unwrap()
+            .ends_with(",2400,600,12.0,11,11"),
+        "{csv}"
+    );
     let m = read_json(&t.path("prep/manifest.json"));
     let smoothing = &m["details"]["preprocessing"]["smoothing"];
     assert_eq!(smoothing[0]["filter"], "ewm");
@@ -537,20 +601,87 @@ fn poly_resampling_and_savgol_run_and_preset_refuses_processing_flags() {
     let w = window_values(&df, 0);
     assert_eq!(w.len(), 600);
     assert!((w[50 * 6 + 1].abs() - 1.0).abs() < 0.2, "{}", w[50 * 6 + 1]);
-    assert!(w[1].abs() < w[50 * 6 + 1].abs(), "edge attenuation of the zero padding");
+    assert!(
+        w[1].abs() < w[50 * 6 + 1].abs(),
+        "edge attenuation of the zero padding"
+    );
 
     t.cmd()
-        .args(["sisfall-prep", "--preset", "paper", "--rate", "50", "--out", "x"])
+        .args([
+            "sisfall-prep",
+            "--preset",
+            "paper",
+            "--rate",
+            "50",
+            "--out",
+            "x",
+        ])
         .arg("--input")
         .arg(&root)
         .assert()
         .code(2)
         .stderr(predicate::str::contains("cannot be used with"));
     t.cmd()
-        .args(["sisfall-prep", "--resample", "poly", "--rate", "3.14159", "--out", "x"])
+        .args([
+            "sisfall-prep",
+            "--resample",
+            "poly",
+            "--rate",
+            "3.14159",
+            "--out",
+            "x",
+        ])
         .arg("--input")
         .arg(&root)
         .assert()
         .code(2)
         .stderr(predicate::str::contains("--rate"));
+}
+
+/// The real dataset's SA15/ holds D17_SE15_R0n.txt (SA15's car trials, misnamed): the folder
+/// decides the subject and the mismatch is listed.
+#[test]
+fn folder_names_the_subject_when_the_file_name_disagrees() {
+    let t = CliTest::new();
+    let root = small_root(&t, &["SA01/D07_SA01_R01.txt", "SE06/D07_SE06_R01.txt"], &[]);
+    std::fs::create_dir_all(root.join("SA15")).unwrap();
+    std::fs::copy(
+        subset().join("SA01/D08_SA01_R01.txt"),
+        root.join("SA15/D17_SE15_R01.txt"),
+    )
+    .unwrap();
+    let out = t
+        .cmd()
+        .args(["sisfall-prep", "--out", "prep"])
+        .arg("--input")
+        .arg(&root)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("SA15/D17_SE15_R01.txt"));
+    let m = read_json(&t.path("prep/manifest.json"));
+    let mm = &m["details"]["subject_name_mismatches"][0];
+    assert_eq!(mm["subject_in_name"], "SE15");
+    assert_eq!(mm["subject_used"], "SA15");
+    assert_eq!(m["details"]["per_subject"]["SA15"]["age_group"], "young");
+    let df = read_windows(&t.path("prep"));
+    let rows = rows_of_trial(&df, "SA15/D17_SA15_R01.txt");
+    assert!(!rows.is_empty());
+    let ages = strs(&df, "age_group");
+    assert!(rows.iter().all(|&i| ages[i] == "young"));
+
+    // A folder that is not a SisFall subject is an error.
+    std::fs::create_dir_all(root.join("SX99")).unwrap();
+    std::fs::copy(
+        subset().join("SA01/D08_SA01_R01.txt"),
+        root.join("SX99/D08_SA01_R01.txt"),
+    )
+    .unwrap();
+    t.cmd()
+        .args(["sisfall-prep", "--out", "prep2"])
+        .arg("--input")
+        .arg(&root)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("unknown subject \"SX99\""));
 }

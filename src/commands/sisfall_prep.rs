@@ -23,8 +23,10 @@ pub const FILES: &[FileDoc] = &[
         path: "ROOT/S{A,E}nn/<Dxx|Fxx>_<subject>_R<nn>.txt (--input ROOT)",
         what: "The SisFall dataset: one folder per subject (SA01-SA23 young, SE01-SE15 \
                elderly), one file per trial, 200 Hz, 9 integers per line ending in ';' \
-               (ADXL345 x y z, ITG3200 x y z, MMA8451Q x y z). Files not ending in .txt and \
-               files beside the subject folders (Readme.txt) are ignored.",
+               (ADXL345 x y z, ITG3200 x y z, MMA8451Q x y z). The folder names the subject \
+               (SA15/ holds files named D17_SE15_R0n.txt; they are SA15's and listed in the \
+               manifest). Files not ending in .txt and files beside the subject folders \
+               (Readme.txt) are ignored.",
     },
     FileDoc {
         path: "OUT/windows.parquet (--out OUT)",
@@ -157,7 +159,12 @@ pub struct Args {
     pub smooth: Vec<SmoothStep>,
 
     /// EWM span s (α = 2/(s + 1)), pandas semantics.
-    #[arg(long, default_value_t = 5.0, value_name = "S", conflicts_with = "ewm_alpha")]
+    #[arg(
+        long,
+        default_value_t = 5.0,
+        value_name = "S",
+        conflicts_with = "ewm_alpha"
+    )]
     pub ewm_span: f64,
 
     /// EWM smoothing factor α in (0, 1] (instead of --ewm-span).
@@ -237,7 +244,10 @@ impl Args {
             bail!("--window and --step must be at least 1");
         }
         if !(0.0..=1.0).contains(&self.momentum_threshold) {
-            bail!("--momentum-threshold {} is not in [0, 1]", self.momentum_threshold);
+            bail!(
+                "--momentum-threshold {} is not in [0, 1]",
+                self.momentum_threshold
+            );
         }
         let mut smoothing = Vec::new();
         for s in &self.smooth {
@@ -304,6 +314,14 @@ struct TrialFile {
     folder_subject: String,
 }
 
+/// A file whose name names another subject than its folder.
+#[derive(Debug, Clone, Serialize)]
+struct NameMismatch {
+    file: String,
+    subject_in_name: String,
+    subject_used: String,
+}
+
 /// A file that could not be used, and why.
 #[derive(Debug, Clone, Serialize)]
 struct BadFile {
@@ -313,6 +331,8 @@ struct BadFile {
 
 struct Trial {
     name: TrialName,
+    /// The subject in the file name, when it differs from the folder's.
+    name_subject: Option<String>,
     raw_rows: usize,
     processed: ProcessedTrial,
 }
@@ -374,18 +394,21 @@ fn load_trial(
     let input = InputFile::from_bytes(&f.path, &bytes);
     let result = (|| {
         let file_name = f.path.file_name().unwrap_or_default().to_string_lossy();
-        let name = imu::parse_trial_name(&file_name)?;
-        if name.subject != f.folder_subject {
-            bail!(
-                "subject {} in the file name does not match its folder {}",
-                name.subject,
-                f.folder_subject
-            );
-        }
+        let mut name = imu::parse_trial_name(&file_name)?;
+        let folder_age = imu::catalog::subject_age_group(&f.folder_subject)
+            .ok_or_else(|| imu::catalog::NameError::UnknownSubject(f.folder_subject.clone()))?;
+        // The real dataset has SA15/D17_SE15_R0*.txt: SA15's car trials (SA15 has no others,
+        // and SE15/ has its own, different, D17 files), so the folder names the subject.
+        let name_subject = (name.subject != f.folder_subject).then(|| {
+            let s = std::mem::replace(&mut name.subject, f.folder_subject.clone());
+            name.age_group = folder_age;
+            s
+        });
         imu::parse_sisfall(&bytes, raw)?;
         let processed = imu::process_trial(raw, name.activity.is_fall(), p)?;
         Ok(Trial {
             name,
+            name_subject,
             raw_rows: raw.len(),
             processed,
         })
@@ -513,6 +536,26 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     if trials.is_empty() {
         bail!("no usable trials under {}", args.input.display());
     }
+    let mismatches: Vec<NameMismatch> = trials
+        .iter()
+        .filter_map(|t| {
+            t.name_subject.as_ref().map(|s| NameMismatch {
+                file: format!(
+                    "{}/{}_{}_{}.txt",
+                    t.name.subject, t.name.activity.code, s, t.name.trial
+                ),
+                subject_in_name: s.clone(),
+                subject_used: t.name.subject.clone(),
+            })
+        })
+        .collect();
+    if !mismatches.is_empty() {
+        ctx.warn(format!(
+            "{} files name another subject than their folder (e.g. {}); the folder's subject is used",
+            mismatches.len(),
+            mismatches[0].file
+        ));
+    }
 
     // Splits.
     let subject_split = imu::split_subjects(
@@ -583,7 +626,11 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
                 for &w in &t.processed.kept {
                     for row in t.processed.window(w, &p) {
                         for (c, &x) in row.iter().enumerate() {
-                            let y = if scale { scaler.transform_value(c, x) } else { x };
+                            let y = if scale {
+                                scaler.transform_value(c, x)
+                            } else {
+                                x
+                            };
                             v.push(y as f32);
                         }
                     }
@@ -669,7 +716,10 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
         }
         let rel = format!(
             "{}/{}_{}_{}.txt",
-            t.name.subject, t.name.activity.code, t.name.subject, t.name.trial
+            t.name.subject,
+            t.name.activity.code,
+            t.name_subject.as_deref().unwrap_or(&t.name.subject),
+            t.name.trial
         );
         if t.processed.n_windows == 0 {
             short_trials.push(rel);
@@ -803,6 +853,7 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     manifest.detail("short_trials", &short_trials);
     manifest.detail("skipped_files", &skipped);
     manifest.detail("ignored_files", &ignored);
+    manifest.detail("subject_name_mismatches", &mismatches);
     manifest.detail("leakage", &leakage);
     manifest.detail("activities", ACTIVITIES);
     manifest.finish();
@@ -848,7 +899,11 @@ fn render_table(s: &Summary, p: &Preprocessing) -> String {
         "sisfall-prep: {} trials ({} skipped, {} shorter than one window) -> {} windows of {} rows at {} Hz",
         s.trials, s.skipped_files, s.short_trials, s.windows, p.window, p.rate_hz
     );
-    let _ = writeln!(t, "  {:<8} {:>10} {:>10} {:>10}  subjects", "split", "fall", "adl", "total");
+    let _ = writeln!(
+        t,
+        "  {:<8} {:>10} {:>10} {:>10}  subjects",
+        "split", "fall", "adl", "total"
+    );
     for (name, c) in &s.counts {
         let subjects = s.subjects.get(name).map_or(String::new(), |v| v.join(" "));
         let _ = writeln!(

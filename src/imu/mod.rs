@@ -14,7 +14,7 @@ pub mod split;
 pub use catalog::{ACTIVITIES, Activity, AgeGroup, TrialName, parse_trial_name};
 pub use parse::{COLUMNS, LineErrorKind, ParseError, parse_sisfall};
 pub use prep::{
-    Accel, CHANNELS, CHANNEL_NAMES, FallWindows, Preprocessing, ProcessedTrial, Resampling,
+    Accel, CHANNEL_NAMES, CHANNELS, FallWindows, Preprocessing, ProcessedTrial, Resampling,
     SISFALL_RATE_HZ, Smoother, momentum_kept_windows, process_trial, to_physical, window_count,
 };
 pub use scaler::MinMaxScaler;

@@ -99,7 +99,9 @@ fn field_text(line: &[u8], start: usize) -> String {
         .iter()
         .position(|&b| b == b',' || b == b';')
         .map_or(line.len(), |p| start + p);
-    String::from_utf8_lossy(&line[start..end]).trim().to_string()
+    String::from_utf8_lossy(&line[start..end])
+        .trim()
+        .to_string()
 }
 
 fn parse_line(line: &[u8], row: &mut [i32; COLUMNS]) -> Result<(), LineErrorKind> {

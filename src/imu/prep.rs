@@ -73,7 +73,9 @@ pub enum Smoother {
 pub enum FallWindows {
     All,
     /// The authors' momentum rule (see [`momentum_kept_windows`]).
-    Momentum { threshold: f64 },
+    Momentum {
+        threshold: f64,
+    },
 }
 
 /// Every preprocessing parameter (recorded in the manifest so that a consumer can apply the
@@ -232,9 +234,7 @@ pub fn process_trial(
         out[c] = y;
     }
     let n = out[0].len();
-    let series: Vec<[f64; CHANNELS]> = (0..n)
-        .map(|i| std::array::from_fn(|c| out[c][i]))
-        .collect();
+    let series: Vec<[f64; CHANNELS]> = (0..n).map(|i| std::array::from_fn(|c| out[c][i])).collect();
     let n_windows = window_count(n, p.window, p.step);
     let kept = match (is_fall, p.fall_windows) {
         (true, FallWindows::Momentum { threshold }) => {

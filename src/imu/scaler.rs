@@ -104,12 +104,18 @@ mod tests {
 
     #[test]
     fn matches_sklearn_minmax_fixture() {
-        let p = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/fixtures/minmax.json");
+        let p = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../shared/fixtures/minmax.json"
+        );
         let fx: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
         let train = rows(&fx["train"]);
         let s = MinMaxScaler::fit(train.iter().map(Vec::as_slice), 3, (-1.0, 1.0));
-        for (data, key) in [(&train, "train_scaled"), (&rows(&fx["test"]), "test_scaled")] {
+        for (data, key) in [
+            (&train, "train_scaled"),
+            (&rows(&fx["test"]), "test_scaled"),
+        ] {
             let want = rows(&fx[key]);
             for (r, w) in data.iter().zip(&want) {
                 for f in 0..3 {

@@ -284,7 +284,10 @@ pub fn savgol_filter(x: &[f64], window: usize, order: usize) -> Result<Vec<f64>,
     let hat = savgol_hat(window, order);
     let half = window / 2;
     let dot = |row: &[f64], start: usize| -> f64 {
-        row.iter().zip(&x[start..start + window]).map(|(a, b)| a * b).sum()
+        row.iter()
+            .zip(&x[start..start + window])
+            .map(|(a, b)| a * b)
+            .sum()
     };
     let mut y = vec![0.0; n];
     for (i, yi) in y.iter_mut().enumerate().take(n - half).skip(half) {
@@ -302,7 +305,10 @@ mod tests {
     use super::*;
 
     fn fixture() -> serde_json::Value {
-        let p = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/fixtures/filters.json");
+        let p = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../shared/fixtures/filters.json"
+        );
         serde_json::from_str(&std::fs::read_to_string(p).expect("../shared/fixtures/filters.json"))
             .unwrap()
     }
@@ -341,7 +347,10 @@ mod tests {
         }
         let c = &fx["sisfall_SA01_F01_R01_adxl_x_first400"];
         let x = vec_of(&c["input"]);
-        for (down, key) in [(4, "resample_poly_up1_down4"), (10, "resample_poly_up1_down10")] {
+        for (down, key) in [
+            (4, "resample_poly_up1_down4"),
+            (10, "resample_poly_up1_down10"),
+        ] {
             let y = resample_poly(&x, 1, down);
             assert_close(&y, &vec_of(&c[key]), 1e-9, key);
         }
@@ -370,7 +379,10 @@ mod tests {
         for v in &y[11..89] {
             assert!((v - 1.0).abs() < 1e-3, "{v}");
         }
-        assert!((y[0] - 1.0).abs() > 1e-3, "the zero padding shows at the edge");
+        assert!(
+            (y[0] - 1.0).abs() > 1e-3,
+            "the zero padding shows at the edge"
+        );
         assert_eq!(resample_poly(&x[..201], 3, 20).len(), 31);
         assert_eq!(poly_ratio(200.0, 20.0).unwrap(), (1, 10));
         assert_eq!(poly_ratio(200.0, 30.0).unwrap(), (3, 20));
@@ -379,7 +391,9 @@ mod tests {
 
     #[test]
     fn savgol_reproduces_polynomials_and_rejects_bad_shapes() {
-        let x: Vec<f64> = (0..12).map(|i| 0.5 * (i * i) as f64 - i as f64 + 3.0).collect();
+        let x: Vec<f64> = (0..12)
+            .map(|i| 0.5 * (i * i) as f64 - i as f64 + 3.0)
+            .collect();
         let y = savgol_filter(&x, 7, 2).unwrap();
         assert_close(&y, &x, 1e-10, "quadratic");
         assert!(savgol_filter(&x, 4, 2).is_err());

@@ -85,10 +85,7 @@ pub fn split_subjects<'a>(
     ids.sort_unstable();
     ids.dedup();
     let parts = assign(ids.len(), labeled_fraction, test_fraction, seed);
-    ids.into_iter()
-        .map(str::to_string)
-        .zip(parts)
-        .collect()
+    ids.into_iter().map(str::to_string).zip(parts).collect()
 }
 
 /// The leaky window-level split: each of `n` windows (in output order) is assigned at random.
