@@ -87,8 +87,8 @@ def main():
             continue
         for f in sorted(os.listdir(d)):
             m = NAME.match(f)
-            if m:
-                files.append((os.path.join(d, f), m.group(1), m.group(2), m.group(3)))
+            if m:  # the folder names the subject (SA15/ holds D17_SE15_R0n.txt)
+                files.append((os.path.join(d, f), m.group(1), subj, m.group(3)))
 
     subjects = sorted({f[2] for f in files})
     if a.splits_from:

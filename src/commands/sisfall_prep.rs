@@ -406,7 +406,7 @@ fn load_trial(
         });
         imu::parse_sisfall(&bytes, raw)?;
         let processed = imu::process_trial(raw, name.activity.is_fall(), p)?;
-        Ok(Trial {
+        Ok::<_, anyhow::Error>(Trial {
             name,
             name_subject,
             raw_rows: raw.len(),
@@ -618,11 +618,22 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     // Windows, scaled to f32, time-major × channel.
     let width = p.window * CHANNELS;
     let scale = !args.no_scale;
-    let values: Vec<f32> = {
-        let chunks: Vec<Vec<f32>> = trials
+    // One allocation for all windows; each trial fills its own slice in parallel.
+    let mut values = vec![0f32; n_kept * width];
+    {
+        let mut slices: Vec<&mut [f32]> = Vec::with_capacity(trials.len());
+        let mut rest = values.as_mut_slice();
+        for t in &trials {
+            let (head, tail) =
+                std::mem::take(&mut rest).split_at_mut(t.processed.kept.len() * width);
+            slices.push(head);
+            rest = tail;
+        }
+        trials
             .par_iter()
-            .map(|t| {
-                let mut v = Vec::with_capacity(t.processed.kept.len() * width);
+            .zip(slices.into_par_iter())
+            .for_each(|(t, out)| {
+                let mut k = 0;
                 for &w in &t.processed.kept {
                     for row in t.processed.window(w, &p) {
                         for (c, &x) in row.iter().enumerate() {
@@ -631,15 +642,13 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
                             } else {
                                 x
                             };
-                            v.push(y as f32);
+                            out[k] = y as f32;
+                            k += 1;
                         }
                     }
                 }
-                v
-            })
-            .collect();
-        chunks.concat()
-    };
+            });
+    }
 
     // Per-window metadata columns.
     let mut col_subject = Vec::with_capacity(n_kept);
