@@ -271,8 +271,8 @@ fn paper_preset_on_two_real_subjects() {
     assert_eq!(scaler["applied"], true);
     let mut lo = [f32::INFINITY; 6];
     let mut hi = [f32::NEG_INFINITY; 6];
-    for i in 0..df.height() {
-        if split[i] == "d_test" {
+    for (i, sp) in split.iter().enumerate() {
+        if sp == "d_test" {
             continue;
         }
         for (k, v) in window_values(&df, i).iter().enumerate() {

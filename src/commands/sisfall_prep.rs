@@ -256,14 +256,16 @@ impl Args {
                 SmoothStep::Ewm => smoothing.push(Smoother::Ewm(match self.ewm_alpha {
                     Some(a) => Ewm::from_alpha(a, self.ewm_adjust).context("--ewm-alpha")?,
                     None => {
-                        if !(self.ewm_span >= 1.0) {
+                        if self.ewm_span.is_nan() || self.ewm_span < 1.0 {
                             bail!("--ewm-span {} must be at least 1", self.ewm_span);
                         }
                         Ewm::from_span(self.ewm_span, self.ewm_adjust).context("--ewm-span")?
                     }
                 })),
                 SmoothStep::Savgol => {
-                    if self.savgol_window % 2 == 0 || self.savgol_order >= self.savgol_window {
+                    if self.savgol_window.is_multiple_of(2)
+                        || self.savgol_order >= self.savgol_window
+                    {
                         bail!(
                             "--savgol-window {} must be odd and larger than --savgol-order {}",
                             self.savgol_window,

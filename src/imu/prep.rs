@@ -224,7 +224,7 @@ pub fn process_trial(
                 }
                 Smoother::Savgol { window, order } => {
                     // Validate the shape even when the series is too short to filter.
-                    if window % 2 == 0 || order >= window {
+                    if window.is_multiple_of(2) || order >= window {
                         return Err(SignalError::SavgolShape { window, order });
                     }
                     y

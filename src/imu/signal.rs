@@ -27,7 +27,8 @@ pub enum SignalError {
 /// This is what the paper authors' code does (a 50 ms grid for 20 Hz). For an integer ratio
 /// it takes every k-th sample, without an anti-aliasing filter.
 pub fn resample_linear(x: &[f64], from_hz: f64, to_hz: f64) -> Result<Vec<f64>, SignalError> {
-    if !(from_hz > 0.0 && to_hz > 0.0) || !from_hz.is_finite() || !to_hz.is_finite() {
+    let valid = |r: f64| r > 0.0 && r.is_finite();
+    if !valid(from_hz) || !valid(to_hz) {
         return Err(SignalError::Rate {
             from: from_hz,
             to: to_hz,
@@ -274,7 +275,7 @@ fn savgol_hat(window: usize, order: usize) -> Vec<Vec<f64>> {
 /// interior is the centred least-squares polynomial; the first and last window/2 samples take
 /// the values of the polynomial fitted to the first and last `window` samples.
 pub fn savgol_filter(x: &[f64], window: usize, order: usize) -> Result<Vec<f64>, SignalError> {
-    if window % 2 == 0 || order >= window {
+    if window.is_multiple_of(2) || order >= window {
         return Err(SignalError::SavgolShape { window, order });
     }
     let n = x.len();
