@@ -4,4 +4,5 @@ mod combine_reliability;
 mod common;
 mod conventions;
 mod generated;
+mod heatmap;
 mod sisfall_prep;

@@ -21,7 +21,7 @@ Exit status: 0 success; 1 a check requested on the command line failed; 2 an err
 unreadable file, invalid flag).";
 
 #[derive(Debug, Parser)]
-#[command(name = "falltool", version, about = ABOUT, long_about = LONG_ABOUT)]
+#[command(name = "falltool", version, propagate_version = true, about = ABOUT, long_about = LONG_ABOUT)]
 pub struct Cli {
     /// Print a machine-readable JSON summary on stdout instead of a table.
     #[arg(long, global = true)]
@@ -38,6 +38,7 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     CombineReliability(commands::combine_reliability::Args),
+    Heatmap(commands::heatmap::Args),
     SisfallPrep(commands::sisfall_prep::Args),
 }
 
@@ -55,6 +56,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<commands::Outcome> {
     let ctx = cli.context();
     match cli.command {
         Command::CombineReliability(args) => commands::combine_reliability::run(args, &ctx),
+        Command::Heatmap(args) => commands::heatmap::run(args, &ctx),
         Command::SisfallPrep(args) => commands::sisfall_prep::run(args, &ctx),
     }
 }

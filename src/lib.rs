@@ -9,5 +9,7 @@ pub mod commands;
 pub mod docs;
 pub mod imu;
 pub mod io;
+pub mod map;
+pub mod pipeline;
 pub mod plot;
 pub mod reliability;
