@@ -16,10 +16,11 @@ mkdir -p "$out"
 
 measure() { # name, command...
   local name=$1; shift
-  /usr/bin/time -v "$@" 2> "$out/$name.time" >/dev/null || { cat "$out/$name.time" >&2; exit 1; }
+  local log="$out/$(echo "$name" | tr -c 'a-zA-Z0-9\n' '_').time"
+  /usr/bin/time -v "$@" 2> "$log" >/dev/null || { cat "$log" >&2; exit 1; }
   local wall mem
-  wall=$(grep 'Elapsed (wall clock)' "$out/$name.time" | awk '{print $NF}')
-  mem=$(grep 'Maximum resident set size' "$out/$name.time" | awk '{print $NF}')
+  wall=$(grep 'Elapsed (wall clock)' "$log" | awk '{print $NF}')
+  mem=$(grep 'Maximum resident set size' "$log" | awk '{print $NF}')
   printf '%-34s wall %10s   peak RSS %8.1f MiB\n' "$name" "$wall" "$(echo "$mem / 1024" | bc -l)"
 }
 
