@@ -10,3 +10,4 @@ mod generated;
 mod heatmap;
 mod yolo_convert;
 mod train_localizer;
+mod sisfall_prep;

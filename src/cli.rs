@@ -46,6 +46,7 @@ pub enum Command {
     YoloConvert(commands::yolo_convert::Args),
     Heatmap(commands::heatmap::Args),
     TrainLocalizer(commands::train_localizer::Args),
+    SisfallPrep(commands::sisfall_prep::Args),
 }
 
 impl Cli {
@@ -68,5 +69,6 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<commands::Outcome> {
         Command::YoloConvert(args) => commands::yolo_convert::run(args, &ctx),
         Command::Heatmap(args) => commands::heatmap::run(args, &ctx),
         Command::TrainLocalizer(args) => commands::train_localizer::run(args, &ctx),
+        Command::SisfallPrep(args) => commands::sisfall_prep::run(args, &ctx),
     }
 }

@@ -10,6 +10,7 @@ pub mod cli;
 pub mod commands;
 pub mod docs;
 pub mod fl;
+pub mod imu;
 pub mod io;
 pub mod map;
 pub mod pipeline;

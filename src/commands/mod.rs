@@ -8,6 +8,7 @@ pub mod eval_vision;
 pub mod heatmap;
 pub mod yolo_convert;
 pub mod train_localizer;
+pub mod sisfall_prep;
 
 use std::io::Write;
 
@@ -73,6 +74,7 @@ pub fn files_doc(subcommand: &str) -> &'static [FileDoc] {
         "yolo-convert" => yolo_convert::FILES,
         "heatmap" => heatmap::FILES,
         "train-localizer" => train_localizer::FILES,
+        "sisfall-prep" => sisfall_prep::FILES,
         _ => &[],
     }
 }
