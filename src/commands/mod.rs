@@ -3,12 +3,12 @@
 
 pub mod bag_to_fingerprint;
 pub mod combine_reliability;
-pub mod fl_sim;
 pub mod eval_vision;
+pub mod fl_sim;
 pub mod heatmap;
-pub mod yolo_convert;
-pub mod train_localizer;
 pub mod sisfall_prep;
+pub mod train_localizer;
+pub mod yolo_convert;
 
 use std::io::Write;
 
