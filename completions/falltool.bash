@@ -77,7 +77,7 @@ _falltool() {
 
     case "${cmd}" in
         falltool)
-            opts="-q -h -V --json --quiet --help --version bag-to-fingerprint combine-reliability fl-sim eval-vision yolo-convert heatmap train-localizer sisfall-prep help"
+            opts="-q -h -V --json --quiet --help --version sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision combine-reliability help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 1 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -465,7 +465,7 @@ _falltool() {
             return 0
             ;;
         falltool__subcmd__help)
-            opts="bag-to-fingerprint combine-reliability fl-sim eval-vision yolo-convert heatmap train-localizer sisfall-prep help"
+            opts="sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision combine-reliability help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0

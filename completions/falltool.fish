@@ -28,15 +28,71 @@ complete -c falltool -n "__fish_falltool_needs_command" -l json -d 'Print a mach
 complete -c falltool -n "__fish_falltool_needs_command" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
 complete -c falltool -n "__fish_falltool_needs_command" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c falltool -n "__fish_falltool_needs_command" -s V -l version -d 'Print version'
-complete -c falltool -n "__fish_falltool_needs_command" -f -a "bag-to-fingerprint" -d 'Build the paper\'s RSSI fingerprint table from a ROS 2 bag'
-complete -c falltool -n "__fish_falltool_needs_command" -f -a "combine-reliability" -d 'Combine per-stage rates or counts into the serial system\'s recall and false alarms'
+complete -c falltool -n "__fish_falltool_needs_command" -f -a "sisfall-prep" -d 'Turn the raw SisFall dataset into labelled, split, normalised windows for fl-sim'
 complete -c falltool -n "__fish_falltool_needs_command" -f -a "fl-sim" -d 'Train the paper\'s semi-supervised fall detector (LSTM autoencoder, federated or central, then a classifier on the frozen encoder) and evaluate it on the users\' data D'
-complete -c falltool -n "__fish_falltool_needs_command" -f -a "eval-vision" -d 'Evaluate YOLO detectors exported to ONNX (paper §"End-to-End YOLO")'
-complete -c falltool -n "__fish_falltool_needs_command" -f -a "yolo-convert" -d 'Restructure the E-FPDS fallen-person dataset into the Ultralytics YOLO layout'
+complete -c falltool -n "__fish_falltool_needs_command" -f -a "bag-to-fingerprint" -d 'Build the paper\'s RSSI fingerprint table from a ROS 2 bag'
 complete -c falltool -n "__fish_falltool_needs_command" -f -a "heatmap" -d 'Draw an RSSI heatmap per anchor over an occupancy map'
 complete -c falltool -n "__fish_falltool_needs_command" -f -a "train-localizer" -d 'Train and compare BLE RSSI localizers (the paper\'s Table of six models, with and without new features), save the best for pipeline-run, or apply a saved model with --predict'
-complete -c falltool -n "__fish_falltool_needs_command" -f -a "sisfall-prep" -d 'Turn the raw SisFall dataset into labelled, split, normalised windows for fl-sim'
+complete -c falltool -n "__fish_falltool_needs_command" -f -a "yolo-convert" -d 'Restructure the E-FPDS fallen-person dataset into the Ultralytics YOLO layout'
+complete -c falltool -n "__fish_falltool_needs_command" -f -a "eval-vision" -d 'Evaluate YOLO detectors exported to ONNX (paper §"End-to-End YOLO")'
+complete -c falltool -n "__fish_falltool_needs_command" -f -a "combine-reliability" -d 'Combine per-stage rates or counts into the serial system\'s recall and false alarms'
 complete -c falltool -n "__fish_falltool_needs_command" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
+complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l input -d 'The SisFall root folder (holding SA01 … SE15)' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l out -d 'Output folder (windows.parquet, scaler.json, trials.csv, manifest.json)' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l preset -d 'paper: the authors\' published settings — ADXL345 + gyro, 20 Hz by linear interpolation on a 50 ms grid (40 rows × 50 ms = the paper\'s 2 s windows; the paper\'s text says 50 Hz, their code does 20 Hz), EWM span 5 adjust=false, no Savitzky–Golay, window 40 step 10, momentum fall windows, subject split. Cannot be combined with the processing flags' -r -f -a "paper\t'The authors\' published settings (see --preset)'"
+complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l accel -d 'Accelerometer for the 3 acceleration channels (always with the ITG3200 gyroscope)' -r -f -a "adxl345\t'ADXL345 (columns 1–3), 13 bit over ±16 g: what the authors used'
+mma8451q\t'MMA8451Q (columns 7–9), 14 bit over ±8 g'"
+complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l rate -d 'Output rate in Hz (SisFall is 200 Hz)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l resample -d 'Resampling method: linear (interpolate on the k/rate grid, the authors\' code; for integer ratios that is every k-th sample, which aliases) or poly (anti-aliased, exactly scipy.signal.resample_poly: Kaiser β = 5 FIR, half-length 10·max(up, down))' -r -f -a "linear\t'Linear interpolation on the new time grid (the authors\' code); for integer ratios this is taking every k-th sample, which aliases'
+poly\t'Polyphase FIR resampling, as scipy.signal.resample_poly (anti-aliased)'"
+complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l smooth -d 'Smoothing steps, applied in the order given (comma-separated): ewm, savgol, or none' -r -f -a "ewm\t'pandas ewm(...).mean() with --ewm-span or --ewm-alpha and --ewm-adjust'
+savgol\t'scipy savgol_filter with --savgol-window and --savgol-order, mode \'interp\''
+none\t'No smoothing'"
+complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l ewm-span -d 'EWM span s (α = 2/(s + 1)), pandas semantics' -r
+complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l ewm-alpha -d 'EWM smoothing factor α in (0, 1] (instead of --ewm-span)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l ewm-adjust -d 'pandas\' adjust: true divides by the decaying weight sum, false is the recursive y_t = (1 − α)·y_(t−1) + α·x_t' -r -f -a "true\t''
+false\t''"
+complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l savgol-window -d 'Savitzky–Golay window length (odd), as scipy.signal.savgol_filter' -r
+complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l savgol-order -d 'Savitzky–Golay polynomial order (< window)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l window -d 'Window length in rows of the resampled series' -r
+complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l step -d 'Rows between consecutive window starts' -r
+complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l fall-windows -d 'Which windows of fall trials to keep: all, or momentum (the authors\' rule: a window is kept when its gyroscope momentum — Σ_t |value| averaged over gyro x y z — and its accelerometer momentum both exceed min + threshold·(max − min) over the trial\'s windows; if none passes both, those passing the gyroscope test are kept)' -r -f -a "all\t'Keep every window of fall trials'
+momentum\t'The authors\' rule: keep the windows around the impact (see --momentum-threshold)'"
+complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l momentum-threshold -d 'Threshold of the momentum rule, as a fraction of the trial\'s momentum range' -r
+complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l split -d 'How to split: subjects (the paper\'s subject-independent protocol) or windows (random window-level split; leaky, for measuring the leak)' -r -f -a "subjects\t'Subject-independent: each subject\'s windows all land in one of L, D_train, D_test'
+windows\t'Each window assigned at random (LEAKY: overlapping windows of one trial land on both sides; the manifest measures the leak)'"
+complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l labeled-fraction -d 'Fraction of subjects (or windows) forming the cloud\'s labelled set L' -r
+complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l test-fraction -d 'Fraction of D (subjects or windows outside L) forming D_test; the rest is D_train' -r
+complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l seed -d 'Seed of the split (ChaCha8)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l force -d 'Replace an existing --out folder'
+complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l no-scale -d 'Write unscaled windows (physical units) to windows.parquet; scaler.json is still written, marked as not applied'
+complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l skip-bad -d 'Skip malformed files (bad line, unknown activity or subject, empty file) instead of stopping; they are counted and listed in the manifest'
+complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l json -d 'Print a machine-readable JSON summary on stdout instead of a table'
+complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
+complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -s h -l help -d 'Print help (see more with \'--help\')'
+complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -s V -l version -d 'Print version'
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l data -d 'sisfall-prep output folder (windows.parquet, scaler.json, trials.csv, manifest.json)' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l out -d 'Output folder' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l mode -d 'fl: federated autoencoder (FedAvg); cl: centralised baseline' -r -f -a "fl\t'One simulated edge client per D_train subject, FedAvg each round'
+cl\t'The same autoencoder trained centrally on all of D_train'"
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l rounds -d 'FL rounds' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l epochs -d 'CL epochs' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l local-epochs -d 'Local epochs each selected client trains per round' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l client-fraction -d 'Fraction of the clients selected each round (seeded; at least one)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l dropout-rate -d 'Probability that a selected client fails a round and sends no update (seeded)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l batch-size -d 'Autoencoder minibatch size' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l learning-rate -d 'Autoencoder Adam learning rate' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l classifier-epochs -d 'Classifier epochs on L' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l classifier-batch-size -d 'Classifier minibatch size' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l classifier-learning-rate -d 'Classifier Adam learning rate' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l seed -d 'Seed for initialisation, shuffling, dropout masks and client selection' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l threads -d 'CPU threads: in fl mode clients of a round train in parallel, one thread each; in cl mode the matrix products use this many threads. Results do not depend on it' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l quick -d 'Smoke configuration: 2 rounds / epochs and 2 classifier epochs'
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l force -d 'Replace an existing --out folder'
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l json -d 'Print a machine-readable JSON summary on stdout instead of a table'
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -s h -l help -d 'Print help (see more with \'--help\')'
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -s V -l version -d 'Print version'
 complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l bag -d 'The bag: a rosbag2 folder, or a .mcap or .db3 file' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l out -d 'The fingerprint CSV to write (with FILE.anchors.json and FILE.manifest.json beside it)' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l poses-csv -d 'Also (or only) write every decoded odometry pose and map→odom transform to this CSV' -r -F
@@ -66,91 +122,6 @@ complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l
 complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
 complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -s V -l version -d 'Print version'
-complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l input -d 'Read the stages (and optionally the load) from a TOML or JSON file (by extension)' -r -F
-complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l stage -d 'A stage, in series order: ROLE:key=value,... with ROLE detector, navigation or confirmer and the keys of the input file (e.g. detector:sensitivity=0.99,specificity=0.98 or navigation:successes=19,trials=20). Repeat for each stage' -r
-complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l triggers-per-day -d 'Non-fall detector triggers per day (overrides the file\'s load)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l windows-per-day -d 'Windows the detector classifies per day (overrides the file\'s load)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l rate-hz -d 'Sampling rate of the IMU stream in Hz; with --step gives 86,400 · rate / step windows a day (20 Hz, step 10: 172,800; 50 Hz, step 10: 432,000)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l step -d 'Samples between the starts of consecutive windows (with --rate-hz)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l window-fp-rate -d 'Per-window false-positive rate of the detector (default: 1 − its specificity)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l policy -d 'Decision policy: strict, escalate, retries=K, or a mix such as escalate+retries=2. Repeat to compare; default: strict, escalate and retries=3' -r
-complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l draws -d 'Monte Carlo draws for the intervals (only used when some stage is given as counts)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l seed -d 'Seed for the Monte Carlo draws' -r
-complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l min-recall -d 'Check: fail (exit 1) if any requested policy\'s recall is below this' -r
-complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l max-false-alarms-per-day -d 'Check: fail (exit 1) if any requested policy gives more false alarms per day than this' -r
-complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l out -d 'Also write report.json and manifest.json into this folder' -r -F
-complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l paper -d 'Use the paper\'s inputs: detector accuracy 0.9919, navigation success 0.95, vision accuracy 0.9633 (failure 0.0367), and a 20 Hz stream classified every 10 samples (172,800 windows a day). Accuracies stand in for specificities, as the paper gives no other figure'
-complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l force -d 'Replace an existing --out folder'
-complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l json -d 'Print a machine-readable JSON summary on stdout instead of a table'
-complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
-complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -s h -l help -d 'Print help (see more with \'--help\')'
-complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -s V -l version -d 'Print version'
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l data -d 'sisfall-prep output folder (windows.parquet, scaler.json, trials.csv, manifest.json)' -r -F
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l out -d 'Output folder' -r -F
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l mode -d 'fl: federated autoencoder (FedAvg); cl: centralised baseline' -r -f -a "fl\t'One simulated edge client per D_train subject, FedAvg each round'
-cl\t'The same autoencoder trained centrally on all of D_train'"
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l rounds -d 'FL rounds' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l epochs -d 'CL epochs' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l local-epochs -d 'Local epochs each selected client trains per round' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l client-fraction -d 'Fraction of the clients selected each round (seeded; at least one)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l dropout-rate -d 'Probability that a selected client fails a round and sends no update (seeded)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l batch-size -d 'Autoencoder minibatch size' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l learning-rate -d 'Autoencoder Adam learning rate' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l classifier-epochs -d 'Classifier epochs on L' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l classifier-batch-size -d 'Classifier minibatch size' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l classifier-learning-rate -d 'Classifier Adam learning rate' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l seed -d 'Seed for initialisation, shuffling, dropout masks and client selection' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l threads -d 'CPU threads: in fl mode clients of a round train in parallel, one thread each; in cl mode the matrix products use this many threads. Results do not depend on it' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l quick -d 'Smoke configuration: 2 rounds / epochs and 2 classifier epochs'
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l force -d 'Replace an existing --out folder'
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l json -d 'Print a machine-readable JSON summary on stdout instead of a table'
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -s h -l help -d 'Print help (see more with \'--help\')'
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -s V -l version -d 'Print version'
-complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l model -d 'An ONNX detector; repeat to compare models' -r -F
-complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l data -d 'The dataset\'s data.yaml' -r -F
-complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l split -d 'Which split to evaluate' -r
-complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l out -d 'Output folder' -r -F
-complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l backend -d 'Inference engine: auto (ONNX Runtime if found via ORT_DYLIB_PATH or an installed onnxruntime Python package, else tract), ort or tract' -r -f -a "auto\t'ONNX Runtime when its library can be found, tract otherwise'
-ort\t'ONNX Runtime (error if its library cannot be found or loaded)'
-tract\t'tract (pure Rust)'"
-complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l head -d 'Output layout (default: detected from the output shape and metadata)' -r -f -a "v8\t'Ultralytics YOLOv8 / YOLO11 / YOLO12, `[1, 4+nc, N]`'
-v10\t'YOLOv10 end-to-end, `[1, 300, 6]`'
-v5\t'YOLOv5, `[1, N, 5+nc]`'
-fastestdet\t'FastestDet, `[1, 5+nc, H, W]`'"
-complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l conf -d 'Confidence for precision, recall and the confusion matrix' -r
-complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l ap-conf -d 'Confidence floor of the detections that AP is computed from (Ultralytics\' val: 0.001)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l iou -d 'IoU threshold of the class-wise NMS' -r
-complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l max-det -d 'Maximum detections per image' -r
-complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l class-map -d 'Map model classes to dataset classes by name: \'Fall=fallen,Normal=not_fallen\'. Without it classes match by name (case-insensitive; \'_\', \'-\' and \' \' alike)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l names -d 'Class names, one per line, for models without Ultralytics `names` metadata' -r -F
-complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l imgsz -d 'Input size for models with symbolic input dimensions' -r
-complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l runs -d 'Passes over the split for timing (detections come from the first)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l threads -d 'ONNX Runtime intra-op threads (0: its default)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l limit -d 'Evaluate only the first N images of the split (sorted by path); with --multi-stage also of the train split' -r
-complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l train-split -d 'The train split for --multi-stage' -r
-complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l seed -d 'Seed of the multi-stage classifiers' -r
-complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l multi-stage -d 'Multi-stage mode (paper §"Multi Stage Detection"): each --model is a COCO detector; its boxes at --conf on the train split and on --split become extract_features vectors and random forest, logistic regression, gradient boosting and SVM classifiers are trained on train and reported on --split (image label: fallen if any person is fallen). No end-to-end detection metrics are computed in this mode'
-complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l force -d 'Replace an existing --out folder'
-complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l json -d 'Print a machine-readable JSON summary on stdout instead of a table'
-complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
-complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -s h -l help -d 'Print help (see more with \'--help\')'
-complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -s V -l version -d 'Print version'
-complete -c falltool -n "__fish_falltool_using_subcommand yolo-convert" -l input -d 'The E-FPDS root (the folder holding split1 … split13)' -r -F
-complete -c falltool -n "__fish_falltool_using_subcommand yolo-convert" -l out -d 'The YOLO dataset folder to create' -r -F
-complete -c falltool -n "__fish_falltool_using_subcommand yolo-convert" -l imgsz -d 'Resize every image to this size: N (N×N) or WxH. Default: keep the original size' -r
-complete -c falltool -n "__fish_falltool_using_subcommand yolo-convert" -l resize -d 'How --imgsz resizes: letterbox (keep aspect ratio, pad with grey 114 to exactly the size, as Ultralytics), fit (keep aspect ratio, no padding) or stretch' -r -f -a "letterbox\t'Keep the aspect ratio and pad to exactly the target size (Ultralytics\' letterbox)'
-fit\t'Keep the aspect ratio, scale the longer side to the target, no padding'
-stretch\t'Scale each axis independently to the target size'"
-complete -c falltool -n "__fish_falltool_using_subcommand yolo-convert" -l train -d 'E-FPDS folders for the train split (numbers and ranges, e.g. 1-3,10,11)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand yolo-convert" -l val -d 'E-FPDS folders for the val split' -r
-complete -c falltool -n "__fish_falltool_using_subcommand yolo-convert" -l test -d 'E-FPDS folders for the test split' -r
-complete -c falltool -n "__fish_falltool_using_subcommand yolo-convert" -l strict -d 'Treat any dropped annotation row as an error (exit 2) instead of a warning'
-complete -c falltool -n "__fish_falltool_using_subcommand yolo-convert" -l force -d 'Replace an existing --out folder'
-complete -c falltool -n "__fish_falltool_using_subcommand yolo-convert" -l json -d 'Print a machine-readable JSON summary on stdout instead of a table'
-complete -c falltool -n "__fish_falltool_using_subcommand yolo-convert" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
-complete -c falltool -n "__fish_falltool_using_subcommand yolo-convert" -s h -l help -d 'Print help (see more with \'--help\')'
-complete -c falltool -n "__fish_falltool_using_subcommand yolo-convert" -s V -l version -d 'Print version'
 complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l fingerprint -d 'Fingerprint CSV (bag-to-fingerprint\'s output, or any table with --x-col/--y-col/--rssi-cols)' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l map -d 'nav2 map YAML (image, resolution, origin, negate, thresholds, mode)' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l out -d 'Output folder for the PNGs, blocks.csv, summary.json and manifest.json' -r -F
@@ -212,46 +183,75 @@ complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l js
 complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
 complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -s h -l help -d 'Print help'
 complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -s V -l version -d 'Print version'
-complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l input -d 'The SisFall root folder (holding SA01 … SE15)' -r -F
-complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l out -d 'Output folder (windows.parquet, scaler.json, trials.csv, manifest.json)' -r -F
-complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l preset -d 'paper: the authors\' published settings — ADXL345 + gyro, 20 Hz by linear interpolation on a 50 ms grid (40 rows × 50 ms = the paper\'s 2 s windows; the paper\'s text says 50 Hz, their code does 20 Hz), EWM span 5 adjust=false, no Savitzky–Golay, window 40 step 10, momentum fall windows, subject split. Cannot be combined with the processing flags' -r -f -a "paper\t'The authors\' published settings (see --preset)'"
-complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l accel -d 'Accelerometer for the 3 acceleration channels (always with the ITG3200 gyroscope)' -r -f -a "adxl345\t'ADXL345 (columns 1–3), 13 bit over ±16 g: what the authors used'
-mma8451q\t'MMA8451Q (columns 7–9), 14 bit over ±8 g'"
-complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l rate -d 'Output rate in Hz (SisFall is 200 Hz)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l resample -d 'Resampling method: linear (interpolate on the k/rate grid, the authors\' code; for integer ratios that is every k-th sample, which aliases) or poly (anti-aliased, exactly scipy.signal.resample_poly: Kaiser β = 5 FIR, half-length 10·max(up, down))' -r -f -a "linear\t'Linear interpolation on the new time grid (the authors\' code); for integer ratios this is taking every k-th sample, which aliases'
-poly\t'Polyphase FIR resampling, as scipy.signal.resample_poly (anti-aliased)'"
-complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l smooth -d 'Smoothing steps, applied in the order given (comma-separated): ewm, savgol, or none' -r -f -a "ewm\t'pandas ewm(...).mean() with --ewm-span or --ewm-alpha and --ewm-adjust'
-savgol\t'scipy savgol_filter with --savgol-window and --savgol-order, mode \'interp\''
-none\t'No smoothing'"
-complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l ewm-span -d 'EWM span s (α = 2/(s + 1)), pandas semantics' -r
-complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l ewm-alpha -d 'EWM smoothing factor α in (0, 1] (instead of --ewm-span)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l ewm-adjust -d 'pandas\' adjust: true divides by the decaying weight sum, false is the recursive y_t = (1 − α)·y_(t−1) + α·x_t' -r -f -a "true\t''
-false\t''"
-complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l savgol-window -d 'Savitzky–Golay window length (odd), as scipy.signal.savgol_filter' -r
-complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l savgol-order -d 'Savitzky–Golay polynomial order (< window)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l window -d 'Window length in rows of the resampled series' -r
-complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l step -d 'Rows between consecutive window starts' -r
-complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l fall-windows -d 'Which windows of fall trials to keep: all, or momentum (the authors\' rule: a window is kept when its gyroscope momentum — Σ_t |value| averaged over gyro x y z — and its accelerometer momentum both exceed min + threshold·(max − min) over the trial\'s windows; if none passes both, those passing the gyroscope test are kept)' -r -f -a "all\t'Keep every window of fall trials'
-momentum\t'The authors\' rule: keep the windows around the impact (see --momentum-threshold)'"
-complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l momentum-threshold -d 'Threshold of the momentum rule, as a fraction of the trial\'s momentum range' -r
-complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l split -d 'How to split: subjects (the paper\'s subject-independent protocol) or windows (random window-level split; leaky, for measuring the leak)' -r -f -a "subjects\t'Subject-independent: each subject\'s windows all land in one of L, D_train, D_test'
-windows\t'Each window assigned at random (LEAKY: overlapping windows of one trial land on both sides; the manifest measures the leak)'"
-complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l labeled-fraction -d 'Fraction of subjects (or windows) forming the cloud\'s labelled set L' -r
-complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l test-fraction -d 'Fraction of D (subjects or windows outside L) forming D_test; the rest is D_train' -r
-complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l seed -d 'Seed of the split (ChaCha8)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l force -d 'Replace an existing --out folder'
-complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l no-scale -d 'Write unscaled windows (physical units) to windows.parquet; scaler.json is still written, marked as not applied'
-complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l skip-bad -d 'Skip malformed files (bad line, unknown activity or subject, empty file) instead of stopping; they are counted and listed in the manifest'
-complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l json -d 'Print a machine-readable JSON summary on stdout instead of a table'
-complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
-complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -s h -l help -d 'Print help (see more with \'--help\')'
-complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -s V -l version -d 'Print version'
-complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from bag-to-fingerprint combine-reliability fl-sim eval-vision yolo-convert heatmap train-localizer sisfall-prep help" -f -a "bag-to-fingerprint" -d 'Build the paper\'s RSSI fingerprint table from a ROS 2 bag'
-complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from bag-to-fingerprint combine-reliability fl-sim eval-vision yolo-convert heatmap train-localizer sisfall-prep help" -f -a "combine-reliability" -d 'Combine per-stage rates or counts into the serial system\'s recall and false alarms'
-complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from bag-to-fingerprint combine-reliability fl-sim eval-vision yolo-convert heatmap train-localizer sisfall-prep help" -f -a "fl-sim" -d 'Train the paper\'s semi-supervised fall detector (LSTM autoencoder, federated or central, then a classifier on the frozen encoder) and evaluate it on the users\' data D'
-complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from bag-to-fingerprint combine-reliability fl-sim eval-vision yolo-convert heatmap train-localizer sisfall-prep help" -f -a "eval-vision" -d 'Evaluate YOLO detectors exported to ONNX (paper §"End-to-End YOLO")'
-complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from bag-to-fingerprint combine-reliability fl-sim eval-vision yolo-convert heatmap train-localizer sisfall-prep help" -f -a "yolo-convert" -d 'Restructure the E-FPDS fallen-person dataset into the Ultralytics YOLO layout'
-complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from bag-to-fingerprint combine-reliability fl-sim eval-vision yolo-convert heatmap train-localizer sisfall-prep help" -f -a "heatmap" -d 'Draw an RSSI heatmap per anchor over an occupancy map'
-complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from bag-to-fingerprint combine-reliability fl-sim eval-vision yolo-convert heatmap train-localizer sisfall-prep help" -f -a "train-localizer" -d 'Train and compare BLE RSSI localizers (the paper\'s Table of six models, with and without new features), save the best for pipeline-run, or apply a saved model with --predict'
-complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from bag-to-fingerprint combine-reliability fl-sim eval-vision yolo-convert heatmap train-localizer sisfall-prep help" -f -a "sisfall-prep" -d 'Turn the raw SisFall dataset into labelled, split, normalised windows for fl-sim'
-complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from bag-to-fingerprint combine-reliability fl-sim eval-vision yolo-convert heatmap train-localizer sisfall-prep help" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
+complete -c falltool -n "__fish_falltool_using_subcommand yolo-convert" -l input -d 'The E-FPDS root (the folder holding split1 … split13)' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand yolo-convert" -l out -d 'The YOLO dataset folder to create' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand yolo-convert" -l imgsz -d 'Resize every image to this size: N (N×N) or WxH. Default: keep the original size' -r
+complete -c falltool -n "__fish_falltool_using_subcommand yolo-convert" -l resize -d 'How --imgsz resizes: letterbox (keep aspect ratio, pad with grey 114 to exactly the size, as Ultralytics), fit (keep aspect ratio, no padding) or stretch' -r -f -a "letterbox\t'Keep the aspect ratio and pad to exactly the target size (Ultralytics\' letterbox)'
+fit\t'Keep the aspect ratio, scale the longer side to the target, no padding'
+stretch\t'Scale each axis independently to the target size'"
+complete -c falltool -n "__fish_falltool_using_subcommand yolo-convert" -l train -d 'E-FPDS folders for the train split (numbers and ranges, e.g. 1-3,10,11)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand yolo-convert" -l val -d 'E-FPDS folders for the val split' -r
+complete -c falltool -n "__fish_falltool_using_subcommand yolo-convert" -l test -d 'E-FPDS folders for the test split' -r
+complete -c falltool -n "__fish_falltool_using_subcommand yolo-convert" -l strict -d 'Treat any dropped annotation row as an error (exit 2) instead of a warning'
+complete -c falltool -n "__fish_falltool_using_subcommand yolo-convert" -l force -d 'Replace an existing --out folder'
+complete -c falltool -n "__fish_falltool_using_subcommand yolo-convert" -l json -d 'Print a machine-readable JSON summary on stdout instead of a table'
+complete -c falltool -n "__fish_falltool_using_subcommand yolo-convert" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
+complete -c falltool -n "__fish_falltool_using_subcommand yolo-convert" -s h -l help -d 'Print help (see more with \'--help\')'
+complete -c falltool -n "__fish_falltool_using_subcommand yolo-convert" -s V -l version -d 'Print version'
+complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l model -d 'An ONNX detector; repeat to compare models' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l data -d 'The dataset\'s data.yaml' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l split -d 'Which split to evaluate' -r
+complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l out -d 'Output folder' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l backend -d 'Inference engine: auto (ONNX Runtime if found via ORT_DYLIB_PATH or an installed onnxruntime Python package, else tract), ort or tract' -r -f -a "auto\t'ONNX Runtime when its library can be found, tract otherwise'
+ort\t'ONNX Runtime (error if its library cannot be found or loaded)'
+tract\t'tract (pure Rust)'"
+complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l head -d 'Output layout (default: detected from the output shape and metadata)' -r -f -a "v8\t'Ultralytics YOLOv8 / YOLO11 / YOLO12, `[1, 4+nc, N]`'
+v10\t'YOLOv10 end-to-end, `[1, 300, 6]`'
+v5\t'YOLOv5, `[1, N, 5+nc]`'
+fastestdet\t'FastestDet, `[1, 5+nc, H, W]`'"
+complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l conf -d 'Confidence for precision, recall and the confusion matrix' -r
+complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l ap-conf -d 'Confidence floor of the detections that AP is computed from (Ultralytics\' val: 0.001)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l iou -d 'IoU threshold of the class-wise NMS' -r
+complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l max-det -d 'Maximum detections per image' -r
+complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l class-map -d 'Map model classes to dataset classes by name: \'Fall=fallen,Normal=not_fallen\'. Without it classes match by name (case-insensitive; \'_\', \'-\' and \' \' alike)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l names -d 'Class names, one per line, for models without Ultralytics `names` metadata' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l imgsz -d 'Input size for models with symbolic input dimensions' -r
+complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l runs -d 'Passes over the split for timing (detections come from the first)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l threads -d 'ONNX Runtime intra-op threads (0: its default)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l limit -d 'Evaluate only the first N images of the split (sorted by path); with --multi-stage also of the train split' -r
+complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l train-split -d 'The train split for --multi-stage' -r
+complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l seed -d 'Seed of the multi-stage classifiers' -r
+complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l multi-stage -d 'Multi-stage mode (paper §"Multi Stage Detection"): each --model is a COCO detector; its boxes at --conf on the train split and on --split become extract_features vectors and random forest, logistic regression, gradient boosting and SVM classifiers are trained on train and reported on --split (image label: fallen if any person is fallen). No end-to-end detection metrics are computed in this mode'
+complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l force -d 'Replace an existing --out folder'
+complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l json -d 'Print a machine-readable JSON summary on stdout instead of a table'
+complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
+complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -s h -l help -d 'Print help (see more with \'--help\')'
+complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -s V -l version -d 'Print version'
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l input -d 'Read the stages (and optionally the load) from a TOML or JSON file (by extension)' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l stage -d 'A stage, in series order: ROLE:key=value,... with ROLE detector, navigation or confirmer and the keys of the input file (e.g. detector:sensitivity=0.99,specificity=0.98 or navigation:successes=19,trials=20). Repeat for each stage' -r
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l triggers-per-day -d 'Non-fall detector triggers per day (overrides the file\'s load)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l windows-per-day -d 'Windows the detector classifies per day (overrides the file\'s load)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l rate-hz -d 'Sampling rate of the IMU stream in Hz; with --step gives 86,400 · rate / step windows a day (20 Hz, step 10: 172,800; 50 Hz, step 10: 432,000)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l step -d 'Samples between the starts of consecutive windows (with --rate-hz)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l window-fp-rate -d 'Per-window false-positive rate of the detector (default: 1 − its specificity)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l policy -d 'Decision policy: strict, escalate, retries=K, or a mix such as escalate+retries=2. Repeat to compare; default: strict, escalate and retries=3' -r
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l draws -d 'Monte Carlo draws for the intervals (only used when some stage is given as counts)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l seed -d 'Seed for the Monte Carlo draws' -r
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l min-recall -d 'Check: fail (exit 1) if any requested policy\'s recall is below this' -r
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l max-false-alarms-per-day -d 'Check: fail (exit 1) if any requested policy gives more false alarms per day than this' -r
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l out -d 'Also write report.json and manifest.json into this folder' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l paper -d 'Use the paper\'s inputs: detector accuracy 0.9919, navigation success 0.95, vision accuracy 0.9633 (failure 0.0367), and a 20 Hz stream classified every 10 samples (172,800 windows a day). Accuracies stand in for specificities, as the paper gives no other figure'
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l force -d 'Replace an existing --out folder'
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l json -d 'Print a machine-readable JSON summary on stdout instead of a table'
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -s h -l help -d 'Print help (see more with \'--help\')'
+complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -s V -l version -d 'Print version'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision combine-reliability help" -f -a "sisfall-prep" -d 'Turn the raw SisFall dataset into labelled, split, normalised windows for fl-sim'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision combine-reliability help" -f -a "fl-sim" -d 'Train the paper\'s semi-supervised fall detector (LSTM autoencoder, federated or central, then a classifier on the frozen encoder) and evaluate it on the users\' data D'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision combine-reliability help" -f -a "bag-to-fingerprint" -d 'Build the paper\'s RSSI fingerprint table from a ROS 2 bag'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision combine-reliability help" -f -a "heatmap" -d 'Draw an RSSI heatmap per anchor over an occupancy map'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision combine-reliability help" -f -a "train-localizer" -d 'Train and compare BLE RSSI localizers (the paper\'s Table of six models, with and without new features), save the best for pipeline-run, or apply a saved model with --predict'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision combine-reliability help" -f -a "yolo-convert" -d 'Restructure the E-FPDS fallen-person dataset into the Ultralytics YOLO layout'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision combine-reliability help" -f -a "eval-vision" -d 'Evaluate YOLO detectors exported to ONNX (paper §"End-to-End YOLO")'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision combine-reliability help" -f -a "combine-reliability" -d 'Combine per-stage rates or counts into the serial system\'s recall and false alarms'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision combine-reliability help" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'

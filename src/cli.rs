@@ -39,14 +39,14 @@ pub struct Cli {
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    BagToFingerprint(commands::bag_to_fingerprint::Args),
-    CombineReliability(commands::combine_reliability::Args),
+    SisfallPrep(commands::sisfall_prep::Args),
     FlSim(commands::fl_sim::Args),
-    EvalVision(commands::eval_vision::Args),
-    YoloConvert(commands::yolo_convert::Args),
+    BagToFingerprint(commands::bag_to_fingerprint::Args),
     Heatmap(commands::heatmap::Args),
     TrainLocalizer(commands::train_localizer::Args),
-    SisfallPrep(commands::sisfall_prep::Args),
+    YoloConvert(commands::yolo_convert::Args),
+    EvalVision(commands::eval_vision::Args),
+    CombineReliability(commands::combine_reliability::Args),
 }
 
 impl Cli {
@@ -62,13 +62,13 @@ impl Cli {
 pub fn dispatch(cli: Cli) -> anyhow::Result<commands::Outcome> {
     let ctx = cli.context();
     match cli.command {
-        Command::BagToFingerprint(args) => commands::bag_to_fingerprint::run(args, &ctx),
-        Command::CombineReliability(args) => commands::combine_reliability::run(args, &ctx),
+        Command::SisfallPrep(args) => commands::sisfall_prep::run(args, &ctx),
         Command::FlSim(args) => commands::fl_sim::run(args, &ctx),
-        Command::EvalVision(args) => commands::eval_vision::run(args, &ctx),
-        Command::YoloConvert(args) => commands::yolo_convert::run(args, &ctx),
+        Command::BagToFingerprint(args) => commands::bag_to_fingerprint::run(args, &ctx),
         Command::Heatmap(args) => commands::heatmap::run(args, &ctx),
         Command::TrainLocalizer(args) => commands::train_localizer::run(args, &ctx),
-        Command::SisfallPrep(args) => commands::sisfall_prep::run(args, &ctx),
+        Command::YoloConvert(args) => commands::yolo_convert::run(args, &ctx),
+        Command::EvalVision(args) => commands::eval_vision::run(args, &ctx),
+        Command::CombineReliability(args) => commands::combine_reliability::run(args, &ctx),
     }
 }
