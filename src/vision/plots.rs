@@ -277,21 +277,24 @@ pub fn confusion_matrix_axes(
                     .map_err(perr)?;
             }
         }
+        // Class names go in the label areas, outside the plotting area (which clips).
+        let font: TextStyle = (FONT_FAMILY, 15).into_font().into();
         for (i, l) in labels.iter().enumerate() {
-            chart
-                .draw_series(std::iter::once(Text::new(
-                    l.clone(),
-                    (i as f64 + 0.3, -0.08 * n as f64 / 2.0),
-                    (FONT_FAMILY, 15).into_font(),
-                )))
-                .map_err(perr)?;
-            chart
-                .draw_series(std::iter::once(Text::new(
-                    l.clone(),
-                    (-0.3 * n as f64 / 2.0, (n - 1 - i) as f64 + 0.5),
-                    (FONT_FAMILY, 15).into_font(),
-                )))
-                .map_err(perr)?;
+            let (px, py) = chart.backend_coord(&(i as f64 + 0.5, 0.0));
+            let (tw, _) = root.estimate_text_size(l, &font).map_err(perr)?;
+            root.draw(&Text::new(
+                l.clone(),
+                (px - tw as i32 / 2, py + 6),
+                font.clone(),
+            ))
+            .map_err(perr)?;
+            let (px, py) = chart.backend_coord(&(0.0, (n - 1 - i) as f64 + 0.5));
+            root.draw(&Text::new(
+                l.clone(),
+                (px - tw as i32 - 6, py - 8),
+                font.clone(),
+            ))
+            .map_err(perr)?;
         }
         root.present().map_err(perr)?;
     }
