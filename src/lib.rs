@@ -6,6 +6,7 @@
 
 pub mod align;
 pub mod bag;
+pub mod classification;
 pub mod cli;
 pub mod commands;
 pub mod docs;
@@ -17,4 +18,5 @@ pub mod map;
 pub mod pipeline;
 pub mod plot;
 pub mod reliability;
+pub mod scaling;
 pub mod vision;

@@ -8,7 +8,7 @@ use serde::Serialize;
 
 use super::{FileDoc, Outcome, RunContext};
 use crate::fl::metrics::{self, EventMetrics, WindowEvent, WindowMetrics};
-use crate::fl::model::{self, MODEL_FORMAT, MinMaxScaling, ModelConfig};
+use crate::fl::model::{self, MODEL_FORMAT, MinMaxScaler, ModelConfig};
 use crate::fl::train::{self, Client, FlConfig, RoundRecord, TrainConfig};
 use crate::fl::{Architecture, Split, WindowMeta, WindowSet};
 use crate::io::{Manifest, OutputDir, progress_bar};
@@ -207,7 +207,7 @@ struct ClientInfo {
 struct PrepFolder {
     set: WindowSet,
     descriptions: usize,
-    scaling: MinMaxScaling,
+    scaling: MinMaxScaler,
     scaler: serde_json::Value,
     preprocessing: serde_json::Value,
     durations: Durations,
@@ -220,7 +220,7 @@ fn read_json(path: &Path) -> Result<serde_json::Value> {
     serde_json::from_str(&text).with_context(|| format!("{} is not valid JSON", path.display()))
 }
 
-fn read_scaler(path: &Path) -> Result<(MinMaxScaling, serde_json::Value)> {
+fn read_scaler(path: &Path) -> Result<(MinMaxScaler, serde_json::Value)> {
     let v = read_json(path)?;
     let nums = |key: &str| -> Result<Vec<f64>> {
         v.get(key)
@@ -248,11 +248,7 @@ fn read_scaler(path: &Path) -> Result<(MinMaxScaling, serde_json::Value)> {
         );
     }
     Ok((
-        MinMaxScaling {
-            data_min,
-            data_max,
-            feature_range: [range[0], range[1]],
-        },
+        MinMaxScaler::from_range(data_min, data_max, (range[0], range[1])),
         v,
     ))
 }

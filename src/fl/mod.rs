@@ -10,7 +10,7 @@ pub mod nn;
 pub mod train;
 
 pub use data::{Split, WindowMeta, WindowSet};
-pub use model::{FallDetector, MinMaxScaling, ModelConfig, Prediction};
+pub use model::{FallDetector, MinMaxScaler, ModelConfig, Prediction};
 pub use nn::{Architecture, Params};
 
 #[derive(Debug, thiserror::Error)]

@@ -12,32 +12,8 @@ use super::nn::{Architecture, Autoencoder, Classifier, Params, init_autoencoder,
 
 pub const MODEL_FORMAT: &str = "falltool-fl-model/1";
 
-/// Per-channel min-max scaling fitted by sisfall-prep (scikit-learn's `MinMaxScaler`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct MinMaxScaling {
-    pub data_min: Vec<f64>,
-    pub data_max: Vec<f64>,
-    pub feature_range: [f64; 2],
-}
-
-impl MinMaxScaling {
-    /// `(x − min) / (max − min) · (b − a) + a`, a zero range treated as 1 (as scikit-learn).
-    pub fn apply(&self, raw: &[f32]) -> Vec<f32> {
-        let c = self.data_min.len().max(1);
-        let [a, b] = self.feature_range;
-        raw.iter()
-            .enumerate()
-            .map(|(k, &x)| {
-                let ch = k % c;
-                let mut range = self.data_max[ch] - self.data_min[ch];
-                if range == 0.0 {
-                    range = 1.0;
-                }
-                ((f64::from(x) - self.data_min[ch]) / range * (b - a) + a) as f32
-            })
-            .collect()
-    }
-}
+/// Per-channel min-max scaling fitted by sisfall-prep (the shared scikit-learn-style scaler).
+pub use crate::scaling::MinMaxScaler;
 
 /// `model/config.json`.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -52,7 +28,7 @@ pub struct ModelConfig {
     pub classes: Vec<String>,
     /// Channel order of a window's rows.
     pub channels: Vec<String>,
-    pub scaling: MinMaxScaling,
+    pub scaling: MinMaxScaler,
     /// sisfall-prep's preprocessing parameters (rate, resampling, filter, window, step, …),
     /// copied from its manifest so a live stream can be prepared the same way.
     pub preprocessing: serde_json::Value,
@@ -207,6 +183,6 @@ impl FallDetector {
     /// Classifies windows of resampled, filtered but unscaled samples (g and °/s): applies
     /// the stored min-max scaling first. Resampling and filtering follow `config.preprocessing`.
     pub fn classify_raw(&self, windows: &[f32]) -> Result<Vec<Prediction>, FlError> {
-        self.classify_scaled(&self.config.scaling.apply(windows))
+        self.classify_scaled(&self.config.scaling.transform_f32(windows))
     }
 }

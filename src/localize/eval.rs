@@ -183,7 +183,7 @@ pub fn evaluate(
                 .map(|fold| {
                     let mut xtr = fp.features(&fold.train, set, cfg.missing_rssi);
                     let mut xte = fp.features(&fold.test, set, cfg.missing_rssi);
-                    let scaler = MinMaxScaler::fit(&xtr, p);
+                    let scaler = MinMaxScaler::fit_flat(&xtr, p, super::FEATURE_RANGE);
                     let constant: Vec<String> = scaler
                         .constant_columns()
                         .into_iter()

@@ -171,53 +171,11 @@ pub fn feature_row(rssi: &[f64], set: FeatureSet, missing_rssi: f64) -> Vec<f64>
     out
 }
 
-/// scikit-learn's `MinMaxScaler(feature_range=(-1, 1))`: x' = lo + (x − min)·(hi − lo)/(max − min).
-/// A column constant on the training part keeps scale (hi − lo) (scikit-learn replaces a zero
-/// range by 1), so its training value maps to −1. Values outside the training range are not
-/// clipped.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct MinMaxScaler {
-    pub data_min: Vec<f64>,
-    pub data_max: Vec<f64>,
-    pub feature_range: (f64, f64),
-}
+/// The paper's min-max scaling to [−1, 1], fitted on each training part.
+pub use crate::scaling::MinMaxScaler;
 
-impl MinMaxScaler {
-    pub fn fit(x: &[f64], p: usize) -> Self {
-        let mut data_min = vec![f64::INFINITY; p];
-        let mut data_max = vec![f64::NEG_INFINITY; p];
-        for row in x.chunks(p) {
-            for j in 0..p {
-                data_min[j] = data_min[j].min(row[j]);
-                data_max[j] = data_max[j].max(row[j]);
-            }
-        }
-        Self {
-            data_min,
-            data_max,
-            feature_range: (-1.0, 1.0),
-        }
-    }
-
-    /// Columns whose training range is zero.
-    pub fn constant_columns(&self) -> Vec<usize> {
-        (0..self.data_min.len())
-            .filter(|&j| self.data_max[j] - self.data_min[j] == 0.0)
-            .collect()
-    }
-
-    pub fn transform_in_place(&self, x: &mut [f64]) {
-        let p = self.data_min.len();
-        let (lo, hi) = self.feature_range;
-        for row in x.chunks_mut(p) {
-            for ((v, min), max) in row.iter_mut().zip(&self.data_min).zip(&self.data_max) {
-                let range = max - min;
-                let range = if range == 0.0 { 1.0 } else { range };
-                *v = lo + (*v - min) * (hi - lo) / range;
-            }
-        }
-    }
-}
+/// The feature range the paper scales RSSI features to.
+pub const FEATURE_RANGE: (f64, f64) = (-1.0, 1.0);
 
 /// Errors of one model on one test set (paper, Eqs. MAE, MSE, MDE).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -306,7 +264,7 @@ mod tests {
     fn scaler_matches_scikit_learn() {
         // sklearn.preprocessing.MinMaxScaler((-1, 1)).fit([[0, 5], [10, 5], [5, 5]])
         //   .transform([[2.5, 5], [20, 6]]) == [[-0.5, -1], [3, 1]]
-        let s = MinMaxScaler::fit(&[0.0, 5.0, 10.0, 5.0, 5.0, 5.0], 2);
+        let s = MinMaxScaler::fit_flat(&[0.0, 5.0, 10.0, 5.0, 5.0, 5.0], 2, FEATURE_RANGE);
         let mut t = vec![2.5, 5.0, 20.0, 6.0];
         s.transform_in_place(&mut t);
         assert_eq!(t, vec![-0.5, -1.0, 3.0, 1.0]);

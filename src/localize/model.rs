@@ -603,7 +603,7 @@ impl Localizer {
         }
         let p = set.width(fp.anchors.len());
         let mut x = fp.features(rows, set, missing_rssi);
-        let scaler = MinMaxScaler::fit(&x, p);
+        let scaler = MinMaxScaler::fit_flat(&x, p, super::FEATURE_RANGE);
         scaler.transform_in_place(&mut x);
         let y = fp.targets(rows);
         let fitted = Fitted::fit(kind, hyper, &x, p, &y, seed)?;

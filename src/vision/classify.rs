@@ -88,56 +88,31 @@ pub struct ClassMetrics {
 }
 
 /// Accuracy, precision/recall/F1 per class, macro and weighted means, confusion matrix.
-#[allow(clippy::needless_range_loop)] // cm[t][k] reads clearer than zipped iterators
 pub fn classification_metrics(
     y_true: &[usize],
     y_pred: &[usize],
     n_classes: usize,
 ) -> ClassMetrics {
-    let mut cm = vec![vec![0usize; n_classes]; n_classes];
-    for (&t, &p) in y_true.iter().zip(y_pred) {
-        if t < n_classes && p < n_classes {
-            cm[t][p] += 1;
-        }
-    }
-    let div = |a: f64, b: f64| if b == 0.0 { 0.0 } else { a / b };
-    let mut precision = Vec::new();
-    let mut recall = Vec::new();
-    let mut f1 = Vec::new();
-    let mut support = Vec::new();
-    for k in 0..n_classes {
-        let tp = cm[k][k] as f64;
-        let pred: f64 = (0..n_classes).map(|t| cm[t][k] as f64).sum();
-        let actual: f64 = cm[k].iter().map(|&v| v as f64).sum();
-        let p = div(tp, pred);
-        let r = div(tp, actual);
-        precision.push(p);
-        recall.push(r);
-        f1.push(div(2.0 * p * r, p + r));
-        support.push(actual as usize);
-    }
-    let n = y_true.len() as f64;
-    let total: f64 = support.iter().map(|&s| s as f64).sum();
-    let mean = |v: &[f64]| v.iter().sum::<f64>() / n_classes.max(1) as f64;
-    let weighted = |v: &[f64]| {
-        div(
-            v.iter().zip(&support).map(|(x, &s)| x * s as f64).sum(),
-            total,
-        )
-    };
+    use crate::classification as cls;
+    let cm = cls::confusion(y_true, y_pred, n_classes);
+    let per_class = cls::per_class(&cm);
+    let (macro_avg, weighted) = (cls::macro_average(&cm), cls::weighted_average(&cm));
     ClassMetrics {
-        accuracy: div((0..n_classes).map(|k| cm[k][k] as f64).sum(), n),
-        macro_precision: mean(&precision),
-        macro_recall: mean(&recall),
-        macro_f1: mean(&f1),
-        weighted_precision: weighted(&precision),
-        weighted_recall: weighted(&recall),
-        weighted_f1: weighted(&f1),
-        precision,
-        recall,
-        f1,
-        support,
-        confusion: cm,
+        accuracy: cls::accuracy(&cm),
+        precision: per_class.iter().map(|p| p.precision).collect(),
+        recall: per_class.iter().map(|p| p.recall).collect(),
+        f1: per_class.iter().map(|p| p.f1).collect(),
+        support: per_class.iter().map(|p| p.support as usize).collect(),
+        macro_precision: macro_avg.precision,
+        macro_recall: macro_avg.recall,
+        macro_f1: macro_avg.f1,
+        weighted_precision: weighted.precision,
+        weighted_recall: weighted.recall,
+        weighted_f1: weighted.f1,
+        confusion: cm
+            .iter()
+            .map(|row| row.iter().map(|&v| v as usize).collect())
+            .collect(),
     }
 }
 

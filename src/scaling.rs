@@ -1,5 +1,6 @@
-//! Min-max scaling to a feature range, with scikit-learn `MinMaxScaler` semantics (the paper
-//! scales sensor values to [−1, 1]).
+//! Min-max scaling to a feature range, with scikit-learn `MinMaxScaler` semantics. The paper
+//! scales both the IMU channels (sisfall-prep, fl-sim's loader) and the RSSI features
+//! (train-localizer) to [−1, 1]; all of them use this one scaler.
 
 use serde::{Deserialize, Serialize};
 
@@ -78,9 +79,49 @@ impl MinMaxScaler {
         s
     }
 
+    /// A scaler from a known range (e.g. read back from sisfall-prep's `scaler.json`).
+    pub fn from_range(data_min: Vec<f64>, data_max: Vec<f64>, feature_range: (f64, f64)) -> Self {
+        let mut s = Self::new(data_min.len(), feature_range);
+        s.data_min = data_min;
+        s.data_max = data_max;
+        s.finish();
+        s
+    }
+
+    /// Fits on a row-major matrix of `features` columns.
+    pub fn fit_flat(x: &[f64], features: usize, range: (f64, f64)) -> Self {
+        Self::fit(x.chunks(features.max(1)), features, range)
+    }
+
+    /// Features whose fitted range is zero (they all map to the lower bound).
+    pub fn constant_columns(&self) -> Vec<usize> {
+        (0..self.data_min.len())
+            .filter(|&j| self.data_max[j] - self.data_min[j] == 0.0)
+            .collect()
+    }
+
     #[inline]
     pub fn transform_value(&self, feature: usize, x: f64) -> f64 {
         x * self.scale[feature] + self.min[feature]
+    }
+
+    /// Scales a row-major matrix in place.
+    pub fn transform_in_place(&self, x: &mut [f64]) {
+        let p = self.scale.len().max(1);
+        for row in x.chunks_mut(p) {
+            for (j, v) in row.iter_mut().enumerate() {
+                *v = self.transform_value(j, *v);
+            }
+        }
+    }
+
+    /// Scales channel-interleaved samples (time-major windows) into a new f32 buffer.
+    pub fn transform_f32(&self, x: &[f32]) -> Vec<f32> {
+        let p = self.scale.len().max(1);
+        x.iter()
+            .enumerate()
+            .map(|(k, &v)| self.transform_value(k % p, f64::from(v)) as f32)
+            .collect()
     }
 }
 
