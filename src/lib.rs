@@ -19,4 +19,5 @@ pub mod pipeline;
 pub mod plot;
 pub mod reliability;
 pub mod scaling;
+pub mod stats;
 pub mod vision;

@@ -203,15 +203,9 @@ pub fn distance_errors(truth: &[f64], pred: &[f64]) -> Vec<f64> {
 
 /// numpy's default (linear) percentile of unsorted values, `q` in [0, 100].
 pub fn percentile(values: &[f64], q: f64) -> f64 {
-    if values.is_empty() {
-        return f64::NAN;
-    }
-    let mut v = values.to_vec();
-    v.sort_by(f64::total_cmp);
-    let pos = q / 100.0 * (v.len() - 1) as f64;
-    let lo = pos.floor() as usize;
-    let hi = pos.ceil() as usize;
-    v[lo] + (v[hi] - v[lo]) * (pos - lo as f64)
+    let mut sorted = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    crate::stats::percentile(&sorted, q)
 }
 
 impl Metrics {
