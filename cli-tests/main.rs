@@ -8,6 +8,7 @@ mod eval_vision;
 mod fl_sim;
 mod generated;
 mod heatmap;
+mod pipeline_run;
 mod sisfall_prep;
 mod train_localizer;
 mod yolo_convert;

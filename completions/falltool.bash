@@ -34,6 +34,9 @@ _falltool() {
             falltool,help)
                 cmd="falltool__subcmd__help"
                 ;;
+            falltool,pipeline-run)
+                cmd="falltool__subcmd__pipeline__subcmd__run"
+                ;;
             falltool,sisfall-prep)
                 cmd="falltool__subcmd__sisfall__subcmd__prep"
                 ;;
@@ -61,6 +64,9 @@ _falltool() {
             falltool__subcmd__help,help)
                 cmd="falltool__subcmd__help__subcmd__help"
                 ;;
+            falltool__subcmd__help,pipeline-run)
+                cmd="falltool__subcmd__help__subcmd__pipeline__subcmd__run"
+                ;;
             falltool__subcmd__help,sisfall-prep)
                 cmd="falltool__subcmd__help__subcmd__sisfall__subcmd__prep"
                 ;;
@@ -77,7 +83,7 @@ _falltool() {
 
     case "${cmd}" in
         falltool)
-            opts="-q -h -V --json --quiet --help --version sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision combine-reliability help"
+            opts="-q -h -V --json --quiet --help --version sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision pipeline-run combine-reliability help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 1 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -465,7 +471,7 @@ _falltool() {
             return 0
             ;;
         falltool__subcmd__help)
-            opts="sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision combine-reliability help"
+            opts="sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision pipeline-run combine-reliability help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -562,6 +568,20 @@ _falltool() {
             COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
             return 0
             ;;
+        falltool__subcmd__help__subcmd__pipeline__subcmd__run)
+            opts=""
+            if [[ ${cur} == -* || ${COMP_CWORD} -eq 3 ]] ; then
+                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+                return 0
+            fi
+            case "${prev}" in
+                *)
+                    COMPREPLY=()
+                    ;;
+            esac
+            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+            return 0
+            ;;
         falltool__subcmd__help__subcmd__sisfall__subcmd__prep)
             opts=""
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 3 ]] ; then
@@ -597,6 +617,116 @@ _falltool() {
                 return 0
             fi
             case "${prev}" in
+                *)
+                    COMPREPLY=()
+                    ;;
+            esac
+            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+            return 0
+            ;;
+        falltool__subcmd__pipeline__subcmd__run)
+            opts="-q -h -V --scenario --out --force --detector --localizer --vision-model --backend --shared --conf --fallen-classes --person-classes --k --n --threshold --refractory-s --rssi-window-s --inflation-radius-m --allow-unknown --vision-fps --arrival-watch-s --confirm-frames --policy --match-before-s --match-after-s --min-recall --max-false-alarms-per-hour --json --quiet --help --version"
+            if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
+                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+                return 0
+            fi
+            case "${prev}" in
+                --scenario)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --out)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --detector)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --localizer)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --vision-model)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --backend)
+                    COMPREPLY=($(compgen -W "auto ort tract" -- "${cur}"))
+                    return 0
+                    ;;
+                --shared)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --conf)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --fallen-classes)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --person-classes)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --k)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --n)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --threshold)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --refractory-s)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --rssi-window-s)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --inflation-radius-m)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --vision-fps)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --arrival-watch-s)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --confirm-frames)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --policy)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --match-before-s)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --match-after-s)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --min-recall)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --max-false-alarms-per-hour)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
                 *)
                     COMPREPLY=()
                     ;;

@@ -35,6 +35,7 @@ complete -c falltool -n "__fish_falltool_needs_command" -f -a "heatmap" -d 'Draw
 complete -c falltool -n "__fish_falltool_needs_command" -f -a "train-localizer" -d 'Train and compare BLE RSSI localizers (the paper\'s Table of six models, with and without new features), save the best for pipeline-run, or apply a saved model with --predict'
 complete -c falltool -n "__fish_falltool_needs_command" -f -a "yolo-convert" -d 'Restructure the E-FPDS fallen-person dataset into the Ultralytics YOLO layout'
 complete -c falltool -n "__fish_falltool_needs_command" -f -a "eval-vision" -d 'Evaluate YOLO detectors exported to ONNX (paper §"End-to-End YOLO")'
+complete -c falltool -n "__fish_falltool_needs_command" -f -a "pipeline-run" -d 'Replay recorded scenarios through the online framework and measure it'
 complete -c falltool -n "__fish_falltool_needs_command" -f -a "combine-reliability" -d 'Combine per-stage rates or counts into the serial system\'s recall and false alarms'
 complete -c falltool -n "__fish_falltool_needs_command" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
 complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l input -d 'The SisFall root folder (holding SA01 … SE15)' -r -F
@@ -227,6 +228,38 @@ complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l json -
 complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
 complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -s V -l version -d 'Print version'
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l scenario -d 'A scenario folder (with scenario.json), or a folder of scenario folders' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l out -d 'Output folder' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l detector -d 'fl-sim\'s model folder (or its output folder)' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l localizer -d 'train-localizer\'s model folder (or its output folder)' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l vision-model -d 'End-to-end fallen-person detector (ONNX)' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l backend -d 'Inference engine for the vision model' -r -f -a "auto\t'ONNX Runtime when its library can be found, tract otherwise'
+ort\t'ONNX Runtime (error if its library cannot be found or loaded)'
+tract\t'tract (pure Rust)'"
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l shared -d 'Where `shared:` paths in scenarios point (default: $FALLTOOL_SHARED)' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l conf -d 'Detections below this score are ignored' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l fallen-classes -d 'Vision classes that mean a fallen person (comma-separated, case-insensitive)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l person-classes -d 'Vision classes that mean a person who has not fallen' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l k -d 'Positive windows among the last --n that fire a trigger' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l n -d 'Windows the debouncer looks back over' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l threshold -d 'A window is positive when its fall probability is at least this' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l refractory-s -d 'After a trigger, no other trigger for this long' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l rssi-window-s -d 'How long the wearable scans RSSI after a trigger' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l inflation-radius-m -d 'Obstacle inflation for the planner, metres' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l vision-fps -d 'Frames per second the vision stage processes (the paper: 2)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l arrival-watch-s -d 'How long the robot looks after arriving' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l confirm-frames -d 'Frames showing a fallen person needed to confirm' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l policy -d 'What to do when navigation fails or nothing is seen: strict (drop) or escalate (an unconfirmed alert)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l match-before-s -d 'A trigger matches a fall from this long before the true fall time…' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l match-after-s -d '…to this long after it' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l min-recall -d 'Exit 1 unless the recall over fall scenarios is at least this' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l max-false-alarms-per-hour -d 'Exit 1 if false alarms per hour of non-fall recording exceed this' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l force -d 'Replace an existing --out folder'
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l allow-unknown -d 'Let the planner cross unknown cells'
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l json -d 'Print a machine-readable JSON summary on stdout instead of a table'
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -s h -l help -d 'Print help (see more with \'--help\')'
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -s V -l version -d 'Print version'
 complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l input -d 'Read the stages (and optionally the load) from a TOML or JSON file (by extension)' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l stage -d 'A stage, in series order: ROLE:key=value,... with ROLE detector, navigation or confirmer and the keys of the input file (e.g. detector:sensitivity=0.99,specificity=0.98 or navigation:successes=19,trials=20). Repeat for each stage' -r
 complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -l triggers-per-day -d 'Non-fall detector triggers per day (overrides the file\'s load)' -r
@@ -246,12 +279,13 @@ complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -
 complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
 complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c falltool -n "__fish_falltool_using_subcommand combine-reliability" -s V -l version -d 'Print version'
-complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision combine-reliability help" -f -a "sisfall-prep" -d 'Turn the raw SisFall dataset into labelled, split, normalised windows for fl-sim'
-complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision combine-reliability help" -f -a "fl-sim" -d 'Train the paper\'s semi-supervised fall detector (LSTM autoencoder, federated or central, then a classifier on the frozen encoder) and evaluate it on the users\' data D'
-complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision combine-reliability help" -f -a "bag-to-fingerprint" -d 'Build the paper\'s RSSI fingerprint table from a ROS 2 bag'
-complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision combine-reliability help" -f -a "heatmap" -d 'Draw an RSSI heatmap per anchor over an occupancy map'
-complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision combine-reliability help" -f -a "train-localizer" -d 'Train and compare BLE RSSI localizers (the paper\'s Table of six models, with and without new features), save the best for pipeline-run, or apply a saved model with --predict'
-complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision combine-reliability help" -f -a "yolo-convert" -d 'Restructure the E-FPDS fallen-person dataset into the Ultralytics YOLO layout'
-complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision combine-reliability help" -f -a "eval-vision" -d 'Evaluate YOLO detectors exported to ONNX (paper §"End-to-End YOLO")'
-complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision combine-reliability help" -f -a "combine-reliability" -d 'Combine per-stage rates or counts into the serial system\'s recall and false alarms'
-complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision combine-reliability help" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision pipeline-run combine-reliability help" -f -a "sisfall-prep" -d 'Turn the raw SisFall dataset into labelled, split, normalised windows for fl-sim'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision pipeline-run combine-reliability help" -f -a "fl-sim" -d 'Train the paper\'s semi-supervised fall detector (LSTM autoencoder, federated or central, then a classifier on the frozen encoder) and evaluate it on the users\' data D'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision pipeline-run combine-reliability help" -f -a "bag-to-fingerprint" -d 'Build the paper\'s RSSI fingerprint table from a ROS 2 bag'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision pipeline-run combine-reliability help" -f -a "heatmap" -d 'Draw an RSSI heatmap per anchor over an occupancy map'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision pipeline-run combine-reliability help" -f -a "train-localizer" -d 'Train and compare BLE RSSI localizers (the paper\'s Table of six models, with and without new features), save the best for pipeline-run, or apply a saved model with --predict'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision pipeline-run combine-reliability help" -f -a "yolo-convert" -d 'Restructure the E-FPDS fallen-person dataset into the Ultralytics YOLO layout'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision pipeline-run combine-reliability help" -f -a "eval-vision" -d 'Evaluate YOLO detectors exported to ONNX (paper §"End-to-End YOLO")'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision pipeline-run combine-reliability help" -f -a "pipeline-run" -d 'Replay recorded scenarios through the online framework and measure it'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision pipeline-run combine-reliability help" -f -a "combine-reliability" -d 'Combine per-stage rates or counts into the serial system\'s recall and false alarms'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision pipeline-run combine-reliability help" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'

@@ -46,6 +46,7 @@ pub enum Command {
     TrainLocalizer(commands::train_localizer::Args),
     YoloConvert(commands::yolo_convert::Args),
     EvalVision(commands::eval_vision::Args),
+    PipelineRun(commands::pipeline_run::Args),
     CombineReliability(commands::combine_reliability::Args),
 }
 
@@ -69,6 +70,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<commands::Outcome> {
         Command::TrainLocalizer(args) => commands::train_localizer::run(args, &ctx),
         Command::YoloConvert(args) => commands::yolo_convert::run(args, &ctx),
         Command::EvalVision(args) => commands::eval_vision::run(args, &ctx),
+        Command::PipelineRun(args) => commands::pipeline_run::run(args, &ctx),
         Command::CombineReliability(args) => commands::combine_reliability::run(args, &ctx),
     }
 }

@@ -478,8 +478,11 @@ fn read_prep(dir: &Path, manifest: &mut Manifest) -> Result<PrepFolder> {
         manifest.add_input(p)?;
     }
     let prep_manifest = read_json(&manifest_p)?;
+    // The effective chain (imu::Preprocessing) that sisfall-prep recorded, which pipeline-run
+    // applies to a live stream; older manifests only have the flags.
     let preprocessing = prep_manifest
-        .get("parameters")
+        .pointer("/details/preprocessing")
+        .or_else(|| prep_manifest.get("parameters"))
         .cloned()
         .unwrap_or(prep_manifest.clone());
     let (scaling, scaler) = read_scaler(&scaler_p)?;

@@ -6,6 +6,7 @@ pub mod combine_reliability;
 pub mod eval_vision;
 pub mod fl_sim;
 pub mod heatmap;
+pub mod pipeline_run;
 pub mod sisfall_prep;
 pub mod train_localizer;
 pub mod yolo_convert;
@@ -75,6 +76,7 @@ pub fn files_doc(subcommand: &str) -> &'static [FileDoc] {
         "heatmap" => heatmap::FILES,
         "train-localizer" => train_localizer::FILES,
         "sisfall-prep" => sisfall_prep::FILES,
+        "pipeline-run" => pipeline_run::FILES,
         _ => &[],
     }
 }

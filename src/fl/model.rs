@@ -29,8 +29,9 @@ pub struct ModelConfig {
     /// Channel order of a window's rows.
     pub channels: Vec<String>,
     pub scaling: MinMaxScaler,
-    /// sisfall-prep's preprocessing parameters (rate, resampling, filter, window, step, …),
-    /// copied from its manifest so a live stream can be prepared the same way.
+    /// sisfall-prep's preprocessing chain (`imu::Preprocessing`: accelerometer, rates,
+    /// resampling, smoothing, window, step), copied from its manifest so that a live stream can
+    /// be prepared the same way.
     pub preprocessing: serde_json::Value,
     /// sisfall-prep's scaler.json as written.
     pub scaler: serde_json::Value,

@@ -1,7 +1,7 @@
 //! One trial through the preprocessing chain: units, resampling, smoothing, windows and the
 //! authors' momentum rule for fall windows.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::parse::COLUMNS;
 use super::signal::{self, Ewm, SignalError};
@@ -22,7 +22,7 @@ pub const CHANNEL_NAMES: [&str; CHANNELS] = [
 ];
 
 /// Which SisFall accelerometer provides the three acceleration channels.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Accel {
     /// ADXL345 (columns 1–3), 13 bit over ±16 g: what the authors used.
@@ -46,7 +46,7 @@ impl Accel {
 const GYRO_DPS_PER_COUNT: f64 = 2.0 * 2000.0 / 65536.0;
 
 /// Resampling method for `--resample`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Resampling {
     /// Linear interpolation on the new time grid (the authors' code); for integer ratios this
@@ -57,7 +57,7 @@ pub enum Resampling {
 }
 
 /// One smoothing step, applied per channel in the order given.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "filter", rename_all = "lowercase")]
 pub enum Smoother {
     /// pandas `ewm(alpha, adjust).mean()`.
@@ -68,7 +68,7 @@ pub enum Smoother {
 }
 
 /// Which windows of fall trials are kept (`--fall-windows`).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "rule", rename_all = "lowercase")]
 pub enum FallWindows {
     All,
@@ -80,7 +80,7 @@ pub enum FallWindows {
 
 /// Every preprocessing parameter (recorded in the manifest so that a consumer can apply the
 /// same chain to a live stream).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Preprocessing {
     pub accel: Accel,
     pub source_rate_hz: f64,
@@ -205,7 +205,16 @@ pub fn process_trial(
     is_fall: bool,
     p: &Preprocessing,
 ) -> Result<ProcessedTrial, SignalError> {
-    let channels = to_physical(raw, p.accel);
+    process_physical(&to_physical(raw, p.accel), is_fall, p)
+}
+
+/// Runs series already in physical units (channel-major, at `p.source_rate_hz`) through the
+/// chain of `p`: what pipeline-run does to a wearable's stream.
+pub fn process_physical(
+    channels: &[Vec<f64>; CHANNELS],
+    is_fall: bool,
+    p: &Preprocessing,
+) -> Result<ProcessedTrial, SignalError> {
     let poly = match p.resampling {
         Resampling::Poly => Some(signal::poly_ratio(p.source_rate_hz, p.rate_hz)?),
         Resampling::Linear => None,

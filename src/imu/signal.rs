@@ -186,7 +186,7 @@ fn upfirdn_len(len_h: usize, n_in: usize, up: usize, down: usize) -> usize {
 }
 
 /// Parameters of pandas' exponentially weighted mean.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct Ewm {
     /// Smoothing factor α; pandas' `span` s gives α = 2 / (s + 1).
     pub alpha: f64,

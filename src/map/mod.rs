@@ -116,6 +116,27 @@ impl OccupancyGrid {
             .then(|| self.data[self.width * (self.height - 1 - p.row as usize) + p.col as usize])
     }
 
+    /// Marks the cells along the segment `a`–`b` (world metres) occupied: a closed door or
+    /// moved furniture the map does not show. Returns how many cells changed.
+    pub fn add_obstacle_segment(&mut self, a: (f64, f64), b: (f64, f64)) -> usize {
+        let length = ((b.0 - a.0).powi(2) + (b.1 - a.1).powi(2)).sqrt();
+        // Half-cell steps visit every cell the segment crosses.
+        let steps = ((length / (0.5 * self.resolution)).ceil() as usize).max(1);
+        let mut changed = 0;
+        for k in 0..=steps {
+            let t = k as f64 / steps as f64;
+            let p = self.world_to_pixel(a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1));
+            if self.contains(p) {
+                let i = self.width * (self.height - 1 - p.row as usize) + p.col as usize;
+                if self.data[i] != OCC_GRID_OCCUPIED {
+                    self.data[i] = OCC_GRID_OCCUPIED;
+                    changed += 1;
+                }
+            }
+        }
+        changed
+    }
+
     pub fn contains(&self, p: Pixel) -> bool {
         p.col >= 0 && p.row >= 0 && (p.col as usize) < self.width && (p.row as usize) < self.height
     }

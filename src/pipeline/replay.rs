@@ -48,6 +48,29 @@ impl Decision {
     pub fn is_alert(&self) -> bool {
         matches!(self, Decision::Alert { .. })
     }
+
+    pub fn is_confirmed_alert(&self) -> bool {
+        matches!(
+            self,
+            Decision::Alert {
+                confirmed: true,
+                ..
+            }
+        )
+    }
+
+    /// What the policy does with a trigger nothing confirmed or refuted: escalate raises an
+    /// unconfirmed alert, strict drops it.
+    pub fn unconfirmed(config: &ReplayConfig, reason: String) -> Self {
+        if config.policy.escalate {
+            Decision::Alert {
+                confirmed: false,
+                reason,
+            }
+        } else {
+            Decision::Dropped { reason }
+        }
+    }
 }
 
 /// What to do with the stage results.
@@ -66,16 +89,7 @@ pub fn decide(
     navigation: &NavigationOutcome,
     verdicts: &[FrameVerdict],
 ) -> Decision {
-    let unconfirmed = |reason: String| {
-        if config.policy.escalate {
-            Decision::Alert {
-                confirmed: false,
-                reason,
-            }
-        } else {
-            Decision::Dropped { reason }
-        }
-    };
+    let unconfirmed = |reason: String| Decision::unconfirmed(config, reason);
     if let NavigationOutcome::Failed { reason } = navigation {
         return unconfirmed(format!("navigation failed: {reason}"));
     }
@@ -116,20 +130,46 @@ pub struct Truth {
     pub position: Option<(f64, f64)>,
 }
 
+/// Everything that followed one trigger of the detector.
+#[derive(Debug, Clone, Serialize)]
+pub struct TriggerOutcome {
+    /// Scenario time of the trigger (arrival of the packet that completed the window).
+    pub time_s: f64,
+    /// Index of the window that fired it (the debouncer looked back over the `n` windows up
+    /// to this one).
+    pub window: usize,
+    /// Whether the trigger lies in the scenario's fall-matching interval (a true detection).
+    pub matches_fall: bool,
+    pub rssi_samples: usize,
+    pub estimated_position: Option<(f64, f64)>,
+    pub localization_error_m: Option<f64>,
+    /// `None` when the robot never set off (no position, or still busy with a trip).
+    pub navigation: Option<NavigationOutcome>,
+    pub verdicts: Vec<FrameVerdict>,
+    pub decision: Decision,
+    /// Scenario time at which caregivers were alerted.
+    pub alert_s: Option<f64>,
+}
+
 /// Everything a replay found for one scenario.
 #[derive(Debug, Clone, Serialize)]
 pub struct ScenarioOutcome {
     pub scenario: String,
     pub duration_s: f64,
     pub truth: Truth,
-    pub trigger_s: Option<f64>,
-    pub estimated_position: Option<(f64, f64)>,
-    pub localization_error_m: Option<f64>,
-    pub navigation: Option<NavigationOutcome>,
-    pub verdicts: Vec<FrameVerdict>,
-    pub decision: Option<Decision>,
-    /// Scenario time at which caregivers were alerted.
-    pub alert_s: Option<f64>,
+    /// Windows classified, and how many of them the detector called falls.
+    pub windows: usize,
+    pub positive_windows: usize,
+    pub triggers: Vec<TriggerOutcome>,
+    /// Triggers that came while the robot was still on a trip (logged, not dispatched).
+    pub ignored_triggers: usize,
+}
+
+impl ScenarioOutcome {
+    /// The first trigger that matches the fall, if any.
+    pub fn detection(&self) -> Option<&TriggerOutcome> {
+        self.triggers.iter().find(|t| t.matches_fall)
+    }
 }
 
 #[cfg(test)]

@@ -4,6 +4,7 @@
 //! licence, see `assets/fonts/`) is compiled in and registered with plotters once.
 
 pub mod heatmap;
+pub mod trip;
 
 use std::sync::Once;
 
