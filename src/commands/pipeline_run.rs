@@ -671,8 +671,16 @@ struct LatencyStats {
     max_ms: Option<f64>,
 }
 
-fn latency_stats(events: &[crate::pipeline::Event]) -> BTreeMap<String, LatencyStats> {
+fn latency_stats(replays: &[Replay]) -> BTreeMap<String, LatencyStats> {
     let mut by_stage: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    let events: Vec<&crate::pipeline::Event> = replays.iter().flat_map(|r| &r.events).collect();
+    by_stage.insert(
+        "detector.packet".into(),
+        replays
+            .iter()
+            .flat_map(|r| r.packet_latency_ms.iter().copied())
+            .collect(),
+    );
     for e in events.iter().filter(|e| e.latency_ms > 0.0) {
         by_stage
             .entry(format!("{}.{}", e.stage, e.event))
@@ -685,7 +693,7 @@ fn latency_stats(events: &[crate::pipeline::Event]) -> BTreeMap<String, LatencyS
             v.sort_by(f64::total_cmp);
             let stats = LatencyStats {
                 count: v.len(),
-                median_ms: Some(crate::stats::percentile(&v, 50.0)),
+                median_ms: (!v.is_empty()).then(|| crate::stats::percentile(&v, 50.0)),
                 max_ms: v.last().copied(),
             };
             (k, stats)
@@ -1030,10 +1038,6 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
         }),
     )?;
     output.write_json("stages.json", &spec)?;
-    let mut all_events = Vec::new();
-    for r in &replays {
-        all_events.extend(r.events.iter().cloned());
-    }
     output.write_json(
         "timing.json",
         &serde_json::json!({
@@ -1043,7 +1047,7 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
                 "vision": vision.load_s,
             },
             "vision_backend": vision.backend().as_str(),
-            "stages": latency_stats(&all_events),
+            "stages": latency_stats(&replays),
         }),
     )?;
     manifest.detail("scenarios", &names);

@@ -142,6 +142,8 @@ pub struct Replay {
     pub scores: Vec<WindowScore>,
     pub frames: Vec<JudgedFrame>,
     pub trips: Vec<Trip>,
+    /// Measured time to classify each packet's windows, milliseconds.
+    pub packet_latency_ms: Vec<f64>,
 }
 
 fn ms(t: Instant) -> f64 {
@@ -282,6 +284,7 @@ pub fn replay(
     let mut ignored = 0;
     let mut positives = 0;
     let mut robot_free_at = f64::NEG_INFINITY;
+    let mut packet_latency = Vec::new();
     let tick = 1.0 / params.vision_fps;
 
     let mut next = 0;
@@ -296,6 +299,7 @@ pub fn replay(
         let probs =
             stages.classify(&stream.values[next * stream.window_len..end * stream.window_len])?;
         let classify_ms = ms(t0);
+        packet_latency.push(classify_ms);
         if probs.len() != end - next {
             return Err(StageError {
                 stage: "detector",
@@ -558,6 +562,7 @@ pub fn replay(
         scores,
         frames: frames_out,
         trips,
+        packet_latency_ms: packet_latency,
     })
 }
 
