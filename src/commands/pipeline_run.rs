@@ -357,7 +357,6 @@ fn key(p: &Path) -> String {
     p.to_string_lossy().into_owned()
 }
 
-#[allow(clippy::too_many_arguments)]
 fn load_scenario(
     dir: &Path,
     shared: Option<&Path>,
@@ -504,7 +503,6 @@ fn load_scenario(
     }
     // Positions the scenario declares must lie on the map, and the robot must be able to stand
     // at its start.
-    let grid = &grid;
     let on_map = |field: &str, p: [f64; 2]| -> Result<()> {
         if !grid.contains(grid.world_to_pixel(p[0], p[1])) {
             bail!(
@@ -521,7 +519,7 @@ fn load_scenario(
     if let Some(p) = spec.truth.position {
         on_map("truth.position", p)?;
     }
-    let blocked = crate::map::planner::Blocked::new(grid, planner);
+    let blocked = crate::map::planner::Blocked::new(&grid, planner);
     if blocked.is_blocked(grid.world_to_pixel(spec.robot.start[0], spec.robot.start[1])) {
         bail!(
             "{}: robot.start ({}, {}) is on an obstacle (or within {} m of one) in {}",
@@ -541,7 +539,6 @@ fn load_scenario(
             file.display()
         );
     }
-    let grid = grid.clone();
     Ok(LoadedScenario {
         name,
         dir: dir.to_path_buf(),

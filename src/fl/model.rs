@@ -42,17 +42,10 @@ with gate blocks i, f, o, g; dense.w [H, C]; classifier dense{l}.w [in, out]; cl
 = encoder output [T, latent] flattened row-major; logits [ADL, fall]";
 
 pub fn channel_names() -> Vec<String> {
-    [
-        "acc_x_g",
-        "acc_y_g",
-        "acc_z_g",
-        "gyro_x_dps",
-        "gyro_y_dps",
-        "gyro_z_dps",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect()
+    crate::imu::CHANNEL_NAMES
+        .iter()
+        .map(|s| s.to_string())
+        .collect()
 }
 
 /// Serialises parameters as safetensors bytes (candle writes only to a path, so through a

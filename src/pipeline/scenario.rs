@@ -5,20 +5,14 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use crate::imu::CHANNELS;
+use crate::imu::{CHANNEL_NAMES, CHANNELS};
 
 pub const SCENARIO_FORMAT: &str = "falltool-scenario/1";
 
 /// Header of an IMU stream CSV: scenario time, then the 6 channels in physical units.
-pub const IMU_CSV_HEADER: [&str; CHANNELS + 1] = [
-    "t_s",
-    "acc_x_g",
-    "acc_y_g",
-    "acc_z_g",
-    "gyro_x_dps",
-    "gyro_y_dps",
-    "gyro_z_dps",
-];
+pub fn imu_csv_header() -> String {
+    format!("t_s,{}", CHANNEL_NAMES.join(","))
+}
 
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {
@@ -90,7 +84,7 @@ fn default_rate_hz() -> f64 {
 }
 
 /// One recording of the stream: a raw SisFall trial file (converted with the detector's
-/// accelerometer choice; 200 Hz), or a CSV in physical units ([`IMU_CSV_HEADER`]).
+/// accelerometer choice; 200 Hz), or a CSV in physical units ([`imu_csv_header`]).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ImuSegment {
@@ -315,16 +309,14 @@ pub fn segment_range(
     (a, b.max(a))
 }
 
-/// Parses an IMU CSV ([`IMU_CSV_HEADER`]). Timestamps must increase by one sample period of
+/// Parses an IMU CSV ([`imu_csv_header`]). Timestamps must increase by one sample period of
 /// `rate_hz` (within a quarter period): a stream that goes backwards or skips is an error.
 pub fn parse_imu_csv(text: &str, rate_hz: f64) -> Result<[Vec<f64>; CHANNELS], ScenarioError> {
     let mut lines = data_lines(text);
     let (hl, header) = lines.next().ok_or_else(|| line(1, "empty file"))?;
-    if cells(header) != IMU_CSV_HEADER {
-        return Err(line(
-            hl,
-            format!("header must be `{}`", IMU_CSV_HEADER.join(",")),
-        ));
+    let head = cells(header);
+    if head.first() != Some(&"t_s") || head[1..] != CHANNEL_NAMES {
+        return Err(line(hl, format!("header must be `{}`", imu_csv_header())));
     }
     let period = 1.0 / rate_hz;
     let mut out: [Vec<f64>; CHANNELS] = Default::default();
@@ -358,12 +350,9 @@ pub fn parse_imu_csv(text: &str, rate_hz: f64) -> Result<[Vec<f64>; CHANNELS], S
         }
         previous_t = t;
         for (k, ch) in out.iter_mut().enumerate() {
-            let v = number(c[k + 1], no, IMU_CSV_HEADER[k + 1])?;
+            let v = number(c[k + 1], no, CHANNEL_NAMES[k])?;
             if !v.is_finite() {
-                return Err(line(
-                    no,
-                    format!("column {}: not finite", IMU_CSV_HEADER[k + 1]),
-                ));
+                return Err(line(no, format!("column {}: not finite", CHANNEL_NAMES[k])));
             }
             ch.push(v);
         }
@@ -495,7 +484,7 @@ mod tests {
 
     #[test]
     fn imu_csv_rejects_backwards_and_gaps() {
-        let h = IMU_CSV_HEADER.join(",");
+        let h = imu_csv_header();
         let ok = format!("{h}\n0.0,1,0,0,0,0,0\n0.005,1,0,0,0,0,0\r\n0.01,1,0,0,0,0,2\n");
         let ch = parse_imu_csv(&ok, 200.0).unwrap();
         assert_eq!(ch[0].len(), 3);
