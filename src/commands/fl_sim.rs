@@ -41,7 +41,8 @@ pub const FILES: &[FileDoc] = &[
         path: "OUT/model/config.json, OUT/model/autoencoder.safetensors, \
                OUT/model/classifier.safetensors (--out)",
         what: "The detector for pipeline-run: architecture, weight layout, scaler and \
-               preprocessing parameters; autoencoder and classifier weights.",
+               sisfall-prep's preprocessing chain (manifest details.preprocessing); autoencoder \
+               and classifier weights.",
     },
     FileDoc {
         path: "OUT/manifest.json (--out)",
