@@ -4,10 +4,13 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
+use polars::io::parquet::write::{ParquetCompression, StatisticsOptions, get_encodings};
 use polars::prelude::{
-    ArrayChunked, Column, DataFrame, DataType, Float32Chunked, IntoColumn, IntoSeries,
-    ParquetWriter,
+    ArrayChunked, Column, CompatLevel, DataFrame, DataType, Float32Chunked, IntoColumn, IntoSeries,
+    ParquetWriter, SchemaExt,
 };
+use polars_parquet::read::ParquetError;
+use polars_parquet::write::{CompressedPage, Compressor, Version, WriteOptions, array_to_columns};
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -378,14 +381,31 @@ fn find_trials(root: &Path) -> Result<(Vec<TrialFile>, Vec<String>)> {
     Ok((files, ignored))
 }
 
-/// Reads, checks, hashes and preprocesses one trial file.
+/// Per-thread buffers reused from file to file (no allocation, and no fresh pages to fault
+/// in, per file).
+#[derive(Default)]
+struct Buffers {
+    bytes: Vec<u8>,
+    raw: Vec<[i32; imu::COLUMNS]>,
+}
+
+fn read_into(path: &Path, bytes: &mut Vec<u8>) -> std::io::Result<()> {
+    use std::io::Read;
+    bytes.clear();
+    std::fs::File::open(path)?.read_to_end(bytes)?;
+    Ok(())
+}
+
+/// Reads, checks, hashes and preprocesses one trial file (hashing and parsing while its bytes
+/// are in cache).
 fn load_trial(
     f: &TrialFile,
     p: &Preprocessing,
-    raw: &mut Vec<[i32; imu::COLUMNS]>,
+    buffers: &mut Buffers,
 ) -> (Option<InputFile>, Result<Trial>) {
-    let bytes = match std::fs::read(&f.path) {
-        Ok(b) => b,
+    let Buffers { bytes, raw } = buffers;
+    match read_into(&f.path, bytes) {
+        Ok(()) => {}
         Err(e) => {
             return (
                 None,
@@ -393,7 +413,7 @@ fn load_trial(
             );
         }
     };
-    let input = InputFile::from_bytes(&f.path, &bytes);
+    let input = InputFile::from_bytes(&f.path, bytes);
     let result = (|| {
         let file_name = f.path.file_name().unwrap_or_default().to_string_lossy();
         let mut name = imu::parse_trial_name(&file_name)?;
@@ -406,7 +426,7 @@ fn load_trial(
             name.age_group = folder_age;
             s
         });
-        imu::parse_sisfall(&bytes, raw)?;
+        p.parse(bytes, raw)?;
         let processed = imu::process_trial(raw, name.activity.is_fall(), p)?;
         Ok::<_, anyhow::Error>(Trial {
             name,
@@ -503,8 +523,8 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     let bar = progress_bar(files.len() as u64, "trials", ctx.quiet);
     let results: Vec<(Option<InputFile>, Result<Trial>)> = files
         .par_iter()
-        .map_init(Vec::new, |raw, f| {
-            let r = load_trial(f, &p, raw);
+        .map_init(Buffers::default, |buffers, f| {
+            let r = load_trial(f, &p, buffers);
             bar.inc(1);
             r
         })
@@ -766,7 +786,7 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
         )
         .into_series()
     };
-    let mut df = DataFrame::new(
+    let df = DataFrame::new(
         n_kept,
         vec![
             Column::new("subject".into(), col_subject),
@@ -785,8 +805,7 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
         let path = output.path("windows.parquet");
         let file = std::fs::File::create(&path)
             .with_context(|| format!("cannot create {}", path.display()))?;
-        ParquetWriter::new(std::io::BufWriter::new(file))
-            .finish(&mut df)
+        write_parquet(&df, std::io::BufWriter::new(file))
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
     manifest.add_output("windows.parquet");
@@ -886,6 +905,71 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     };
     ctx.print_summary(&summary, &render_table(&summary, &p))?;
     Ok(Outcome::Success)
+}
+
+/// Rows per row group of windows.parquet: 16 Ki windows of 40 × 6 f32 are 15 MiB, so the full
+/// dataset has 7 row groups, encoded and compressed in parallel.
+const ROW_GROUP_ROWS: usize = 16 * 1024;
+
+/// windows.parquet's compression: LZ4 (the Parquet `LZ4_RAW` codec, read by pyarrow, pandas,
+/// polars, DuckDB and Spark). The overlapping windows repeat each sample 4 times 720 bytes
+/// apart, which LZ4 finds as well as zstd does, several times faster.
+const PARQUET_COMPRESSION: ParquetCompression = ParquetCompression::Lz4Raw;
+
+/// Writes `df` as Parquet with polars' encoder, one row group of [`ROW_GROUP_ROWS`] per rayon
+/// task (polars' own `ParquetWriter::finish` encodes and compresses the pages of a file on one
+/// thread); the row groups are then written in order.
+fn write_parquet(df: &DataFrame, sink: impl std::io::Write) -> Result<()> {
+    let compression = PARQUET_COMPRESSION;
+    let statistics = StatisticsOptions::default();
+    let mut writer = ParquetWriter::new(sink)
+        .with_compression(compression)
+        .with_statistics(statistics)
+        .batched(df.schema())?;
+    let options = WriteOptions {
+        statistics,
+        version: Version::V1,
+        compression: compression.into(),
+        data_page_size: None,
+    };
+    let encodings = get_encodings(&df.schema().to_arrow(CompatLevel::newest()));
+    let fields = writer.parquet_schema().fields().to_vec();
+    let groups: Vec<(usize, usize)> = (0..df.height())
+        .step_by(ROW_GROUP_ROWS)
+        .map(|start| (start, ROW_GROUP_ROWS.min(df.height() - start)))
+        .collect();
+    let encoded = groups
+        .par_iter()
+        .map(
+            |&(start, len)| -> Result<(usize, Vec<Vec<CompressedPage>>)> {
+                let chunk = df.slice(start as i64, len);
+                let mut columns = Vec::with_capacity(fields.len());
+                for batch in chunk.iter_chunks(CompatLevel::newest(), false) {
+                    for ((array, parquet_type), encoding) in
+                        batch.columns().iter().zip(&fields).zip(encodings.iter())
+                    {
+                        for pages in
+                            array_to_columns(array, parquet_type.clone(), options, encoding)?
+                        {
+                            let pages = pages.map(|page| {
+                                page.map_err(|e| ParquetError::FeatureNotSupported(e.to_string()))
+                            });
+                            columns.push(
+                                Compressor::new_from_vec(pages, options.compression, Vec::new())
+                                    .collect::<Result<Vec<_>, _>>()?,
+                            );
+                        }
+                    }
+                }
+                Ok((len, columns))
+            },
+        )
+        .collect::<Result<Vec<_>>>()?;
+    for (rows, columns) in &encoded {
+        writer.write_row_group(*rows as u64, columns)?;
+    }
+    writer.finish()?;
+    Ok(())
 }
 
 #[derive(Debug, Serialize)]

@@ -12,10 +12,10 @@ pub mod split;
 
 pub use crate::scaling::MinMaxScaler;
 pub use catalog::{ACTIVITIES, Activity, AgeGroup, TrialName, parse_trial_name};
-pub use parse::{COLUMNS, LineErrorKind, ParseError, parse_sisfall};
+pub use parse::{COLUMNS, LineErrorKind, ParseError, parse_sisfall, parse_sisfall_rows};
 pub use prep::{
     Accel, CHANNEL_NAMES, CHANNELS, FallWindows, Preprocessing, ProcessedTrial, Resampling,
     SISFALL_RATE_HZ, Smoother, momentum_kept_windows, process_trial, to_physical, window_count,
 };
-pub use signal::{Ewm, SignalError};
+pub use signal::{Ewm, LinearGridReads, SignalError};
 pub use split::{Split, split_subjects, split_windows};

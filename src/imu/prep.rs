@@ -3,7 +3,7 @@
 
 use serde::Serialize;
 
-use super::parse::COLUMNS;
+use super::parse::{COLUMNS, ParseError, parse_sisfall, parse_sisfall_rows};
 use super::signal::{self, Ewm, SignalError};
 
 /// SisFall's sampling rate.
@@ -114,6 +114,21 @@ impl Preprocessing {
     }
 }
 
+impl Preprocessing {
+    /// Parses a SisFall file for this chain into `raw`: every line is checked, but with linear
+    /// resampling only the records the new grid reads get their values (the others stay zero
+    /// and [`process_trial`] never reads them).
+    pub fn parse(&self, text: &[u8], raw: &mut Vec<[i32; COLUMNS]>) -> Result<(), ParseError> {
+        match self.resampling {
+            Resampling::Poly => parse_sisfall(text, raw),
+            Resampling::Linear => {
+                let mut grid = signal::LinearGridReads::new(self.source_rate_hz, self.rate_hz);
+                parse_sisfall_rows(text, raw, |row| grid.reads(row))
+            }
+        }
+    }
+}
+
 /// One trial after preprocessing, before scaling.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ProcessedTrial {
@@ -142,20 +157,22 @@ pub fn window_count(n: usize, window: usize, step: usize) -> usize {
     }
 }
 
+/// Raw column and physical units per count of each of the 6 channels.
+fn channel_columns(accel: Accel) -> [(usize, f64); CHANNELS] {
+    let (a0, g_per_count) = accel.column_and_scale();
+    std::array::from_fn(|c| {
+        if c < 3 {
+            (a0 + c, g_per_count)
+        } else {
+            (c, GYRO_DPS_PER_COUNT)
+        }
+    })
+}
+
 /// Converts raw records to the 6 channels in physical units (channel-major).
 pub fn to_physical(raw: &[[i32; COLUMNS]], accel: Accel) -> [Vec<f64>; CHANNELS] {
-    let (a0, g_per_count) = accel.column_and_scale();
-    let mut ch: [Vec<f64>; CHANNELS] = Default::default();
-    for c in &mut ch {
-        c.reserve_exact(raw.len());
-    }
-    for r in raw {
-        for k in 0..3 {
-            ch[k].push(f64::from(r[a0 + k]) * g_per_count);
-            ch[3 + k].push(f64::from(r[3 + k]) * GYRO_DPS_PER_COUNT);
-        }
-    }
-    ch
+    channel_columns(accel)
+        .map(|(col, per_count)| raw.iter().map(|r| f64::from(r[col]) * per_count).collect())
 }
 
 /// The authors' fall-window rule (their code; the paper's Section on the classifier calls it
@@ -205,16 +222,20 @@ pub fn process_trial(
     is_fall: bool,
     p: &Preprocessing,
 ) -> Result<ProcessedTrial, SignalError> {
-    let channels = to_physical(raw, p.accel);
     let poly = match p.resampling {
         Resampling::Poly => Some(signal::poly_ratio(p.source_rate_hz, p.rate_hz)?),
         Resampling::Linear => None,
     };
     let mut out: [Vec<f64>; CHANNELS] = Default::default();
-    for (c, x) in channels.iter().enumerate() {
+    for (c, (col, per_count)) in channel_columns(p.accel).into_iter().enumerate() {
+        // Linear resampling converts only the raw samples the new grid reads.
+        let physical = |i: usize| f64::from(raw[i][col]) * per_count;
         let mut y = match poly {
-            Some((up, down)) => signal::resample_poly(x, up, down),
-            None => signal::resample_linear(x, p.source_rate_hz, p.rate_hz)?,
+            Some((up, down)) => {
+                let x: Vec<f64> = (0..raw.len()).map(physical).collect();
+                signal::resample_poly(&x, up, down)
+            }
+            None => signal::resample_linear_by(raw.len(), physical, p.source_rate_hz, p.rate_hz)?,
         };
         for s in &p.smoothing {
             y = match *s {
@@ -329,6 +350,33 @@ mod tests {
             checked += 1;
         }
         assert_eq!(checked, 4);
+    }
+
+    /// Reading only the records linear resampling needs changes nothing, at integer and
+    /// non-integer ratios, up- and downsampling.
+    #[test]
+    fn sparse_parse_gives_the_same_trials() {
+        let mut full = Vec::new();
+        let mut sparse = Vec::new();
+        for name in [
+            "SA01/F01_SA01_R01.txt",
+            "SE06/D05_SE06_R02.txt",
+            "SA01/D17_SA01_R05.txt",
+        ] {
+            let bytes = std::fs::read(shared(&format!("data/sisfall/subset/{name}"))).unwrap();
+            parse_sisfall(&bytes, &mut full).unwrap();
+            for rate in [20.0, 30.0, 50.0, 80.0, 200.0, 333.0, 7.3] {
+                let p = Preprocessing {
+                    rate_hz: rate,
+                    ..Preprocessing::paper()
+                };
+                p.parse(&bytes, &mut sparse).unwrap();
+                assert_eq!(sparse.len(), full.len());
+                let a = process_trial(&full, true, &p).unwrap();
+                let b = process_trial(&sparse, true, &p).unwrap();
+                assert_eq!(a, b, "{name} at {rate} Hz");
+            }
+        }
     }
 
     #[test]

@@ -27,6 +27,19 @@ pub enum SignalError {
 /// This is what the paper authors' code does (a 50 ms grid for 20 Hz). For an integer ratio
 /// it takes every k-th sample, without an anti-aliasing filter.
 pub fn resample_linear(x: &[f64], from_hz: f64, to_hz: f64) -> Result<Vec<f64>, SignalError> {
+    resample_linear_by(x.len(), |i| x[i], from_hz, to_hz)
+}
+
+/// [`resample_linear`] of the series `x(0), …, x(n − 1)`, reading only the samples the new grid
+/// needs (for 200 → 20 Hz every 10th), so that a caller can convert raw samples on the fly.
+/// A grid point that falls on a sample takes it unchanged (what the interpolation formula
+/// gives, bit for bit, for finite samples other than −0.0, without reading the next one).
+pub fn resample_linear_by(
+    n: usize,
+    x: impl Fn(usize) -> f64,
+    from_hz: f64,
+    to_hz: f64,
+) -> Result<Vec<f64>, SignalError> {
     let valid = |r: f64| r > 0.0 && r.is_finite();
     if !valid(from_hz) || !valid(to_hz) {
         return Err(SignalError::Rate {
@@ -34,23 +47,77 @@ pub fn resample_linear(x: &[f64], from_hz: f64, to_hz: f64) -> Result<Vec<f64>, 
             to: to_hz,
         });
     }
-    let Some(last) = x.len().checked_sub(1) else {
+    let Some(last) = n.checked_sub(1) else {
         return Ok(Vec::new());
     };
-    let n_out = linear_output_len(x.len(), from_hz, to_hz);
+    let n_out = linear_output_len(n, from_hz, to_hz);
     let mut out = Vec::with_capacity(n_out);
     for k in 0..n_out {
         // (k * from) / to keeps integer ratios exact (k * 10.0 for 200 → 20 Hz).
         let p = (k as f64 * from_hz) / to_hz;
-        let j = (p.floor() as usize).min(last);
-        if j == last {
-            out.push(x[last]);
+        // p ≥ 0, so the cast is ⌊p⌋ (without a call to floor on baseline x86-64).
+        let j = (p as usize).min(last);
+        let frac = p - j as f64;
+        if j == last || frac == 0.0 {
+            out.push(x(j));
         } else {
-            let frac = p - j as f64;
-            out.push((x[j + 1] - x[j]) * frac + x[j]);
+            let xj = x(j);
+            out.push((x(j + 1) - xj) * frac + xj);
         }
     }
     Ok(out)
+}
+
+/// The samples [`resample_linear_by`] reads, as a predicate asked about rows in increasing
+/// order: row `r` is read when some grid point `p = k · from / to` has `⌊p⌋ = r`, or
+/// `⌊p⌋ = r − 1` with a fractional part.
+#[derive(Debug, Clone)]
+pub struct LinearGridReads {
+    from_hz: f64,
+    to_hz: f64,
+    /// The current grid point and the first and last rows it reads.
+    k: usize,
+    first: usize,
+    last: usize,
+}
+
+impl LinearGridReads {
+    pub fn new(from_hz: f64, to_hz: f64) -> Self {
+        let mut g = Self {
+            from_hz,
+            to_hz,
+            k: 0,
+            first: 0,
+            last: 0,
+        };
+        g.locate();
+        g
+    }
+
+    fn locate(&mut self) {
+        let valid = |r: f64| r > 0.0 && r.is_finite();
+        if !valid(self.from_hz) || !valid(self.to_hz) {
+            // resample_linear_by refuses such rates; read everything.
+            (self.first, self.last) = (0, usize::MAX);
+            return;
+        }
+        let p = (self.k as f64 * self.from_hz) / self.to_hz;
+        // p ≥ 0, so the cast is ⌊p⌋ (as in resample_linear_by).
+        let j = p as usize;
+        self.first = j;
+        self.last = j.saturating_add(usize::from(p - j as f64 != 0.0));
+    }
+
+    /// Whether `row` is read (rows must be asked in non-decreasing order).
+    #[inline]
+    pub fn reads(&mut self, row: usize) -> bool {
+        // The rows read by successive grid points never decrease.
+        while self.last < row {
+            self.k += 1;
+            self.locate();
+        }
+        self.first <= row
+    }
 }
 
 /// Number of grid points `k / to_hz` within a recording of `n` samples at `from_hz`.
