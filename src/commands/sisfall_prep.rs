@@ -9,8 +9,16 @@ use polars::prelude::{
     ArrayChunked, Column, CompatLevel, DataFrame, DataType, Float32Chunked, IntoColumn, IntoSeries,
     ParquetWriter, SchemaExt,
 };
+use polars_parquet::parquet::CowBuffer;
+use polars_parquet::parquet::page::{DataPage, DataPageHeader, DataPageHeaderV1};
+use polars_parquet::parquet::schema::Repetition;
+use polars_parquet::parquet::schema::types::PrimitiveType as ParquetPrimitiveType;
+use polars_parquet::parquet::statistics::PrimitiveStatistics;
 use polars_parquet::read::ParquetError;
-use polars_parquet::write::{CompressedPage, Compressor, Version, WriteOptions, array_to_columns};
+use polars_parquet::write::{
+    CompressedPage, Compressor, Descriptor, Encoding, Page, ParquetPhysicalType, ParquetType,
+    Version, WriteOptions, array_to_columns,
+};
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -918,7 +926,9 @@ const PARQUET_COMPRESSION: ParquetCompression = ParquetCompression::Lz4Raw;
 
 /// Writes `df` as Parquet with polars' encoder, one row group of [`ROW_GROUP_ROWS`] per rayon
 /// task (polars' own `ParquetWriter::finish` encodes and compresses the pages of a file on one
-/// thread); the row groups are then written in order.
+/// thread); the row groups are then written in order. The pages of the `window` column are
+/// built by [`fixed_size_list_pages`]; the schema is polars', so readers see the same
+/// FixedSizeList column.
 fn write_parquet(df: &DataFrame, sink: impl std::io::Write) -> Result<()> {
     let compression = PARQUET_COMPRESSION;
     let statistics = StatisticsOptions::default();
@@ -934,6 +944,7 @@ fn write_parquet(df: &DataFrame, sink: impl std::io::Write) -> Result<()> {
     };
     let encodings = get_encodings(&df.schema().to_arrow(CompatLevel::newest()));
     let fields = writer.parquet_schema().fields().to_vec();
+    let windows = window_column(df, &fields);
     let groups: Vec<(usize, usize)> = (0..df.height())
         .step_by(ROW_GROUP_ROWS)
         .map(|start| (start, ROW_GROUP_ROWS.min(df.height() - start)))
@@ -945,20 +956,33 @@ fn write_parquet(df: &DataFrame, sink: impl std::io::Write) -> Result<()> {
                 let chunk = df.slice(start as i64, len);
                 let mut columns = Vec::with_capacity(fields.len());
                 for batch in chunk.iter_chunks(CompatLevel::newest(), false) {
-                    for ((array, parquet_type), encoding) in
-                        batch.columns().iter().zip(&fields).zip(encodings.iter())
+                    for (i, ((array, parquet_type), encoding)) in batch
+                        .columns()
+                        .iter()
+                        .zip(&fields)
+                        .zip(encodings.iter())
+                        .enumerate()
                     {
-                        for pages in
-                            array_to_columns(array, parquet_type.clone(), options, encoding)?
-                        {
-                            let pages = pages.map(|page| {
-                                page.map_err(|e| ParquetError::FeatureNotSupported(e.to_string()))
-                            });
-                            columns.push(
-                                Compressor::new_from_vec(pages, options.compression, Vec::new())
-                                    .collect::<Result<Vec<_>, _>>()?,
-                            );
-                        }
+                        let pages: Vec<Result<Page, ParquetError>> = match &windows {
+                            Some(w) if w.index == i => w.pages(start, len)?,
+                            _ => array_to_columns(array, parquet_type.clone(), options, encoding)?
+                                .into_iter()
+                                .flatten()
+                                .map(|page| {
+                                    page.map_err(|e| {
+                                        ParquetError::FeatureNotSupported(e.to_string())
+                                    })
+                                })
+                                .collect(),
+                        };
+                        columns.push(
+                            Compressor::new_from_vec(
+                                pages.into_iter(),
+                                options.compression,
+                                Vec::new(),
+                            )
+                            .collect::<Result<Vec<_>, _>>()?,
+                        );
                     }
                 }
                 Ok((len, columns))
@@ -970,6 +994,156 @@ fn write_parquet(df: &DataFrame, sink: impl std::io::Write) -> Result<()> {
     }
     writer.finish()?;
     Ok(())
+}
+
+/// The `window` column when it is a FixedSizeList of f32 in one chunk under the Parquet schema
+/// polars gives it (a list group over one float leaf: one repetition level).
+struct WindowColumn {
+    index: usize,
+    width: usize,
+    /// The list's values (all windows, row-major), sharing the DataFrame's buffer.
+    values: polars::prelude::Series,
+    leaf: ParquetPrimitiveType,
+    max_def_level: i16,
+}
+
+fn window_column(df: &DataFrame, fields: &[ParquetType]) -> Option<WindowColumn> {
+    let index = df.get_column_index("window")?;
+    let column = df.column("window").ok()?;
+    let width = match column.dtype() {
+        DataType::Array(inner, width) if **inner == DataType::Float32 => *width,
+        _ => return None,
+    };
+    let values = column.array().ok()?.get_inner();
+    values.f32().ok()?.cont_slice().ok()?;
+    if column.null_count() != 0 || values.null_count() != 0 {
+        return None;
+    }
+    // Levels along the path from the column to its leaf.
+    let (mut def, mut rep, mut node) = (0i16, 0i16, fields.get(index)?);
+    let leaf = loop {
+        match node.get_field_info().repetition {
+            Repetition::Optional => def += 1,
+            Repetition::Repeated => (def, rep) = (def + 1, rep + 1),
+            Repetition::Required => {}
+        }
+        match node {
+            ParquetType::PrimitiveType(leaf) => break leaf.clone(),
+            ParquetType::GroupType { fields, .. } if fields.len() == 1 => node = &fields[0],
+            ParquetType::GroupType { .. } => return None,
+        }
+    };
+    (rep == 1 && leaf.physical_type == ParquetPhysicalType::Float).then_some(WindowColumn {
+        index,
+        width,
+        values,
+        leaf,
+        max_def_level: def,
+    })
+}
+
+impl WindowColumn {
+    /// The data pages of rows `start..start + rows`.
+    fn pages(&self, start: usize, rows: usize) -> Result<Vec<Result<Page, ParquetError>>> {
+        let values = self.values.f32()?.cont_slice()?;
+        let values = &values[start * self.width..(start + rows) * self.width];
+        Ok(fixed_size_list_pages(
+            values,
+            self.width,
+            &self.leaf,
+            self.max_def_level,
+        ))
+    }
+}
+
+/// Parquet v1 data pages (about 1 MiB of values each) of a column of fixed-size lists of `width`
+/// f32 without nulls: repetition levels 0 then `width − 1` times 1 per row and definition levels
+/// all at the maximum, both as RLE runs, then the PLAIN values, with min/max/null-count page
+/// statistics. The same column polars' encoder writes, without deriving the levels value by
+/// value (Dremel), three times over.
+fn fixed_size_list_pages(
+    values: &[f32],
+    width: usize,
+    leaf: &ParquetPrimitiveType,
+    max_def_level: i16,
+) -> Vec<Result<Page, ParquetError>> {
+    /// One RLE run of the hybrid encoding: ULEB128(count << 1), then the value in one byte
+    /// (levels here fit in one byte's bit width).
+    fn run(buf: &mut Vec<u8>, count: usize, value: u8) {
+        let mut header = (count as u64) << 1;
+        loop {
+            let byte = (header & 0x7f) as u8;
+            header >>= 7;
+            if header == 0 {
+                buf.push(byte);
+                break;
+            }
+            buf.push(byte | 0x80);
+        }
+        buf.push(value);
+    }
+    /// Levels of a v1 page: a little-endian u32 byte length, then the runs.
+    fn levels(buf: &mut Vec<u8>, runs: impl FnOnce(&mut Vec<u8>)) {
+        let at = buf.len();
+        buf.extend_from_slice(&[0; 4]);
+        runs(buf);
+        let len = (buf.len() - at - 4) as u32;
+        buf[at..at + 4].copy_from_slice(&len.to_le_bytes());
+    }
+    let width = width.max(1);
+    let rows_per_page = ((1 << 20) / (width * 4)).max(1);
+    values
+        .chunks(rows_per_page * width)
+        .map(|page_values| {
+            let rows = page_values.len() / width;
+            let mut buf = Vec::with_capacity(page_values.len() * 4 + rows * 8 + 32);
+            levels(&mut buf, |buf| {
+                for _ in 0..rows {
+                    run(buf, 1, 0);
+                    if width > 1 {
+                        run(buf, width - 1, 1);
+                    }
+                }
+            });
+            levels(&mut buf, |buf| {
+                run(buf, page_values.len(), max_def_level as u8)
+            });
+            for v in page_values {
+                buf.extend_from_slice(&v.to_le_bytes());
+            }
+            // The page statistics polars writes: min, max and null count of the values.
+            let (min, max) = page_values
+                .iter()
+                .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &v| {
+                    (lo.min(v), hi.max(v))
+                });
+            let statistics = PrimitiveStatistics::<f32> {
+                primitive_type: leaf.clone(),
+                null_count: Some(0),
+                distinct_count: None,
+                min_value: Some(min),
+                max_value: Some(max),
+            };
+            let header = DataPageHeader::V1(DataPageHeaderV1 {
+                num_values: page_values.len() as i32,
+                encoding: Encoding::Plain.into(),
+                definition_level_encoding: Encoding::Rle.into(),
+                repetition_level_encoding: Encoding::Rle.into(),
+                statistics: Some(statistics.serialize()),
+            });
+            let descriptor = Descriptor {
+                primitive_type: leaf.clone(),
+                max_def_level,
+                max_rep_level: 1,
+            };
+            Ok(Page::Data(DataPage::new(
+                header,
+                CowBuffer::Owned(buf),
+                descriptor,
+                rows,
+            )))
+        })
+        .collect()
 }
 
 #[derive(Debug, Serialize)]
@@ -1023,4 +1197,93 @@ fn render_table(s: &Summary, p: &Preprocessing) -> String {
     }
     let _ = writeln!(t, "  output: {}", s.out);
     t
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use polars::prelude::{NamedFrom, ParquetReader, SerReader, Series};
+
+    fn windows_frame(rows: usize, width: usize) -> DataFrame {
+        let values: Vec<f32> = (0..rows * width)
+            .map(|i| ((i * 7919) % 1000) as f32 / 500.0 - 1.0)
+            .collect();
+        let flat = Float32Chunked::from_vec("window".into(), values);
+        let window = ArrayChunked::from_aligned_values(
+            "window".into(),
+            &DataType::Float32,
+            width,
+            flat.chunks().clone(),
+            rows,
+        )
+        .into_series();
+        let subject: Vec<String> = (0..rows).map(|i| format!("SA{:02}", i % 23 + 1)).collect();
+        let start: Vec<u32> = (0..rows as u32).map(|i| i * 10).collect();
+        DataFrame::new(
+            rows,
+            vec![
+                Series::new("subject".into(), subject).into_column(),
+                Series::new("start_row".into(), start).into_column(),
+                window.into_column(),
+            ],
+        )
+        .unwrap()
+    }
+
+    /// Several row groups, a partial last one, and windows of one value or of many pages:
+    /// polars reads back exactly the frame written.
+    #[test]
+    fn parallel_parquet_round_trips_through_polars() {
+        for (rows, width) in [
+            (2 * ROW_GROUP_ROWS + 123, 12),
+            (5000, 1),
+            (700, 2400),
+            (1, 240),
+        ] {
+            let df = windows_frame(rows, width);
+            let mut bytes = Vec::new();
+            write_parquet(&df, &mut bytes).unwrap();
+            let back = ParquetReader::new(std::io::Cursor::new(bytes))
+                .finish()
+                .unwrap();
+            assert_eq!(back.height(), rows);
+            assert!(back.equals(&df), "{rows} rows of {width}");
+            assert_eq!(
+                back.column("window").unwrap().dtype(),
+                df.column("window").unwrap().dtype()
+            );
+        }
+    }
+
+    /// A window column with nulls is left to polars' own encoder.
+    #[test]
+    fn window_column_with_nulls_takes_polars_encoder() {
+        let df = windows_frame(10, 4);
+        let mut masked = df
+            .column("window")
+            .unwrap()
+            .as_materialized_series()
+            .clone();
+        let mask: polars::prelude::BooleanChunked = (0..10).map(|i| Some(i % 3 != 0)).collect();
+        masked = masked
+            .zip_with(
+                &mask,
+                &Series::full_null("window".into(), 10, masked.dtype()),
+            )
+            .unwrap();
+        let df = DataFrame::new(10, vec![masked.into_column()]).unwrap();
+        let fields = ParquetWriter::new(Vec::new())
+            .batched(df.schema())
+            .unwrap()
+            .parquet_schema()
+            .fields()
+            .to_vec();
+        assert!(window_column(&df, &fields).is_none());
+        let mut bytes = Vec::new();
+        write_parquet(&df, &mut bytes).unwrap();
+        let back = ParquetReader::new(std::io::Cursor::new(bytes))
+            .finish()
+            .unwrap();
+        assert!(back.equals_missing(&df));
+    }
 }
