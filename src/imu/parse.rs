@@ -75,6 +75,9 @@ pub fn parse_sisfall_rows(
 /// Which recogniser [`parse_with`] tries before the byte-by-byte parser.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum FastPath {
+    /// [`simd::record512`] (x86-64 with AVX-512BW, detected at run time).
+    #[cfg(target_arch = "x86_64")]
+    Avx512,
     /// [`simd::record`] (x86-64 with AVX2, detected at run time).
     #[cfg(target_arch = "x86_64")]
     Avx2,
@@ -88,14 +91,59 @@ enum FastPath {
 impl FastPath {
     fn best() -> Self {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            return FastPath::Avx2;
+        {
+            if std::arch::is_x86_feature_detected!("avx512bw") {
+                return FastPath::Avx512;
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                return FastPath::Avx2;
+            }
         }
         FastPath::Swar
     }
 }
 
 fn parse_with(
+    text: &[u8],
+    out: &mut Vec<[i32; COLUMNS]>,
+    fast: FastPath,
+    keep: impl FnMut(usize) -> bool,
+) -> Result<(), ParseError> {
+    match fast {
+        // SAFETY: these paths are only chosen when the CPU has the features.
+        #[cfg(target_arch = "x86_64")]
+        FastPath::Avx512 => unsafe { parse_avx512(text, out, keep) },
+        #[cfg(target_arch = "x86_64")]
+        FastPath::Avx2 => unsafe { parse_avx2(text, out, keep) },
+        _ => parse_loop(text, out, fast, keep),
+    }
+}
+
+/// [`parse_loop`] compiled for AVX2, so that [`simd::record`] is inlined into it and its
+/// constants stay in registers from line to line.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn parse_avx2(
+    text: &[u8],
+    out: &mut Vec<[i32; COLUMNS]>,
+    keep: impl FnMut(usize) -> bool,
+) -> Result<(), ParseError> {
+    parse_loop(text, out, FastPath::Avx2, keep)
+}
+
+/// [`parse_loop`] compiled for AVX-512BW (see [`parse_avx2`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512bw")]
+fn parse_avx512(
+    text: &[u8],
+    out: &mut Vec<[i32; COLUMNS]>,
+    keep: impl FnMut(usize) -> bool,
+) -> Result<(), ParseError> {
+    parse_loop(text, out, FastPath::Avx512, keep)
+}
+
+#[inline(always)]
+fn parse_loop(
     text: &[u8],
     out: &mut Vec<[i32; COLUMNS]>,
     fast: FastPath,
@@ -114,7 +162,9 @@ fn parse_with(
             let values = keep(out.len());
             wanted = Some(values);
             let record = match fast {
-                // SAFETY: `FastPath::Avx2` is only chosen when the CPU has AVX2.
+                // SAFETY: these paths are only chosen when the CPU has the features.
+                #[cfg(target_arch = "x86_64")]
+                FastPath::Avx512 => unsafe { simd::record512(text, pos, values) },
                 #[cfg(target_arch = "x86_64")]
                 FastPath::Avx2 => unsafe { simd::record(text, pos, values) },
                 FastPath::Swar => fast_record(text, pos),
@@ -179,8 +229,9 @@ fn swar_digits(d: u64) -> i32 {
 mod simd {
     use super::{COLUMNS, swar_digits};
     use std::arch::x86_64::{
-        __m256i, _mm256_and_si256, _mm256_cmpeq_epi8, _mm256_cmpgt_epi8, _mm256_loadu_si256,
-        _mm256_movemask_epi8, _mm256_set1_epi8,
+        __m256i, __m512i, _mm256_and_si256, _mm256_cmpeq_epi8, _mm256_cmpgt_epi8,
+        _mm256_loadu_si256, _mm256_movemask_epi8, _mm256_set1_epi8, _mm512_cmpeq_epi8_mask,
+        _mm512_cmplt_epu8_mask, _mm512_loadu_si512, _mm512_set1_epi8, _mm512_sub_epi8,
     };
 
     #[target_feature(enable = "avx2")]
@@ -220,12 +271,6 @@ mod simd {
                 _mm256_loadu_si256(chunk.as_ptr().add(32).cast()),
             )
         };
-        let semi = equal(lo, hi, b';');
-        let s = semi.trailing_zeros() as usize;
-        if s > 61 {
-            return None;
-        }
-        let body = (1u64 << s) - 1;
         let digit = {
             let (zero, nine) = (_mm256_set1_epi8(b'/' as i8), _mm256_set1_epi8(b':' as i8));
             // Signed compares: bytes >= 0x80 are negative, so never digits.
@@ -233,10 +278,79 @@ mod simd {
                 _mm256_and_si256(_mm256_cmpgt_epi8(lo, zero), _mm256_cmpgt_epi8(nine, lo)),
                 _mm256_and_si256(_mm256_cmpgt_epi8(hi, zero), _mm256_cmpgt_epi8(nine, hi)),
             )
-        } & body;
-        let comma = equal(lo, hi, b',') & body;
-        let minus = equal(lo, hi, b'-') & body;
-        let space = equal(lo, hi, b' ') & body;
+        };
+        let masks = Masks {
+            semi: equal(lo, hi, b';'),
+            digit,
+            comma: equal(lo, hi, b','),
+            minus: equal(lo, hi, b'-'),
+            space: equal(lo, hi, b' '),
+        };
+        from_masks(text, start, chunk, &masks, values)
+    }
+
+    #[target_feature(enable = "avx512bw")]
+    #[inline]
+    fn equal512(v: __m512i, b: u8) -> u64 {
+        _mm512_cmpeq_epi8_mask(v, _mm512_set1_epi8(b as i8))
+    }
+
+    /// [`record`] with one 64-byte AVX-512 load and compares straight into bit masks.
+    #[target_feature(enable = "avx512bw")]
+    pub(super) fn record512(
+        text: &[u8],
+        start: usize,
+        values: bool,
+    ) -> Option<([i32; COLUMNS], usize)> {
+        if start < 8 {
+            return None;
+        }
+        let chunk: &[u8; 64] = text.get(start..start + 64)?.try_into().ok()?;
+        // SAFETY: the load reads the 64 bytes of `chunk`; loadu has no alignment requirement.
+        let v = unsafe { _mm512_loadu_si512(chunk.as_ptr().cast()) };
+        let digit = _mm512_cmplt_epu8_mask(
+            _mm512_sub_epi8(v, _mm512_set1_epi8(b'0' as i8)),
+            _mm512_set1_epi8(10),
+        );
+        let masks = Masks {
+            semi: equal512(v, b';'),
+            digit,
+            comma: equal512(v, b','),
+            minus: equal512(v, b'-'),
+            space: equal512(v, b' '),
+        };
+        from_masks(text, start, chunk, &masks, values)
+    }
+
+    /// Bit i set when byte i of the 64 bytes at the line start is that character.
+    struct Masks {
+        semi: u64,
+        digit: u64,
+        comma: u64,
+        minus: u64,
+        space: u64,
+    }
+
+    /// The record's shape checked on the masks, then its values.
+    #[inline(always)]
+    fn from_masks(
+        text: &[u8],
+        start: usize,
+        chunk: &[u8; 64],
+        m: &Masks,
+        values: bool,
+    ) -> Option<([i32; COLUMNS], usize)> {
+        let s = m.semi.trailing_zeros() as usize;
+        if s > 61 {
+            return None;
+        }
+        let body = (1u64 << s) - 1;
+        let (digit, comma, minus, space) = (
+            m.digit & body,
+            m.comma & body,
+            m.minus & body,
+            m.space & body,
+        );
         let sep = comma | (1u64 << s);
         let ok = (digit | comma | minus | space) == body
             && comma.count_ones() as usize == COLUMNS - 1
@@ -545,6 +659,10 @@ mod tests {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             paths.push(FastPath::Avx2);
+        }
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx512bw") {
+            paths.push(FastPath::Avx512);
         }
         for path in paths {
             let mut got = Vec::new();
