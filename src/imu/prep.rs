@@ -230,29 +230,30 @@ pub fn process_trial(
     for (c, (col, per_count)) in channel_columns(p.accel).into_iter().enumerate() {
         // Linear resampling converts only the raw samples the new grid reads.
         let physical = |i: usize| f64::from(raw[i][col]) * per_count;
-        let mut y = match poly {
+        out[c] = match poly {
             Some((up, down)) => {
                 let x: Vec<f64> = (0..raw.len()).map(physical).collect();
                 signal::resample_poly(&x, up, down)
             }
             None => signal::resample_linear_by(raw.len(), physical, p.source_rate_hz, p.rate_hz)?,
         };
-        for s in &p.smoothing {
-            y = match *s {
-                Smoother::Ewm(e) => signal::ewm_mean(&y, e),
-                Smoother::Savgol { window, order } if y.len() >= window => {
-                    signal::savgol_filter(&y, window, order)?
+    }
+    // Channels are smoothed independently, each step in order (EWM on all 6 at once).
+    for s in &p.smoothing {
+        match *s {
+            Smoother::Ewm(e) => out = signal::ewm_mean_many(out.each_ref().map(Vec::as_slice), e),
+            Smoother::Savgol { window, order } => {
+                // Validate the shape even when the series is too short to filter.
+                if window.is_multiple_of(2) || order >= window {
+                    return Err(SignalError::SavgolShape { window, order });
                 }
-                Smoother::Savgol { window, order } => {
-                    // Validate the shape even when the series is too short to filter.
-                    if window.is_multiple_of(2) || order >= window {
-                        return Err(SignalError::SavgolShape { window, order });
+                for y in &mut out {
+                    if y.len() >= window {
+                        *y = signal::savgol_filter(y, window, order)?;
                     }
-                    y
                 }
-            };
+            }
         }
-        out[c] = y;
     }
     let n = out[0].len();
     let series: Vec<[f64; CHANNELS]> = (0..n).map(|i| std::array::from_fn(|c| out[c][i])).collect();

@@ -277,29 +277,49 @@ impl Ewm {
 /// `pandas.Series.ewm(alpha=…, adjust=…).mean()` for a series without missing values, with
 /// pandas' own update order (so results agree to the last bits, not just to 1e-12).
 pub fn ewm_mean(x: &[f64], p: Ewm) -> Vec<f64> {
-    let mut out = Vec::with_capacity(x.len());
-    let Some(&first) = x.first() else {
+    let [y] = ewm_mean_many([x], p);
+    y
+}
+
+/// [`ewm_mean`] of several series of one length at once, their recurrences interleaved so that
+/// the divisions of one series overlap those of the others (each series' arithmetic is that of
+/// `ewm_mean`, so the results are the same bit for bit).
+pub fn ewm_mean_many<const N: usize>(xs: [&[f64]; N], p: Ewm) -> [Vec<f64>; N] {
+    let n = xs.iter().map(|x| x.len()).min().unwrap_or(0);
+    assert!(
+        xs.iter().all(|x| x.len() == n),
+        "ewm_mean_many: series of different lengths"
+    );
+    let mut out: [Vec<f64>; N] = std::array::from_fn(|_| Vec::with_capacity(n));
+    if n == 0 {
         return out;
-    };
+    }
     // pandas derives α from com = 1/α − 1 and back; do the same round trip.
     let com = 1.0 / p.alpha - 1.0;
     let alpha = 1.0 / (1.0 + com);
     let old_wt_factor = 1.0 - alpha;
     let new_wt = if p.adjust { 1.0 } else { alpha };
-    let mut weighted = first;
+    let mut weighted: [f64; N] = std::array::from_fn(|c| xs[c][0]);
     let mut old_wt = 1.0;
-    out.push(weighted);
-    for &cur in &x[1..] {
+    for (o, &w) in out.iter_mut().zip(&weighted) {
+        o.push(w);
+    }
+    // Row i of every series per step: indexing states the interleaving plainly.
+    #[allow(clippy::needless_range_loop)]
+    for i in 1..n {
         old_wt *= old_wt_factor;
-        if weighted != cur {
-            weighted = (old_wt * weighted + new_wt * cur) / (old_wt + new_wt);
+        for c in 0..N {
+            let cur = xs[c][i];
+            if weighted[c] != cur {
+                weighted[c] = (old_wt * weighted[c] + new_wt * cur) / (old_wt + new_wt);
+            }
+            out[c].push(weighted[c]);
         }
         if p.adjust {
             old_wt += new_wt;
         } else {
             old_wt = 1.0;
         }
-        out.push(weighted);
     }
     out
 }
@@ -393,6 +413,43 @@ mod tests {
         assert_eq!(actual.len(), expected.len(), "{what}: length");
         for (i, (a, e)) in actual.iter().zip(expected).enumerate() {
             assert!((a - e).abs() <= tol, "{what}[{i}]: {a} vs {e}");
+        }
+    }
+
+    /// Interleaving the recurrences changes nothing: each series equals its own ewm_mean
+    /// (computed here by the scalar recurrence, written out again).
+    #[test]
+    fn ewm_many_equals_one_at_a_time() {
+        let a: Vec<f64> = (0..200)
+            .map(|i| ((i * 37) % 23) as f64 * 0.25 - 2.0)
+            .collect();
+        let b: Vec<f64> = (0..200)
+            .map(|i| if i % 7 == 0 { 1.0 } else { (i as f64).sin() })
+            .collect();
+        for (alpha, adjust) in [
+            (1.0 / 3.0, false),
+            (1.0 / 3.0, true),
+            (0.05, true),
+            (1.0, false),
+        ] {
+            let e = Ewm { alpha, adjust };
+            let [ya, yb] = ewm_mean_many([&a, &b], e);
+            for (x, y) in [(&a, ya), (&b, yb)] {
+                let com = 1.0 / alpha - 1.0;
+                let al = 1.0 / (1.0 + com);
+                let new_wt = if adjust { 1.0 } else { al };
+                let (mut w, mut old_wt) = (x[0], 1.0);
+                let mut want = vec![w];
+                for &cur in &x[1..] {
+                    old_wt *= 1.0 - al;
+                    if w != cur {
+                        w = (old_wt * w + new_wt * cur) / (old_wt + new_wt);
+                    }
+                    old_wt = if adjust { old_wt + new_wt } else { 1.0 };
+                    want.push(w);
+                }
+                assert_eq!(y, want, "alpha {alpha} adjust {adjust}");
+            }
         }
     }
 
