@@ -4,6 +4,7 @@
 # and peak memory (GNU time -v) of each, then checks that the outputs agree.
 #
 # Usage: bench/sisfall/run.sh [SISFALL_ROOT]   (default: unpacks to /var/tmp/falltool-data)
+#        FALLTOOL=/path/to/falltool bench/sisfall/run.sh ...   (another binary than the release one)
 # Needs: the release binary (cargo build --release), python3 with numpy, pandas, pyarrow.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
@@ -18,13 +19,17 @@ measure() { # name, command...
   local name=$1; shift
   local log="$out/$(echo "$name" | tr -c 'a-zA-Z0-9\n' '_').time"
   /usr/bin/time -v "$@" 2> "$log" >/dev/null || { cat "$log" >&2; exit 1; }
-  local wall mem
+  local wall mem cpu
   wall=$(grep 'Elapsed (wall clock)' "$log" | awk '{print $NF}')
   mem=$(grep 'Maximum resident set size' "$log" | awk '{print $NF}')
-  printf '%-34s wall %10s   peak RSS %8.1f MiB\n' "$name" "$wall" "$(echo "$mem / 1024" | bc -l)"
+  # CPU time (user + system): less sensitive than wall time to other jobs on a shared machine.
+  cpu=$(awk -F': ' '/User time|System time/ {s += $2} END {printf "%.2f", s}' "$log")
+  printf '%-34s wall %10s   cpu %7s s   peak RSS %8.1f MiB\n' "$name" "$wall" "$cpu" \
+    "$(echo "$mem / 1024" | bc -l)"
 }
 
-echo "data: $root ($(find "$root" -name '*_R*.txt' | wc -l) trial files); machine: $(nproc) cores"
+echo "data: $root ($(find "$root" -name '*_R*.txt' | wc -l) trial files); machine: $(nproc) cores," \
+  "load average $(cut -d' ' -f1-3 /proc/loadavg)"
 # Warm the page cache so that both read from memory.
 cat "$root"/*/*.txt > /dev/null
 measure "falltool (2 threads)" env RAYON_NUM_THREADS=2 "$bin" -q sisfall-prep --preset paper \

@@ -46,7 +46,7 @@ pub const FILES: &[FileDoc] = &[
                start_row (u32, row of the resampled trial), label (u8: 1 fall, 0 ADL), split \
                (labeled | d_train | d_test), window (fixed-size list of window x 6 f32, \
                time-major: acc x y z [g], gyro x y z [deg/s], min-max scaled unless \
-               --no-scale).",
+               --no-scale). LZ4-compressed (Parquet LZ4_RAW), row groups of 16384 windows.",
     },
     FileDoc {
         path: "OUT/scaler.json",
