@@ -50,11 +50,12 @@ fn is_blank(b: u8) -> bool {
 /// file; a blank line followed by more records, a malformed record or a file without
 /// records is an error naming the line.
 ///
-/// Almost every real line takes [`fast_record`], which reads the record 8 bytes at a time
-/// (SWAR) without branching per byte; any line it does not recognise (tabs, a `+` sign, blanks
-/// before a comma, a value over 7 characters, the file's last few lines, every malformed line)
-/// is parsed again by the byte-by-byte [`parse_line`], which defines what is accepted and
-/// names the error. So the fast path changes speed, never results.
+/// Almost every real line is taken by a recogniser that checks and converts it in bulk: from
+/// 64-byte SIMD bit masks with AVX-512BW or AVX2 (detected at run time), else 8 bytes at a time
+/// (SWAR). Any line a recogniser does not take (tabs, a `+` sign, blanks before a comma, a value
+/// over 7 characters, the file's first and last few lines, every malformed line) is parsed again
+/// byte by byte, which defines what is accepted and names the error; so the recognisers change
+/// speed, never results (tested against the byte parser on every real file and odd lines).
 pub fn parse_sisfall(text: &[u8], out: &mut Vec<[i32; COLUMNS]>) -> Result<(), ParseError> {
     parse_with(text, out, FastPath::best(), |_| true)
 }
