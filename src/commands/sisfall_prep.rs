@@ -4,9 +4,20 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
+use polars::io::parquet::write::{ParquetCompression, StatisticsOptions, get_encodings};
 use polars::prelude::{
-    ArrayChunked, Column, DataFrame, DataType, Float32Chunked, IntoColumn, IntoSeries,
-    ParquetWriter,
+    ArrayChunked, Column, CompatLevel, DataFrame, DataType, Float32Chunked, IntoColumn, IntoSeries,
+    ParquetWriter, SchemaExt,
+};
+use polars_parquet::parquet::CowBuffer;
+use polars_parquet::parquet::page::{DataPage, DataPageHeader, DataPageHeaderV1};
+use polars_parquet::parquet::schema::Repetition;
+use polars_parquet::parquet::schema::types::PrimitiveType as ParquetPrimitiveType;
+use polars_parquet::parquet::statistics::PrimitiveStatistics;
+use polars_parquet::read::ParquetError;
+use polars_parquet::write::{
+    CompressedPage, Compressor, Descriptor, Encoding, Page, ParquetPhysicalType, ParquetType,
+    Version, WriteOptions, array_to_columns,
 };
 use rayon::prelude::*;
 use serde::Serialize;
@@ -35,7 +46,7 @@ pub const FILES: &[FileDoc] = &[
                start_row (u32, row of the resampled trial), label (u8: 1 fall, 0 ADL), split \
                (labeled | d_train | d_test), window (fixed-size list of window x 6 f32, \
                time-major: acc x y z [g], gyro x y z [deg/s], min-max scaled unless \
-               --no-scale).",
+               --no-scale). LZ4-compressed (Parquet LZ4_RAW), row groups of 16384 windows.",
     },
     FileDoc {
         path: "OUT/scaler.json",
@@ -378,14 +389,31 @@ fn find_trials(root: &Path) -> Result<(Vec<TrialFile>, Vec<String>)> {
     Ok((files, ignored))
 }
 
-/// Reads, checks, hashes and preprocesses one trial file.
+/// Per-thread buffers reused from file to file (no allocation, and no fresh pages to fault
+/// in, per file).
+#[derive(Default)]
+struct Buffers {
+    bytes: Vec<u8>,
+    raw: Vec<[i32; imu::COLUMNS]>,
+}
+
+fn read_into(path: &Path, bytes: &mut Vec<u8>) -> std::io::Result<()> {
+    use std::io::Read;
+    bytes.clear();
+    std::fs::File::open(path)?.read_to_end(bytes)?;
+    Ok(())
+}
+
+/// Reads, checks, hashes and preprocesses one trial file (hashing and parsing while its bytes
+/// are in cache).
 fn load_trial(
     f: &TrialFile,
     p: &Preprocessing,
-    raw: &mut Vec<[i32; imu::COLUMNS]>,
+    buffers: &mut Buffers,
 ) -> (Option<InputFile>, Result<Trial>) {
-    let bytes = match std::fs::read(&f.path) {
-        Ok(b) => b,
+    let Buffers { bytes, raw } = buffers;
+    match read_into(&f.path, bytes) {
+        Ok(()) => {}
         Err(e) => {
             return (
                 None,
@@ -393,7 +421,7 @@ fn load_trial(
             );
         }
     };
-    let input = InputFile::from_bytes(&f.path, &bytes);
+    let input = InputFile::from_bytes(&f.path, bytes);
     let result = (|| {
         let file_name = f.path.file_name().unwrap_or_default().to_string_lossy();
         let mut name = imu::parse_trial_name(&file_name)?;
@@ -406,7 +434,7 @@ fn load_trial(
             name.age_group = folder_age;
             s
         });
-        imu::parse_sisfall(&bytes, raw)?;
+        p.parse(bytes, raw)?;
         let processed = imu::process_trial(raw, name.activity.is_fall(), p)?;
         Ok::<_, anyhow::Error>(Trial {
             name,
@@ -503,8 +531,8 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     let bar = progress_bar(files.len() as u64, "trials", ctx.quiet);
     let results: Vec<(Option<InputFile>, Result<Trial>)> = files
         .par_iter()
-        .map_init(Vec::new, |raw, f| {
-            let r = load_trial(f, &p, raw);
+        .map_init(Buffers::default, |buffers, f| {
+            let r = load_trial(f, &p, buffers);
             bar.inc(1);
             r
         })
@@ -766,7 +794,7 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
         )
         .into_series()
     };
-    let mut df = DataFrame::new(
+    let df = DataFrame::new(
         n_kept,
         vec![
             Column::new("subject".into(), col_subject),
@@ -785,8 +813,7 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
         let path = output.path("windows.parquet");
         let file = std::fs::File::create(&path)
             .with_context(|| format!("cannot create {}", path.display()))?;
-        ParquetWriter::new(std::io::BufWriter::new(file))
-            .finish(&mut df)
+        write_parquet(&df, std::io::BufWriter::new(file))
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
     manifest.add_output("windows.parquet");
@@ -888,6 +915,237 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     Ok(Outcome::Success)
 }
 
+/// Rows per row group of windows.parquet: 16 Ki windows of 40 × 6 f32 are 15 MiB, so the full
+/// dataset has 7 row groups, encoded and compressed in parallel.
+const ROW_GROUP_ROWS: usize = 16 * 1024;
+
+/// windows.parquet's compression: LZ4 (the Parquet `LZ4_RAW` codec, read by pyarrow, pandas,
+/// polars, DuckDB and Spark). The overlapping windows repeat each sample 4 times 720 bytes
+/// apart, which LZ4 finds as well as zstd does, several times faster.
+const PARQUET_COMPRESSION: ParquetCompression = ParquetCompression::Lz4Raw;
+
+/// Writes `df` as Parquet with polars' encoder, one row group of [`ROW_GROUP_ROWS`] per rayon
+/// task (polars' own `ParquetWriter::finish` encodes and compresses the pages of a file on one
+/// thread); the row groups are then written in order. The pages of the `window` column are
+/// built by [`fixed_size_list_pages`]; the schema is polars', so readers see the same
+/// FixedSizeList column.
+fn write_parquet(df: &DataFrame, sink: impl std::io::Write) -> Result<()> {
+    let compression = PARQUET_COMPRESSION;
+    let statistics = StatisticsOptions::default();
+    let mut writer = ParquetWriter::new(sink)
+        .with_compression(compression)
+        .with_statistics(statistics)
+        .batched(df.schema())?;
+    let options = WriteOptions {
+        statistics,
+        version: Version::V1,
+        compression: compression.into(),
+        data_page_size: None,
+    };
+    let encodings = get_encodings(&df.schema().to_arrow(CompatLevel::newest()));
+    let fields = writer.parquet_schema().fields().to_vec();
+    let windows = window_column(df, &fields);
+    let groups: Vec<(usize, usize)> = (0..df.height())
+        .step_by(ROW_GROUP_ROWS)
+        .map(|start| (start, ROW_GROUP_ROWS.min(df.height() - start)))
+        .collect();
+    let encoded = groups
+        .par_iter()
+        .map(
+            |&(start, len)| -> Result<(usize, Vec<Vec<CompressedPage>>)> {
+                let chunk = df.slice(start as i64, len);
+                let mut columns = Vec::with_capacity(fields.len());
+                for batch in chunk.iter_chunks(CompatLevel::newest(), false) {
+                    for (i, ((array, parquet_type), encoding)) in batch
+                        .columns()
+                        .iter()
+                        .zip(&fields)
+                        .zip(encodings.iter())
+                        .enumerate()
+                    {
+                        let pages: Vec<Result<Page, ParquetError>> = match &windows {
+                            Some(w) if w.index == i => w.pages(start, len)?,
+                            _ => array_to_columns(array, parquet_type.clone(), options, encoding)?
+                                .into_iter()
+                                .flatten()
+                                .map(|page| {
+                                    page.map_err(|e| {
+                                        ParquetError::FeatureNotSupported(e.to_string())
+                                    })
+                                })
+                                .collect(),
+                        };
+                        columns.push(
+                            Compressor::new_from_vec(
+                                pages.into_iter(),
+                                options.compression,
+                                Vec::new(),
+                            )
+                            .collect::<Result<Vec<_>, _>>()?,
+                        );
+                    }
+                }
+                Ok((len, columns))
+            },
+        )
+        .collect::<Result<Vec<_>>>()?;
+    for (rows, columns) in &encoded {
+        writer.write_row_group(*rows as u64, columns)?;
+    }
+    writer.finish()?;
+    Ok(())
+}
+
+/// The `window` column when it is a FixedSizeList of f32 in one chunk under the Parquet schema
+/// polars gives it (a list group over one float leaf: one repetition level).
+struct WindowColumn {
+    index: usize,
+    width: usize,
+    /// The list's values (all windows, row-major), sharing the DataFrame's buffer.
+    values: polars::prelude::Series,
+    leaf: ParquetPrimitiveType,
+    max_def_level: i16,
+}
+
+fn window_column(df: &DataFrame, fields: &[ParquetType]) -> Option<WindowColumn> {
+    let index = df.get_column_index("window")?;
+    let column = df.column("window").ok()?;
+    let width = match column.dtype() {
+        DataType::Array(inner, width) if **inner == DataType::Float32 => *width,
+        _ => return None,
+    };
+    let values = column.array().ok()?.get_inner();
+    values.f32().ok()?.cont_slice().ok()?;
+    if column.null_count() != 0 || values.null_count() != 0 {
+        return None;
+    }
+    // Levels along the path from the column to its leaf.
+    let (mut def, mut rep, mut node) = (0i16, 0i16, fields.get(index)?);
+    let leaf = loop {
+        match node.get_field_info().repetition {
+            Repetition::Optional => def += 1,
+            Repetition::Repeated => (def, rep) = (def + 1, rep + 1),
+            Repetition::Required => {}
+        }
+        match node {
+            ParquetType::PrimitiveType(leaf) => break leaf.clone(),
+            ParquetType::GroupType { fields, .. } if fields.len() == 1 => node = &fields[0],
+            ParquetType::GroupType { .. } => return None,
+        }
+    };
+    (rep == 1 && leaf.physical_type == ParquetPhysicalType::Float).then_some(WindowColumn {
+        index,
+        width,
+        values,
+        leaf,
+        max_def_level: def,
+    })
+}
+
+impl WindowColumn {
+    /// The data pages of rows `start..start + rows`.
+    fn pages(&self, start: usize, rows: usize) -> Result<Vec<Result<Page, ParquetError>>> {
+        let values = self.values.f32()?.cont_slice()?;
+        let values = &values[start * self.width..(start + rows) * self.width];
+        Ok(fixed_size_list_pages(
+            values,
+            self.width,
+            &self.leaf,
+            self.max_def_level,
+        ))
+    }
+}
+
+/// Parquet v1 data pages (about 1 MiB of values each) of a column of fixed-size lists of `width`
+/// f32 without nulls: repetition levels 0 then `width − 1` times 1 per row and definition levels
+/// all at the maximum, both as RLE runs, then the PLAIN values, with min/max/null-count page
+/// statistics. The same column polars' encoder writes, without deriving the levels value by
+/// value (Dremel), three times over.
+fn fixed_size_list_pages(
+    values: &[f32],
+    width: usize,
+    leaf: &ParquetPrimitiveType,
+    max_def_level: i16,
+) -> Vec<Result<Page, ParquetError>> {
+    /// One RLE run of the hybrid encoding: ULEB128(count << 1), then the value in one byte
+    /// (levels here fit in one byte's bit width).
+    fn run(buf: &mut Vec<u8>, count: usize, value: u8) {
+        let mut header = (count as u64) << 1;
+        loop {
+            let byte = (header & 0x7f) as u8;
+            header >>= 7;
+            if header == 0 {
+                buf.push(byte);
+                break;
+            }
+            buf.push(byte | 0x80);
+        }
+        buf.push(value);
+    }
+    /// Levels of a v1 page: a little-endian u32 byte length, then the runs.
+    fn levels(buf: &mut Vec<u8>, runs: impl FnOnce(&mut Vec<u8>)) {
+        let at = buf.len();
+        buf.extend_from_slice(&[0; 4]);
+        runs(buf);
+        let len = (buf.len() - at - 4) as u32;
+        buf[at..at + 4].copy_from_slice(&len.to_le_bytes());
+    }
+    let width = width.max(1);
+    let rows_per_page = ((1 << 20) / (width * 4)).max(1);
+    values
+        .chunks(rows_per_page * width)
+        .map(|page_values| {
+            let rows = page_values.len() / width;
+            let mut buf = Vec::with_capacity(page_values.len() * 4 + rows * 8 + 32);
+            levels(&mut buf, |buf| {
+                for _ in 0..rows {
+                    run(buf, 1, 0);
+                    if width > 1 {
+                        run(buf, width - 1, 1);
+                    }
+                }
+            });
+            levels(&mut buf, |buf| {
+                run(buf, page_values.len(), max_def_level as u8)
+            });
+            for v in page_values {
+                buf.extend_from_slice(&v.to_le_bytes());
+            }
+            // The page statistics polars writes: min, max and null count of the values.
+            let (min, max) = page_values
+                .iter()
+                .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &v| {
+                    (lo.min(v), hi.max(v))
+                });
+            let statistics = PrimitiveStatistics::<f32> {
+                primitive_type: leaf.clone(),
+                null_count: Some(0),
+                distinct_count: None,
+                min_value: Some(min),
+                max_value: Some(max),
+            };
+            let header = DataPageHeader::V1(DataPageHeaderV1 {
+                num_values: page_values.len() as i32,
+                encoding: Encoding::Plain.into(),
+                definition_level_encoding: Encoding::Rle.into(),
+                repetition_level_encoding: Encoding::Rle.into(),
+                statistics: Some(statistics.serialize()),
+            });
+            let descriptor = Descriptor {
+                primitive_type: leaf.clone(),
+                max_def_level,
+                max_rep_level: 1,
+            };
+            Ok(Page::Data(DataPage::new(
+                header,
+                CowBuffer::Owned(buf),
+                descriptor,
+                rows,
+            )))
+        })
+        .collect()
+}
+
 #[derive(Debug, Serialize)]
 struct TrialRow {
     subject: String,
@@ -939,4 +1197,93 @@ fn render_table(s: &Summary, p: &Preprocessing) -> String {
     }
     let _ = writeln!(t, "  output: {}", s.out);
     t
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use polars::prelude::{NamedFrom, ParquetReader, SerReader, Series};
+
+    fn windows_frame(rows: usize, width: usize) -> DataFrame {
+        let values: Vec<f32> = (0..rows * width)
+            .map(|i| ((i * 7919) % 1000) as f32 / 500.0 - 1.0)
+            .collect();
+        let flat = Float32Chunked::from_vec("window".into(), values);
+        let window = ArrayChunked::from_aligned_values(
+            "window".into(),
+            &DataType::Float32,
+            width,
+            flat.chunks().clone(),
+            rows,
+        )
+        .into_series();
+        let subject: Vec<String> = (0..rows).map(|i| format!("SA{:02}", i % 23 + 1)).collect();
+        let start: Vec<u32> = (0..rows as u32).map(|i| i * 10).collect();
+        DataFrame::new(
+            rows,
+            vec![
+                Series::new("subject".into(), subject).into_column(),
+                Series::new("start_row".into(), start).into_column(),
+                window.into_column(),
+            ],
+        )
+        .unwrap()
+    }
+
+    /// Several row groups, a partial last one, and windows of one value or of many pages:
+    /// polars reads back exactly the frame written.
+    #[test]
+    fn parallel_parquet_round_trips_through_polars() {
+        for (rows, width) in [
+            (2 * ROW_GROUP_ROWS + 123, 12),
+            (5000, 1),
+            (700, 2400),
+            (1, 240),
+        ] {
+            let df = windows_frame(rows, width);
+            let mut bytes = Vec::new();
+            write_parquet(&df, &mut bytes).unwrap();
+            let back = ParquetReader::new(std::io::Cursor::new(bytes))
+                .finish()
+                .unwrap();
+            assert_eq!(back.height(), rows);
+            assert!(back.equals(&df), "{rows} rows of {width}");
+            assert_eq!(
+                back.column("window").unwrap().dtype(),
+                df.column("window").unwrap().dtype()
+            );
+        }
+    }
+
+    /// A window column with nulls is left to polars' own encoder.
+    #[test]
+    fn window_column_with_nulls_takes_polars_encoder() {
+        let df = windows_frame(10, 4);
+        let mut masked = df
+            .column("window")
+            .unwrap()
+            .as_materialized_series()
+            .clone();
+        let mask: polars::prelude::BooleanChunked = (0..10).map(|i| Some(i % 3 != 0)).collect();
+        masked = masked
+            .zip_with(
+                &mask,
+                &Series::full_null("window".into(), 10, masked.dtype()),
+            )
+            .unwrap();
+        let df = DataFrame::new(10, vec![masked.into_column()]).unwrap();
+        let fields = ParquetWriter::new(Vec::new())
+            .batched(df.schema())
+            .unwrap()
+            .parquet_schema()
+            .fields()
+            .to_vec();
+        assert!(window_column(&df, &fields).is_none());
+        let mut bytes = Vec::new();
+        write_parquet(&df, &mut bytes).unwrap();
+        let back = ParquetReader::new(std::io::Cursor::new(bytes))
+            .finish()
+            .unwrap();
+        assert!(back.equals_missing(&df));
+    }
 }

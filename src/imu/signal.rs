@@ -27,6 +27,19 @@ pub enum SignalError {
 /// This is what the paper authors' code does (a 50 ms grid for 20 Hz). For an integer ratio
 /// it takes every k-th sample, without an anti-aliasing filter.
 pub fn resample_linear(x: &[f64], from_hz: f64, to_hz: f64) -> Result<Vec<f64>, SignalError> {
+    resample_linear_by(x.len(), |i| x[i], from_hz, to_hz)
+}
+
+/// [`resample_linear`] of the series `x(0), …, x(n − 1)`, reading only the samples the new grid
+/// needs (for 200 → 20 Hz every 10th), so that a caller can convert raw samples on the fly.
+/// A grid point that falls on a sample takes it unchanged (what the interpolation formula
+/// gives, bit for bit, for finite samples other than −0.0, without reading the next one).
+pub fn resample_linear_by(
+    n: usize,
+    x: impl Fn(usize) -> f64,
+    from_hz: f64,
+    to_hz: f64,
+) -> Result<Vec<f64>, SignalError> {
     let valid = |r: f64| r > 0.0 && r.is_finite();
     if !valid(from_hz) || !valid(to_hz) {
         return Err(SignalError::Rate {
@@ -34,23 +47,77 @@ pub fn resample_linear(x: &[f64], from_hz: f64, to_hz: f64) -> Result<Vec<f64>, 
             to: to_hz,
         });
     }
-    let Some(last) = x.len().checked_sub(1) else {
+    let Some(last) = n.checked_sub(1) else {
         return Ok(Vec::new());
     };
-    let n_out = linear_output_len(x.len(), from_hz, to_hz);
+    let n_out = linear_output_len(n, from_hz, to_hz);
     let mut out = Vec::with_capacity(n_out);
     for k in 0..n_out {
         // (k * from) / to keeps integer ratios exact (k * 10.0 for 200 → 20 Hz).
         let p = (k as f64 * from_hz) / to_hz;
-        let j = (p.floor() as usize).min(last);
-        if j == last {
-            out.push(x[last]);
+        // p ≥ 0, so the cast is ⌊p⌋ (without a call to floor on baseline x86-64).
+        let j = (p as usize).min(last);
+        let frac = p - j as f64;
+        if j == last || frac == 0.0 {
+            out.push(x(j));
         } else {
-            let frac = p - j as f64;
-            out.push((x[j + 1] - x[j]) * frac + x[j]);
+            let xj = x(j);
+            out.push((x(j + 1) - xj) * frac + xj);
         }
     }
     Ok(out)
+}
+
+/// The samples [`resample_linear_by`] reads, as a predicate asked about rows in increasing
+/// order: row `r` is read when some grid point `p = k · from / to` has `⌊p⌋ = r`, or
+/// `⌊p⌋ = r − 1` with a fractional part.
+#[derive(Debug, Clone)]
+pub struct LinearGridReads {
+    from_hz: f64,
+    to_hz: f64,
+    /// The current grid point and the first and last rows it reads.
+    k: usize,
+    first: usize,
+    last: usize,
+}
+
+impl LinearGridReads {
+    pub fn new(from_hz: f64, to_hz: f64) -> Self {
+        let mut g = Self {
+            from_hz,
+            to_hz,
+            k: 0,
+            first: 0,
+            last: 0,
+        };
+        g.locate();
+        g
+    }
+
+    fn locate(&mut self) {
+        let valid = |r: f64| r > 0.0 && r.is_finite();
+        if !valid(self.from_hz) || !valid(self.to_hz) {
+            // resample_linear_by refuses such rates; read everything.
+            (self.first, self.last) = (0, usize::MAX);
+            return;
+        }
+        let p = (self.k as f64 * self.from_hz) / self.to_hz;
+        // p ≥ 0, so the cast is ⌊p⌋ (as in resample_linear_by).
+        let j = p as usize;
+        self.first = j;
+        self.last = j.saturating_add(usize::from(p - j as f64 != 0.0));
+    }
+
+    /// Whether `row` is read (rows must be asked in non-decreasing order).
+    #[inline]
+    pub fn reads(&mut self, row: usize) -> bool {
+        // The rows read by successive grid points never decrease.
+        while self.last < row {
+            self.k += 1;
+            self.locate();
+        }
+        self.first <= row
+    }
 }
 
 /// Number of grid points `k / to_hz` within a recording of `n` samples at `from_hz`.
@@ -210,29 +277,49 @@ impl Ewm {
 /// `pandas.Series.ewm(alpha=…, adjust=…).mean()` for a series without missing values, with
 /// pandas' own update order (so results agree to the last bits, not just to 1e-12).
 pub fn ewm_mean(x: &[f64], p: Ewm) -> Vec<f64> {
-    let mut out = Vec::with_capacity(x.len());
-    let Some(&first) = x.first() else {
+    let [y] = ewm_mean_many([x], p);
+    y
+}
+
+/// [`ewm_mean`] of several series of one length at once, their recurrences interleaved so that
+/// the divisions of one series overlap those of the others (each series' arithmetic is that of
+/// `ewm_mean`, so the results are the same bit for bit).
+pub fn ewm_mean_many<const N: usize>(xs: [&[f64]; N], p: Ewm) -> [Vec<f64>; N] {
+    let n = xs.iter().map(|x| x.len()).min().unwrap_or(0);
+    assert!(
+        xs.iter().all(|x| x.len() == n),
+        "ewm_mean_many: series of different lengths"
+    );
+    let mut out: [Vec<f64>; N] = std::array::from_fn(|_| Vec::with_capacity(n));
+    if n == 0 {
         return out;
-    };
+    }
     // pandas derives α from com = 1/α − 1 and back; do the same round trip.
     let com = 1.0 / p.alpha - 1.0;
     let alpha = 1.0 / (1.0 + com);
     let old_wt_factor = 1.0 - alpha;
     let new_wt = if p.adjust { 1.0 } else { alpha };
-    let mut weighted = first;
+    let mut weighted: [f64; N] = std::array::from_fn(|c| xs[c][0]);
     let mut old_wt = 1.0;
-    out.push(weighted);
-    for &cur in &x[1..] {
+    for (o, &w) in out.iter_mut().zip(&weighted) {
+        o.push(w);
+    }
+    // Row i of every series per step: indexing states the interleaving plainly.
+    #[allow(clippy::needless_range_loop)]
+    for i in 1..n {
         old_wt *= old_wt_factor;
-        if weighted != cur {
-            weighted = (old_wt * weighted + new_wt * cur) / (old_wt + new_wt);
+        for c in 0..N {
+            let cur = xs[c][i];
+            if weighted[c] != cur {
+                weighted[c] = (old_wt * weighted[c] + new_wt * cur) / (old_wt + new_wt);
+            }
+            out[c].push(weighted[c]);
         }
         if p.adjust {
             old_wt += new_wt;
         } else {
             old_wt = 1.0;
         }
-        out.push(weighted);
     }
     out
 }
@@ -326,6 +413,43 @@ mod tests {
         assert_eq!(actual.len(), expected.len(), "{what}: length");
         for (i, (a, e)) in actual.iter().zip(expected).enumerate() {
             assert!((a - e).abs() <= tol, "{what}[{i}]: {a} vs {e}");
+        }
+    }
+
+    /// Interleaving the recurrences changes nothing: each series equals its own ewm_mean
+    /// (computed here by the scalar recurrence, written out again).
+    #[test]
+    fn ewm_many_equals_one_at_a_time() {
+        let a: Vec<f64> = (0..200)
+            .map(|i| ((i * 37) % 23) as f64 * 0.25 - 2.0)
+            .collect();
+        let b: Vec<f64> = (0..200)
+            .map(|i| if i % 7 == 0 { 1.0 } else { (i as f64).sin() })
+            .collect();
+        for (alpha, adjust) in [
+            (1.0 / 3.0, false),
+            (1.0 / 3.0, true),
+            (0.05, true),
+            (1.0, false),
+        ] {
+            let e = Ewm { alpha, adjust };
+            let [ya, yb] = ewm_mean_many([&a, &b], e);
+            for (x, y) in [(&a, ya), (&b, yb)] {
+                let com = 1.0 / alpha - 1.0;
+                let al = 1.0 / (1.0 + com);
+                let new_wt = if adjust { 1.0 } else { al };
+                let (mut w, mut old_wt) = (x[0], 1.0);
+                let mut want = vec![w];
+                for &cur in &x[1..] {
+                    old_wt *= 1.0 - al;
+                    if w != cur {
+                        w = (old_wt * w + new_wt * cur) / (old_wt + new_wt);
+                    }
+                    old_wt = if adjust { old_wt + new_wt } else { 1.0 };
+                    want.push(w);
+                }
+                assert_eq!(y, want, "alpha {alpha} adjust {adjust}");
+            }
         }
     }
 
