@@ -226,6 +226,51 @@ fn saved_model_predicts_and_runs_are_reproducible() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("treated as not heard"));
 }
 
+/// All six models' fits run in parallel: one thread or two, the outputs are byte-identical.
+#[test]
+fn parallel_evaluation_is_deterministic() {
+    let t = CliTest::new();
+    let csv = calib_subset(&t, 12);
+    for (dir, threads) in [("one", "1"), ("two", "2")] {
+        let out = t
+            .cmd()
+            .args(["-q", "train-localizer", "--fingerprint"])
+            .arg(&csv)
+            .args(CALIB_FLAGS)
+            .args(FAST)
+            .args(["--threads", threads, "--out", dir])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    for f in [
+        "results.csv",
+        "results.json",
+        "split.csv",
+        "model/localizer.json",
+        "model/model.safetensors",
+    ] {
+        assert_eq!(
+            std::fs::read(t.path(&format!("one/{f}"))).unwrap(),
+            std::fs::read(t.path(&format!("two/{f}"))).unwrap(),
+            "{f} differs between --threads 1 and --threads 2"
+        );
+    }
+    let manifest = read_json(&t.path("two/manifest.json"));
+    assert_eq!(manifest["details"]["threads"], 2);
+    assert!(manifest["details"]["evaluation_seconds"].as_f64().unwrap() > 0.0);
+    let results = std::fs::read_to_string(t.path("two/results.csv")).unwrap();
+    assert_eq!(
+        results.lines().count(),
+        25,
+        "6 models x 2 feature sets x 2 protocols"
+    );
+}
+
 fn small_csv() -> String {
     let mut s = String::from("Timestamp,X_Pos,Y_Pos,a1,a2,a3,session\n");
     // Each grid position twice (two sessions walk the same 8 x 5 grid).

@@ -643,13 +643,15 @@ fn run_train(args: &Args, ctx: &RunContext) -> Result<Outcome> {
         seed: args.seed,
         hyper: hyper.clone(),
     };
-    let steps = (cfg.models.len() * cfg.feature_sets.len() * cfg.protocols.len()) as u64;
-    let bar = crate::io::progress_bar(steps, "training", ctx.quiet);
-    let ev = evaluate(&fp, &cfg, &|msg| {
+    let bar = crate::io::progress_bar(0, "training", ctx.quiet);
+    let started = std::time::Instant::now();
+    let ev = evaluate(&fp, &cfg, &|msg, total| {
+        bar.set_length(total as u64);
         bar.set_message(msg.to_string());
         bar.inc(1);
     })
     .with_context(|| format!("cannot evaluate localizers on {}", path.display()))?;
+    let evaluation_seconds = started.elapsed().as_secs_f64();
     bar.finish_and_clear();
     for (fold, cols) in &ev.constant_features {
         ctx.warn(format!(
@@ -703,6 +705,7 @@ fn run_train(args: &Args, ctx: &RunContext) -> Result<Outcome> {
         fp.len()
     ));
     let all: Vec<usize> = (0..fp.len()).collect();
+    let refit_started = std::time::Instant::now();
     let localizer = Localizer::train(
         &fp,
         &all,
@@ -712,6 +715,7 @@ fn run_train(args: &Args, ctx: &RunContext) -> Result<Outcome> {
         &hyper,
         args.seed,
     )?;
+    let refit_seconds = refit_started.elapsed().as_secs_f64();
     let model_dir = out.subdir("model")?;
     localizer.write_to(&model_dir)?;
 
@@ -778,6 +782,9 @@ fn run_train(args: &Args, ctx: &RunContext) -> Result<Outcome> {
     manifest.detail("anchors", &fp.anchors);
     manifest.detail("sessions", &sessions);
     manifest.detail("chosen", &chosen);
+    manifest.detail("evaluation_seconds", evaluation_seconds);
+    manifest.detail("refit_seconds", refit_seconds);
+    manifest.detail("threads", rayon::current_num_threads());
     manifest.detail("timings", &ev.timings);
     manifest.detail("constant_features", &ev.constant_features);
     manifest.detail("never_heard_anchors", &never);

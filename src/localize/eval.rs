@@ -122,7 +122,8 @@ pub struct ResultRow {
 }
 
 /// Wall time of fitting and predicting, summed over folds (kept out of results files so
-/// that they stay byte-identical between runs; the manifest records them).
+/// that they stay byte-identical between runs; the manifest records them). Fits run
+/// concurrently, so these are times under contention, not of a model alone.
 #[derive(Debug, Clone, Serialize)]
 pub struct Timing {
     pub model: ModelKind,
@@ -144,12 +145,28 @@ pub struct Evaluation {
     pub sessions: Vec<String>,
 }
 
-/// Runs every requested model × feature set × protocol. `progress` is told each step.
+/// One fit and prediction: a model on one fold of one feature set.
+struct Job {
+    plan: usize,
+    set: usize,
+    model: usize,
+    fold: usize,
+}
+
+/// What a job returns: predictions (row-major x, y) and its fit and predict seconds.
+type JobResult = Result<(Vec<f64>, f64, f64), LocalizeError>;
+
+/// Runs every requested model × feature set × protocol × fold. The fits are independent, so
+/// they run in parallel on the current rayon pool (largest models first, so that two cores
+/// stay busy), each seeded as before; results are gathered in the fixed order protocol,
+/// feature set, model, fold, so the output does not depend on the thread count or the
+/// schedule. `progress(message, total)` is told after each fit.
 pub fn evaluate(
     fp: &Fingerprint,
     cfg: &EvalConfig,
-    progress: &dyn Fn(&str),
+    progress: &(dyn Fn(&str, usize) + Sync),
 ) -> Result<Evaluation, LocalizeError> {
+    use rayon::prelude::*;
     if fp.anchors.is_empty() {
         return Err(LocalizeError::NoAnchors);
     }
@@ -173,51 +190,104 @@ pub fn evaluate(
             }
         }
     }
+    // Scale each fold once per feature set, shared by all models: prepared[plan][set][fold].
+    let mut prepared: Vec<Vec<Vec<PreparedFold>>> = Vec::new();
     for (protocol, folds) in &plans {
+        let mut per_set = Vec::new();
         for &set in &cfg.feature_sets {
             let p = set.width(fp.anchors.len());
             let names = set.names(&fp.anchors);
-            // Scale each fold once per feature set, shared by all models.
-            let prepared: Vec<PreparedFold> = folds
-                .iter()
-                .map(|fold| {
-                    let mut xtr = fp.features(&fold.train, set, cfg.missing_rssi);
-                    let mut xte = fp.features(&fold.test, set, cfg.missing_rssi);
-                    let scaler = MinMaxScaler::fit_flat(&xtr, p, super::FEATURE_RANGE);
-                    let constant: Vec<String> = scaler
-                        .constant_columns()
-                        .into_iter()
-                        .map(|j| names[j].clone())
-                        .collect();
-                    if !constant.is_empty() {
-                        ev.constant_features.insert(
-                            format!("{}/{}/{}", protocol.as_str(), fold.name, set.as_str()),
-                            constant,
-                        );
-                    }
-                    scaler.transform_in_place(&mut xtr);
-                    scaler.transform_in_place(&mut xte);
-                    (xtr, fp.targets(&fold.train), xte, fp.targets(&fold.test))
-                })
-                .collect();
-            for &kind in &cfg.models {
-                progress(&format!(
-                    "{} / {} / {}",
-                    protocol.as_str(),
+            let mut per_fold = Vec::new();
+            for fold in folds {
+                let mut xtr = fp.features(&fold.train, set, cfg.missing_rssi);
+                let mut xte = fp.features(&fold.test, set, cfg.missing_rssi);
+                let scaler = MinMaxScaler::fit_flat(&xtr, p, super::FEATURE_RANGE);
+                let constant: Vec<String> = scaler
+                    .constant_columns()
+                    .into_iter()
+                    .map(|j| names[j].clone())
+                    .collect();
+                if !constant.is_empty() {
+                    ev.constant_features.insert(
+                        format!("{}/{}/{}", protocol.as_str(), fold.name, set.as_str()),
+                        constant,
+                    );
+                }
+                scaler.transform_in_place(&mut xtr);
+                scaler.transform_in_place(&mut xte);
+                per_fold.push((xtr, fp.targets(&fold.train), xte, fp.targets(&fold.test)));
+            }
+            per_set.push(per_fold);
+        }
+        prepared.push(per_set);
+    }
+    let mut jobs = Vec::new();
+    for (plan, (_, folds)) in plans.iter().enumerate() {
+        for set in 0..cfg.feature_sets.len() {
+            for model in 0..cfg.models.len() {
+                for fold in 0..folds.len() {
+                    jobs.push(Job {
+                        plan,
+                        set,
+                        model,
+                        fold,
+                    });
+                }
+            }
+        }
+    }
+    let total = jobs.len();
+    // Schedule the slow families first; `order` only changes when a job runs, not its result.
+    let mut order: Vec<usize> = (0..total).collect();
+    order.sort_by_key(|&j| {
+        let job = &jobs[j];
+        let rows = prepared[job.plan][job.set][job.fold].1.len();
+        std::cmp::Reverse(cost_rank(cfg.models[job.model]) * rows)
+    });
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let mut results: Vec<(usize, JobResult)> = order
+        .par_iter()
+        .with_max_len(1)
+        .map(|&j| {
+            let job = &jobs[j];
+            let kind = cfg.models[job.model];
+            let set = cfg.feature_sets[job.set];
+            let p = set.width(fp.anchors.len());
+            let (xtr, ytr, xte, _) = &prepared[job.plan][job.set][job.fold];
+            let t0 = Instant::now();
+            let out = Fitted::fit(kind, &cfg.hyper, xtr, p, ytr, cfg.seed).map(|model| {
+                let t1 = Instant::now();
+                let yp = model.predict(xte, p);
+                ((t1 - t0).as_secs_f64(), t1.elapsed().as_secs_f64(), yp)
+            });
+            let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            progress(
+                &format!(
+                    "{n}/{total}: {} / {} / {} / {}",
+                    plans[job.plan].0.as_str(),
                     set.as_str(),
-                    kind.as_str()
-                ));
+                    kind.as_str(),
+                    plans[job.plan].1[job.fold].name
+                ),
+                total,
+            );
+            (j, out.map(|(f, pr, yp)| (yp, f, pr)))
+        })
+        .collect();
+    results.sort_by_key(|(j, _)| *j);
+    let mut results = results.into_iter().map(|(_, r)| r);
+    for (plan, (protocol, folds)) in plans.iter().enumerate() {
+        for (si, &set) in cfg.feature_sets.iter().enumerate() {
+            for &kind in &cfg.models {
                 let (mut fit_s, mut pred_s) = (0.0, 0.0);
                 let mut truth = Vec::new();
                 let mut pred = Vec::new();
                 let mut per_fold = BTreeMap::new();
-                for (fold, (xtr, ytr, xte, yte)) in folds.iter().zip(&prepared) {
-                    let t0 = Instant::now();
-                    let model = Fitted::fit(kind, &cfg.hyper, xtr, p, ytr, cfg.seed)?;
-                    let t1 = Instant::now();
-                    let yp = model.predict(xte, p);
-                    fit_s += (t1 - t0).as_secs_f64();
-                    pred_s += t1.elapsed().as_secs_f64();
+                for (fi, fold) in folds.iter().enumerate() {
+                    let (yp, f, pr) = results.next().expect("one result per job, in job order")?;
+                    fit_s += f;
+                    pred_s += pr;
+                    let yte = &prepared[plan][si][fi].3;
                     let d = distance_errors(yte, &yp);
                     per_fold.insert(
                         fold.name.clone(),
@@ -250,6 +320,18 @@ pub fn evaluate(
         }
     }
     Ok(ev)
+}
+
+/// Relative cost of fitting a family on the same rows, for scheduling only.
+fn cost_rank(kind: ModelKind) -> usize {
+    match kind {
+        ModelKind::GaussianProcess => 6,
+        ModelKind::Svr => 5,
+        ModelKind::Mlp => 4,
+        ModelKind::RandomForest => 3,
+        ModelKind::GradientBoosting => 2,
+        ModelKind::DecisionTree => 1,
+    }
 }
 
 impl Evaluation {

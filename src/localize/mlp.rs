@@ -3,13 +3,23 @@
 //! min(200, n), stop when the epoch loss has not improved by `tol` for `patience` epochs),
 //! trained with candle. Weights start Glorot-uniform from a seeded ChaCha generator and batches
 //! are shuffled by it, so the same seed gives the same network.
+//!
+//! Speed: training runs in f32 (scikit-learn uses f64; the mean distance error on the
+//! calibration data moves by < 0.1 %, and each step's many small tensors cost half as much),
+//! the training set is uploaded once and batches are gathered with `index_select`, and the L2
+//! penalty enters as its gradient instead of through the autograd graph. The stopping rule is
+//! scikit-learn's default (training loss, `tol`, `patience`, `max_epochs` 200), not a
+//! validation split, so that the MLP stays comparable with `MLPRegressor()`.
 
-use candle_core::{DType, Device, Tensor, Var};
+use candle_core::{Device, Tensor, Var};
 use candle_nn::{AdamW, Optimizer, ParamsAdamW};
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
+
+/// Training precision.
+type Real = f32;
 
 /// Hyper-parameters (scikit-learn's names and defaults).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -77,6 +87,8 @@ impl Mlp {
             let bv: Vec<f64> = (0..fan_out)
                 .map(|_| rng.random_range(-bound..bound))
                 .collect();
+            let wv: Vec<Real> = wv.into_iter().map(|v| v as Real).collect();
+            let bv: Vec<Real> = bv.into_iter().map(|v| v as Real).collect();
             vars.push(Var::from_tensor(&Tensor::from_vec(
                 wv,
                 (fan_in, fan_out),
@@ -95,7 +107,12 @@ impl Mlp {
             },
         )?;
         let batch = params.batch_size.clamp(1, n.max(1));
-        let mut order: Vec<usize> = (0..n).collect();
+        // The whole training set lives in two tensors; a batch is gathered by one
+        // index_select instead of being copied row by row into fresh tensors.
+        let to_real = |v: &[f64]| v.iter().map(|&a| a as Real).collect::<Vec<Real>>();
+        let x_all = Tensor::from_vec(to_real(&x[..n * p]), (n, p), &dev)?;
+        let y_all = Tensor::from_vec(to_real(&y[..n * k]), (n, k), &dev)?;
+        let mut order: Vec<u32> = (0..n as u32).collect();
         let mut best = f64::INFINITY;
         let mut stale = 0usize;
         let mut epochs = 0;
@@ -105,26 +122,27 @@ impl Mlp {
             order.shuffle(&mut rng);
             let mut epoch_loss = 0.0;
             for chunk in order.chunks(batch) {
-                let bx: Vec<f64> = chunk
-                    .iter()
-                    .flat_map(|&r| x[r * p..(r + 1) * p].iter().copied())
-                    .collect();
-                let by: Vec<f64> = chunk
-                    .iter()
-                    .flat_map(|&r| y[r * k..(r + 1) * k].iter().copied())
-                    .collect();
-                let bx = Tensor::from_vec(bx, (chunk.len(), p), &dev)?;
-                let by = Tensor::from_vec(by, (chunk.len(), k), &dev)?;
+                let idx = Tensor::from_slice(chunk, chunk.len(), &dev)?;
+                let bx = x_all.index_select(&idx, 0)?;
+                let by = y_all.index_select(&idx, 0)?;
                 let out = forward(&vars, &bx)?;
                 let data_loss = (out - by)?.sqr()?.mean_all()?.affine(0.5, 0.0)?;
-                let mut penalty = Tensor::zeros((), DType::F64, &dev)?;
+                let mut grads = data_loss.backward()?;
+                // The L2 term ½·α·|W|²/batch enters through its gradient α·W/batch (as
+                // scikit-learn adds it), not through the graph; its value joins the loss
+                // that decides convergence.
+                let scale = params.alpha / chunk.len() as f64;
+                let mut penalty = 0.0;
                 for w in vars.iter().step_by(2) {
-                    penalty = (penalty + w.as_tensor().sqr()?.sum_all()?)?;
+                    let wt = w.as_tensor();
+                    penalty += f64::from(wt.sqr()?.sum_all()?.to_scalar::<Real>()?);
+                    if let Some(g) = grads.remove(wt) {
+                        grads.insert(wt, (g + wt.affine(scale, 0.0)?)?);
+                    }
                 }
-                let loss =
-                    (&data_loss + penalty.affine(0.5 * params.alpha / chunk.len() as f64, 0.0)?)?;
-                opt.backward_step(&loss)?;
-                epoch_loss += loss.to_scalar::<f64>()? * chunk.len() as f64;
+                opt.step(&grads)?;
+                let loss = f64::from(data_loss.to_scalar::<Real>()?) + 0.5 * scale * penalty;
+                epoch_loss += loss * chunk.len() as f64;
             }
             last = epoch_loss / n as f64;
             if !last.is_finite() {
@@ -143,8 +161,10 @@ impl Mlp {
         let mut weights = Vec::new();
         let mut biases = Vec::new();
         for pair in vars.chunks(2) {
-            weights.push(pair[0].as_tensor().flatten_all()?.to_vec1::<f64>()?);
-            biases.push(pair[1].as_tensor().to_vec1::<f64>()?);
+            let w = pair[0].as_tensor().flatten_all()?.to_vec1::<Real>()?;
+            let b = pair[1].as_tensor().to_vec1::<Real>()?;
+            weights.push(w.into_iter().map(f64::from).collect());
+            biases.push(b.into_iter().map(f64::from).collect());
         }
         Ok(Self {
             sizes,
