@@ -159,7 +159,7 @@ complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l fe
 complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l test-fraction -d 'Fraction of rows in the hold-out test part' -r
 complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l seed -d 'Seed for the split, the forest, boosting subsamples, the MLP and the GP subsets' -r
 complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l select -d 'Save this model instead of the best: MODEL or MODEL:FEATURES (e.g. random-forest:new)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l threads -d 'Worker threads (default: all cores)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l threads -d 'Worker threads for the parallel fits (default: all cores); results do not depend on it' -r
 complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l svr-c -d 'SVR regularisation C' -r
 complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l svr-epsilon -d 'SVR epsilon-tube width [m]' -r
 complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l svr-gamma -d 'SVR RBF gamma (default: \'scale\' = 1 / (features x input variance))' -r

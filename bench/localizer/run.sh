@@ -1,7 +1,17 @@
 #!/usr/bin/env bash
 # Parity and speed of `falltool train-localizer` against scikit-learn on the calib2021
-# fingerprints (4104 rows, 6 anchors, 4 sessions), same split, same preprocessing.
+# fingerprints (4104 rows, 6 anchors, 4 sessions), same split, same preprocessing, one run.
+#
 # usage: bench/localizer/run.sh [FALLTOOL] [THREADS]   (needs: pip install scikit-learn)
+#   SK_GP=1  also time scikit-learn's Gaussian process on the hold-out split (~6 min; its
+#            leave-one-session-out takes ~15 min per feature set and is never run here).
+#
+# 1. falltool's default run (six models, both feature sets, hold-out + leave-one-session-out):
+#    wall time, and every model's mean distance error (MDE).
+# 2. scikit-learn's six models on falltool's split (OUT/split.csv): MDE and fit + predict time
+#    (single-threaded, OMP/BLAS threads = 1; the random forest also with n_jobs = THREADS).
+# 3. falltool per model (--models M), hold-out only (2 fits) and both protocols (10 fits),
+#    THREADS threads: evaluation seconds from the manifest, against scikit-learn's sum.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/../.." && pwd)
@@ -10,26 +20,55 @@ threads=${2:-2}
 data=$root/../shared/data/rssi/calib2021/calibration/calibration_df.csv
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
-echo "falltool: $bin ($threads threads); data: $data"
-/usr/bin/time -f "falltool wall %e s, peak RSS %M KB" "$bin" -q train-localizer --fingerprint "$data" \
-  --x-col x --y-col y --rssi-cols 'rssi_*' --time-col ts --time-unit ns --group-gap 60 \
-  --threads "$threads" --out "$work/ours"
+export RAYON_NUM_THREADS=$threads
+cols=(--x-col x --y-col y --rssi-cols 'rssi_*')
+groups=(--time-col ts --time-unit ns --group-gap 60)
+echo "falltool: $bin ($threads threads); data: $data; $(date -u +%FT%TZ); load: $(cut -d' ' -f1-3 /proc/loadavg)"
+/usr/bin/time -f "falltool default run (6 models x 2 feature sets x 2 protocols, refit): wall %e s, peak RSS %M KB" \
+  "$bin" -q train-localizer --fingerprint "$data" "${cols[@]}" "${groups[@]}" --threads "$threads" --out "$work/ours"
+sk() { OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 python3 "$here/sklearn_parity.py" "$data" "$work/ours/split.csv" "$@"; }
 for fs in raw with-new-features; do
   for proto in holdout leave-one-session-out; do
-    OMP_NUM_THREADS=$threads python3 "$here/sklearn_parity.py" "$data" "$work/ours/split.csv" \
-      --features "$fs" --protocol "$proto" >> "$work/sk.jsonl"
+    sk --features "$fs" --protocol "$proto" --models svr,random-forest,decision-tree,mlp,gradient-boosting >> "$work/sk.jsonl"
+    sk --features "$fs" --protocol "$proto" --models random-forest --n-jobs "$threads" >> "$work/sk_rf.jsonl"
   done
+  if [ "${SK_GP:-0}" = 1 ]; then
+    sk --features "$fs" --protocol holdout --models gaussian-process >> "$work/sk.jsonl"
+  fi
 done
-python3 - "$work/ours/results.json" "$work/ours/manifest.json" "$work/sk.jsonl" <<'PY'
+for m in svr random-forest decision-tree mlp gradient-boosting gaussian-process; do
+  "$bin" -q train-localizer --fingerprint "$data" "${cols[@]}" --models "$m" --threads "$threads" --out "$work/h-$m"
+  "$bin" -q train-localizer --fingerprint "$data" "${cols[@]}" "${groups[@]}" --models "$m" --threads "$threads" --out "$work/a-$m"
+done
+python3 - "$work" "$threads" <<'PY'
 import json, sys
-res = json.load(open(sys.argv[1]))["results"]
-tim = json.load(open(sys.argv[2]))["details"]["timings"]
-sk = [json.loads(l) for l in open(sys.argv[3])]
+work, threads = sys.argv[1], sys.argv[2]
+res = json.load(open(f"{work}/ours/results.json"))["results"]
+det = json.load(open(f"{work}/ours/manifest.json"))["details"]
+sk = [json.loads(l) for l in open(f"{work}/sk.jsonl")]
+sk_rf = [json.loads(l) for l in open(f"{work}/sk_rf.jsonl")]
 ours = {(r["model"], r["feature_set"], r["protocol"]): r["mean_distance_error"] for r in res}
-secs = {(t["model"], t["feature_set"], t["protocol"]): t["fit_seconds"] + t["predict_seconds"] for t in tim}
-print(f"{'protocol':<22} {'features':<18} {'model':<18} {'MDE ours':>9} {'MDE sk':>9} {'diff %':>7} {'s ours':>8} {'s sk':>8} {'speed-up':>8}")
+print(f"\nfalltool default run: evaluation {det['evaluation_seconds']:.1f} s + refit of the chosen model {det['refit_seconds']:.1f} s")
+print("\nMDE (m), same split and preprocessing:")
+print(f"{'protocol':<22} {'features':<18} {'model':<18} {'falltool':>9} {'sklearn':>9} {'diff %':>7}")
 for s in sk:
     k = (s["model"], s["features"], s["protocol"])
-    o, t = ours[k], secs[k]
-    print(f"{k[2]:<22} {k[1]:<18} {k[0]:<18} {o:9.4f} {s['mde']:9.4f} {100*(o-s['mde'])/s['mde']:+7.1f} {t:8.2f} {s['fit_predict_seconds']:8.2f} {s['fit_predict_seconds']/t:8.1f}")
+    o = ours[k]
+    print(f"{k[2]:<22} {k[1]:<18} {k[0]:<18} {o:9.4f} {s['mde']:9.4f} {100*(o-s['mde'])/s['mde']:+7.1f}")
+print(f"\nfit + predict seconds per model (falltool {threads} threads; scikit-learn 1 thread, forest also n_jobs={threads}):")
+print(f"{'model':<18} {'fits':<22} {'falltool':>9} {'sklearn':>9} {'speed-up':>8} {'sk n_jobs':>9} {'speed-up':>8}")
+for m in ["svr", "random-forest", "decision-tree", "mlp", "gradient-boosting", "gaussian-process"]:
+    for label, run, protos in [("hold-out (2 fits)", "h", {"holdout"}),
+                               ("both protocols (10)", "a", {"holdout", "leave-one-session-out"})]:
+        ours_s = json.load(open(f"{work}/{run}-{m}/manifest.json"))["details"]["evaluation_seconds"]
+        mine = [s for s in sk if s["model"] == m and s["protocol"] in protos]
+        if len({s["protocol"] for s in mine}) < len(protos):
+            print(f"{m:<18} {label:<22} {ours_s:9.2f} {'-':>9}")
+            continue
+        t = sum(s["fit_predict_seconds"] for s in mine)
+        line = f"{m:<18} {label:<22} {ours_s:9.2f} {t:9.2f} {t/ours_s:8.1f}"
+        if m == "random-forest":
+            t2 = sum(s["fit_predict_seconds"] for s in sk_rf if s["protocol"] in protos)
+            line += f" {t2:9.2f} {t2/ours_s:8.1f}"
+        print(line)
 PY

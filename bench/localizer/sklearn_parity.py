@@ -8,6 +8,7 @@ printing MDE and fit+predict wall time per model and protocol as JSON lines.
 
 usage: sklearn_parity.py FINGERPRINT.csv SPLIT.csv [--x x] [--y y] [--rssi-prefix rssi_]
        [--features raw|with-new-features] [--protocol holdout|leave-one-session-out]
+       [--models all|svr,random-forest,...] [--n-jobs N]
 """
 import argparse
 import json
@@ -37,10 +38,10 @@ def features(rssi: np.ndarray, new: bool, missing: float = -100.0) -> np.ndarray
     return np.column_stack([filled, mean, std, count])
 
 
-def models(seed: int):
+def models(seed: int, n_jobs: int):
     return {
         "svr": lambda: MultiOutputRegressor(SVR(kernel="rbf", C=1.0, epsilon=0.1, gamma="scale")),
-        "random-forest": lambda: RandomForestRegressor(n_estimators=100, random_state=seed),
+        "random-forest": lambda: RandomForestRegressor(n_estimators=100, random_state=seed, n_jobs=n_jobs),
         "decision-tree": lambda: DecisionTreeRegressor(random_state=seed),
         "mlp": lambda: MLPRegressor(hidden_layer_sizes=(100,), random_state=seed, max_iter=200),
         "gradient-boosting": lambda: MultiOutputRegressor(GradientBoostingRegressor(random_state=seed)),
@@ -61,6 +62,7 @@ def main() -> None:
     ap.add_argument("--protocol", default="holdout")
     ap.add_argument("--models", default="all")
     ap.add_argument("--seed", type=int, default=42)
+    ap.add_argument("--n-jobs", type=int, default=1, help="threads of the random forest")
     a = ap.parse_args()
     df = pd.read_csv(a.fingerprint)
     split = pd.read_csv(a.split, keep_default_na=False)
@@ -73,7 +75,7 @@ def main() -> None:
     else:
         sess = split["session"].astype(str).to_numpy()
         folds = [(sess != s, sess == s) for s in sorted(set(sess))]
-    chosen = models(a.seed)
+    chosen = models(a.seed, a.n_jobs)
     names = list(chosen) if a.models == "all" else a.models.split(",")
     for name in names:
         errs = []
@@ -86,7 +88,8 @@ def main() -> None:
         secs = time.perf_counter() - t0
         e = np.concatenate(errs)
         print(json.dumps({"model": name, "features": a.features, "protocol": a.protocol,
-                          "mde": float(e.mean()), "fit_predict_seconds": secs}), flush=True)
+                          "mde": float(e.mean()), "fit_predict_seconds": secs, "folds": len(folds),
+                          "n_jobs": a.n_jobs if name == "random-forest" else 1}), flush=True)
 
 
 if __name__ == "__main__":

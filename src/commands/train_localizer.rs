@@ -53,7 +53,8 @@ pub const FILES: &[FileDoc] = &[
     FileDoc {
         path: "OUT/manifest.json (--out)",
         what: "Tool version, every parameter, input size and SHA-256, seed, times, fit and predict \
-               seconds per model, constant features per fold.",
+               seconds per model x feature set x protocol (measured while fits run in parallel), \
+               evaluation_seconds and refit_seconds (wall), threads, constant features per fold.",
     },
     FileDoc {
         path: "RSSI.csv (--predict) and PRED.csv (--out in --predict mode)",
@@ -76,12 +77,19 @@ population standard deviation of the RSSI values heard and the count of anchors 
 min-max scaler to [-1, 1] is fitted on each training part (a column constant there maps to -1, \
 as scikit-learn's MinMaxScaler; a warning names it).
 
-Models (scikit-learn defaults): svr (RBF, C 1, epsilon 0.1, gamma 'scale', one per axis, \
-smartcore), random-forest (100 trees, all features per split, bootstrap; one tree predicts \
-x and y like scikit-learn's), decision-tree (unlimited depth), mlp (100 ReLU units, Adam 1e-3, \
-alpha 1e-4, batch 200, 200 epochs, candle), gradient-boosting (100 depth-3 trees, rate 0.1, one \
-per axis), gaussian-process (C*RBF+White, targets normalised, hyper-parameters by maximum \
+Models (scikit-learn defaults): svr (RBF, C 1, epsilon 0.1, gamma 'scale', tol 1e-3, one per \
+axis, libsvm's SMO), random-forest (100 trees, all features per split, bootstrap; one tree \
+predicts x and y like scikit-learn's), decision-tree (unlimited depth), mlp (100 ReLU units, \
+Adam 1e-3, alpha 1e-4, batch 200, at most 200 epochs, stop after 10 epochs without a 1e-4 \
+training-loss gain; candle, f32), gradient-boosting (100 depth-3 trees, rate 0.1, one per \
+axis), gaussian-process (C*RBF+White, targets normalised, hyper-parameters by maximum \
 likelihood on --gp-fit-subset points).
+
+Speed: every model x feature set x fold is an independent fit; they run in parallel on \
+--threads worker threads (default: all cores), slowest first, and the results are gathered in \
+a fixed order, so the outputs are byte-identical for any thread count. The fit and predict \
+seconds in manifest.json are measured while fits share the cores; evaluation_seconds is the \
+wall time of all of them.
 
 Protocols: holdout (seeded random split, --test-fraction) and, with --group-col or --group-gap, \
 leave-one-session-out. The chosen model has the lowest mean distance error under \
@@ -172,7 +180,7 @@ pub struct Args {
     #[arg(long, value_name = "MODEL[:FEATURES]")]
     pub select: Option<String>,
 
-    /// Worker threads (default: all cores).
+    /// Worker threads for the parallel fits (default: all cores); results do not depend on it.
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
 

@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 
 use super::gp::{GaussianProcess, GpParams, Kernel};
 use super::mlp::{Mlp, MlpParams};
-use super::svr::{SvrAxis, SvrParams};
+use super::svr::{RbfGram, SvrAxis, SvrParams};
 use super::tree::{Boosted, Forest, Tree, TreeParams};
 use super::{FeatureSet, LocalizeError, MinMaxScaler, feature_row};
 
@@ -154,9 +154,14 @@ impl Fitted {
         Ok(match kind {
             ModelKind::Svr => {
                 let (ax, ay) = (axis(0), axis(1));
+                let gamma = hyper
+                    .svr
+                    .gamma
+                    .unwrap_or_else(|| super::svr::scale_gamma(x, p));
+                let gram = RbfGram::new(x, p, gamma);
                 let (fx, fy) = rayon::join(
-                    || SvrAxis::fit(x, p, &ax, &hyper.svr),
-                    || SvrAxis::fit(x, p, &ay, &hyper.svr),
+                    || SvrAxis::fit_gram(&gram, x, p, &ax, &hyper.svr),
+                    || SvrAxis::fit_gram(&gram, x, p, &ay, &hyper.svr),
                 );
                 Fitted::Svr([
                     fx.map_err(|e| model_err(kind, e))?,
