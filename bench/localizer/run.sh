@@ -26,7 +26,7 @@ groups=(--time-col ts --time-unit ns --group-gap 60)
 echo "falltool: $bin ($threads threads); data: $data; $(date -u +%FT%TZ); load: $(cut -d' ' -f1-3 /proc/loadavg)"
 /usr/bin/time -f "falltool default run (6 models x 2 feature sets x 2 protocols, refit): wall %e s, peak RSS %M KB" \
   "$bin" -q train-localizer --fingerprint "$data" "${cols[@]}" "${groups[@]}" --threads "$threads" --out "$work/ours"
-sk() { OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 python3 "$here/sklearn_parity.py" "$data" "$work/ours/split.csv" "$@"; }
+sk() { PYTHONWARNINGS=ignore OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 python3 "$here/sklearn_parity.py" "$data" "$work/ours/split.csv" "$@"; }
 for fs in raw with-new-features; do
   for proto in holdout leave-one-session-out; do
     sk --features "$fs" --protocol "$proto" --models svr,random-forest,decision-tree,mlp,gradient-boosting >> "$work/sk.jsonl"

@@ -6,13 +6,14 @@
 //!
 //! Speed: training runs in f32 (scikit-learn uses f64; the mean distance error on the
 //! calibration data moves by < 0.1 %, and each step's many small tensors cost half as much),
-//! the training set is uploaded once and batches are gathered with `index_select`, and the L2
-//! penalty enters as its gradient instead of through the autograd graph. The stopping rule is
+//! the training set is uploaded once and batches are gathered with `index_select`, the L2
+//! penalty enters as its gradient instead of through the autograd graph, and the Adam update
+//! (scikit-learn's form) runs on host copies of the few hundred parameters instead of as
+//! dozens of tiny tensor operations per step. The stopping rule is
 //! scikit-learn's default (training loss, `tol`, `patience`, `max_epochs` 200), not a
 //! validation split, so that the MLP stays comparable with `MLPRegressor()`.
 
 use candle_core::{Device, Tensor, Var};
-use candle_nn::{AdamW, Optimizer, ParamsAdamW};
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -96,16 +97,13 @@ impl Mlp {
             )?)?);
             vars.push(Var::from_tensor(&Tensor::from_vec(bv, fan_out, &dev)?)?);
         }
-        let mut opt = AdamW::new(
-            vars.clone(),
-            ParamsAdamW {
-                lr: params.learning_rate,
-                beta1: 0.9,
-                beta2: 0.999,
-                eps: 1e-8,
-                weight_decay: 0.0,
-            },
-        )?;
+        // Host copies of the parameters and Adam's moments: the update is a few hundred
+        // numbers, cheaper in a plain loop than as ~15 tensor operations per parameter.
+        let mut theta: Vec<Vec<Real>> = vars
+            .iter()
+            .map(|v| v.as_tensor().flatten_all()?.to_vec1::<Real>())
+            .collect::<candle_core::Result<_>>()?;
+        let mut adam = Adam::new(&theta, params.learning_rate);
         let batch = params.batch_size.clamp(1, n.max(1));
         // The whole training set lives in two tensors; a batch is gathered by one
         // index_select instead of being copied row by row into fresh tensors.
@@ -127,20 +125,30 @@ impl Mlp {
                 let by = y_all.index_select(&idx, 0)?;
                 let out = forward(&vars, &bx)?;
                 let data_loss = (out - by)?.sqr()?.mean_all()?.affine(0.5, 0.0)?;
-                let mut grads = data_loss.backward()?;
+                let grads = data_loss.backward()?;
                 // The L2 term ½·α·|W|²/batch enters through its gradient α·W/batch (as
                 // scikit-learn adds it), not through the graph; its value joins the loss
                 // that decides convergence.
                 let scale = params.alpha / chunk.len() as f64;
                 let mut penalty = 0.0;
-                for w in vars.iter().step_by(2) {
-                    let wt = w.as_tensor();
-                    penalty += f64::from(wt.sqr()?.sum_all()?.to_scalar::<Real>()?);
-                    if let Some(g) = grads.remove(wt) {
-                        grads.insert(wt, (g + wt.affine(scale, 0.0)?)?);
+                let mut g: Vec<Vec<Real>> = Vec::with_capacity(vars.len());
+                for (l, v) in vars.iter().enumerate() {
+                    let mut gl = match grads.get(v.as_tensor()) {
+                        Some(t) => t.flatten_all()?.to_vec1::<Real>()?,
+                        None => vec![0.0; theta[l].len()],
+                    };
+                    if l % 2 == 0 {
+                        for (gi, wi) in gl.iter_mut().zip(&theta[l]) {
+                            penalty += f64::from(*wi) * f64::from(*wi);
+                            *gi += (scale as Real) * wi;
+                        }
                     }
+                    g.push(gl);
                 }
-                opt.step(&grads)?;
+                adam.step(&mut theta, &g);
+                for (v, t) in vars.iter().zip(&theta) {
+                    v.set(&Tensor::from_slice(t, v.as_tensor().shape(), &dev)?)?;
+                }
                 let loss = f64::from(data_loss.to_scalar::<Real>()?) + 0.5 * scale * penalty;
                 epoch_loss += loss * chunk.len() as f64;
             }
@@ -194,6 +202,55 @@ impl Mlp {
             a = z;
         }
         a
+    }
+}
+
+/// scikit-learn's `AdamOptimizer` (β₁ 0.9, β₂ 0.999, ε 1e-8): the bias correction goes into
+/// the step size, ε is added to the uncorrected √v.
+struct Adam {
+    lr: f64,
+    t: i32,
+    m: Vec<Vec<Real>>,
+    v: Vec<Vec<Real>>,
+}
+
+impl Adam {
+    const BETA1: f64 = 0.9;
+    const BETA2: f64 = 0.999;
+    const EPS: f64 = 1e-8;
+
+    fn new(theta: &[Vec<Real>], lr: f64) -> Self {
+        let zeros: Vec<Vec<Real>> = theta.iter().map(|t| vec![0.0; t.len()]).collect();
+        Self {
+            lr,
+            t: 0,
+            m: zeros.clone(),
+            v: zeros,
+        }
+    }
+
+    fn step(&mut self, theta: &mut [Vec<Real>], grads: &[Vec<Real>]) {
+        self.t += 1;
+        let lr_t =
+            self.lr * (1.0 - Self::BETA2.powi(self.t)).sqrt() / (1.0 - Self::BETA1.powi(self.t));
+        let (b1, b2, eps, lr_t) = (
+            Self::BETA1 as Real,
+            Self::BETA2 as Real,
+            Self::EPS as Real,
+            lr_t as Real,
+        );
+        for (((th, g), m), v) in theta
+            .iter_mut()
+            .zip(grads)
+            .zip(&mut self.m)
+            .zip(&mut self.v)
+        {
+            for (((thi, gi), mi), vi) in th.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut()) {
+                *mi = b1 * *mi + (1.0 - b1) * gi;
+                *vi = b2 * *vi + (1.0 - b2) * gi * gi;
+                *thi -= lr_t * *mi / (vi.sqrt() + eps);
+            }
+        }
     }
 }
 
