@@ -3,8 +3,9 @@
 # fingerprints (4104 rows, 6 anchors, 4 sessions), same split, same preprocessing, one run.
 #
 # usage: bench/localizer/run.sh [FALLTOOL] [THREADS]   (needs: pip install scikit-learn)
-#   SK_GP=1  also time scikit-learn's Gaussian process on the hold-out split (~6 min; its
-#            leave-one-session-out takes ~15 min per feature set and is never run here).
+#   SK_GP=1  also run scikit-learn's Gaussian process on the hold-out split (1.5-6 min
+#            depending on load; its leave-one-session-out takes ~15 min per feature set and
+#            is never run here).
 #
 # 1. falltool's default run (six models, both feature sets, hold-out + leave-one-session-out):
 #    wall time, and every model's mean distance error (MDE).
