@@ -53,7 +53,8 @@ pub const FILES: &[FileDoc] = &[
     FileDoc {
         path: "OUT/manifest.json (--out)",
         what: "Tool version, every parameter, input size and SHA-256, seed, times, fit and predict \
-               seconds per model, constant features per fold.",
+               seconds per model x feature set x protocol (measured while fits run in parallel), \
+               evaluation_seconds and refit_seconds (wall), threads, constant features per fold.",
     },
     FileDoc {
         path: "RSSI.csv (--predict) and PRED.csv (--out in --predict mode)",
@@ -76,12 +77,19 @@ population standard deviation of the RSSI values heard and the count of anchors 
 min-max scaler to [-1, 1] is fitted on each training part (a column constant there maps to -1, \
 as scikit-learn's MinMaxScaler; a warning names it).
 
-Models (scikit-learn defaults): svr (RBF, C 1, epsilon 0.1, gamma 'scale', one per axis, \
-smartcore), random-forest (100 trees, all features per split, bootstrap; one tree predicts \
-x and y like scikit-learn's), decision-tree (unlimited depth), mlp (100 ReLU units, Adam 1e-3, \
-alpha 1e-4, batch 200, 200 epochs, candle), gradient-boosting (100 depth-3 trees, rate 0.1, one \
-per axis), gaussian-process (C*RBF+White, targets normalised, hyper-parameters by maximum \
+Models (scikit-learn defaults): svr (RBF, C 1, epsilon 0.1, gamma 'scale', tol 1e-3, one per \
+axis, libsvm's SMO), random-forest (100 trees, all features per split, bootstrap; one tree \
+predicts x and y like scikit-learn's), decision-tree (unlimited depth), mlp (100 ReLU units, \
+Adam 1e-3, alpha 1e-4, batch 200, at most 200 epochs, stop after 10 epochs without a 1e-4 \
+training-loss gain; candle, f32), gradient-boosting (100 depth-3 trees, rate 0.1, one per \
+axis), gaussian-process (C*RBF+White, targets normalised, hyper-parameters by maximum \
 likelihood on --gp-fit-subset points).
+
+Speed: every model x feature set x fold is an independent fit; they run in parallel on \
+--threads worker threads (default: all cores), slowest first, and the results are gathered in \
+a fixed order, so the outputs are byte-identical for any thread count. The fit and predict \
+seconds in manifest.json are measured while fits share the cores; evaluation_seconds is the \
+wall time of all of them.
 
 Protocols: holdout (seeded random split, --test-fraction) and, with --group-col or --group-gap, \
 leave-one-session-out. The chosen model has the lowest mean distance error under \
@@ -172,7 +180,7 @@ pub struct Args {
     #[arg(long, value_name = "MODEL[:FEATURES]")]
     pub select: Option<String>,
 
-    /// Worker threads (default: all cores).
+    /// Worker threads for the parallel fits (default: all cores); results do not depend on it.
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
 
@@ -643,13 +651,15 @@ fn run_train(args: &Args, ctx: &RunContext) -> Result<Outcome> {
         seed: args.seed,
         hyper: hyper.clone(),
     };
-    let steps = (cfg.models.len() * cfg.feature_sets.len() * cfg.protocols.len()) as u64;
-    let bar = crate::io::progress_bar(steps, "training", ctx.quiet);
-    let ev = evaluate(&fp, &cfg, &|msg| {
+    let bar = crate::io::progress_bar(0, "training", ctx.quiet);
+    let started = std::time::Instant::now();
+    let ev = evaluate(&fp, &cfg, &|msg, total| {
+        bar.set_length(total as u64);
         bar.set_message(msg.to_string());
         bar.inc(1);
     })
     .with_context(|| format!("cannot evaluate localizers on {}", path.display()))?;
+    let evaluation_seconds = started.elapsed().as_secs_f64();
     bar.finish_and_clear();
     for (fold, cols) in &ev.constant_features {
         ctx.warn(format!(
@@ -703,6 +713,7 @@ fn run_train(args: &Args, ctx: &RunContext) -> Result<Outcome> {
         fp.len()
     ));
     let all: Vec<usize> = (0..fp.len()).collect();
+    let refit_started = std::time::Instant::now();
     let localizer = Localizer::train(
         &fp,
         &all,
@@ -712,6 +723,7 @@ fn run_train(args: &Args, ctx: &RunContext) -> Result<Outcome> {
         &hyper,
         args.seed,
     )?;
+    let refit_seconds = refit_started.elapsed().as_secs_f64();
     let model_dir = out.subdir("model")?;
     localizer.write_to(&model_dir)?;
 
@@ -778,6 +790,9 @@ fn run_train(args: &Args, ctx: &RunContext) -> Result<Outcome> {
     manifest.detail("anchors", &fp.anchors);
     manifest.detail("sessions", &sessions);
     manifest.detail("chosen", &chosen);
+    manifest.detail("evaluation_seconds", evaluation_seconds);
+    manifest.detail("refit_seconds", refit_seconds);
+    manifest.detail("threads", rayon::current_num_threads());
     manifest.detail("timings", &ev.timings);
     manifest.detail("constant_features", &ev.constant_features);
     manifest.detail("never_heard_anchors", &never);

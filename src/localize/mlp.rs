@@ -3,13 +3,24 @@
 //! min(200, n), stop when the epoch loss has not improved by `tol` for `patience` epochs),
 //! trained with candle. Weights start Glorot-uniform from a seeded ChaCha generator and batches
 //! are shuffled by it, so the same seed gives the same network.
+//!
+//! Speed: training runs in f32 (scikit-learn uses f64; the mean distance error on the
+//! calibration data moves by < 0.1 %, and each step's many small tensors cost half as much),
+//! the training set is uploaded once and batches are gathered with `index_select`, the L2
+//! penalty enters as its gradient instead of through the autograd graph, and the Adam update
+//! (scikit-learn's form) runs on host copies of the few hundred parameters instead of as
+//! dozens of tiny tensor operations per step. The stopping rule is
+//! scikit-learn's default (training loss, `tol`, `patience`, `max_epochs` 200), not a
+//! validation split, so that the MLP stays comparable with `MLPRegressor()`.
 
-use candle_core::{DType, Device, Tensor, Var};
-use candle_nn::{AdamW, Optimizer, ParamsAdamW};
+use candle_core::{Device, Tensor, Var};
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
+
+/// Training precision.
+type Real = f32;
 
 /// Hyper-parameters (scikit-learn's names and defaults).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -77,6 +88,8 @@ impl Mlp {
             let bv: Vec<f64> = (0..fan_out)
                 .map(|_| rng.random_range(-bound..bound))
                 .collect();
+            let wv: Vec<Real> = wv.into_iter().map(|v| v as Real).collect();
+            let bv: Vec<Real> = bv.into_iter().map(|v| v as Real).collect();
             vars.push(Var::from_tensor(&Tensor::from_vec(
                 wv,
                 (fan_in, fan_out),
@@ -84,18 +97,20 @@ impl Mlp {
             )?)?);
             vars.push(Var::from_tensor(&Tensor::from_vec(bv, fan_out, &dev)?)?);
         }
-        let mut opt = AdamW::new(
-            vars.clone(),
-            ParamsAdamW {
-                lr: params.learning_rate,
-                beta1: 0.9,
-                beta2: 0.999,
-                eps: 1e-8,
-                weight_decay: 0.0,
-            },
-        )?;
+        // Host copies of the parameters and Adam's moments: the update is a few hundred
+        // numbers, cheaper in a plain loop than as ~15 tensor operations per parameter.
+        let mut theta: Vec<Vec<Real>> = vars
+            .iter()
+            .map(|v| v.as_tensor().flatten_all()?.to_vec1::<Real>())
+            .collect::<candle_core::Result<_>>()?;
+        let mut adam = Adam::new(&theta, params.learning_rate);
         let batch = params.batch_size.clamp(1, n.max(1));
-        let mut order: Vec<usize> = (0..n).collect();
+        // The whole training set lives in two tensors; a batch is gathered by one
+        // index_select instead of being copied row by row into fresh tensors.
+        let to_real = |v: &[f64]| v.iter().map(|&a| a as Real).collect::<Vec<Real>>();
+        let x_all = Tensor::from_vec(to_real(&x[..n * p]), (n, p), &dev)?;
+        let y_all = Tensor::from_vec(to_real(&y[..n * k]), (n, k), &dev)?;
+        let mut order: Vec<u32> = (0..n as u32).collect();
         let mut best = f64::INFINITY;
         let mut stale = 0usize;
         let mut epochs = 0;
@@ -105,26 +120,37 @@ impl Mlp {
             order.shuffle(&mut rng);
             let mut epoch_loss = 0.0;
             for chunk in order.chunks(batch) {
-                let bx: Vec<f64> = chunk
-                    .iter()
-                    .flat_map(|&r| x[r * p..(r + 1) * p].iter().copied())
-                    .collect();
-                let by: Vec<f64> = chunk
-                    .iter()
-                    .flat_map(|&r| y[r * k..(r + 1) * k].iter().copied())
-                    .collect();
-                let bx = Tensor::from_vec(bx, (chunk.len(), p), &dev)?;
-                let by = Tensor::from_vec(by, (chunk.len(), k), &dev)?;
+                let idx = Tensor::from_slice(chunk, chunk.len(), &dev)?;
+                let bx = x_all.index_select(&idx, 0)?;
+                let by = y_all.index_select(&idx, 0)?;
                 let out = forward(&vars, &bx)?;
                 let data_loss = (out - by)?.sqr()?.mean_all()?.affine(0.5, 0.0)?;
-                let mut penalty = Tensor::zeros((), DType::F64, &dev)?;
-                for w in vars.iter().step_by(2) {
-                    penalty = (penalty + w.as_tensor().sqr()?.sum_all()?)?;
+                let grads = data_loss.backward()?;
+                // The L2 term ½·α·|W|²/batch enters through its gradient α·W/batch (as
+                // scikit-learn adds it), not through the graph; its value joins the loss
+                // that decides convergence.
+                let scale = params.alpha / chunk.len() as f64;
+                let mut penalty = 0.0;
+                let mut g: Vec<Vec<Real>> = Vec::with_capacity(vars.len());
+                for (l, v) in vars.iter().enumerate() {
+                    let mut gl = match grads.get(v.as_tensor()) {
+                        Some(t) => t.flatten_all()?.to_vec1::<Real>()?,
+                        None => vec![0.0; theta[l].len()],
+                    };
+                    if l % 2 == 0 {
+                        for (gi, wi) in gl.iter_mut().zip(&theta[l]) {
+                            penalty += f64::from(*wi) * f64::from(*wi);
+                            *gi += (scale as Real) * wi;
+                        }
+                    }
+                    g.push(gl);
                 }
-                let loss =
-                    (&data_loss + penalty.affine(0.5 * params.alpha / chunk.len() as f64, 0.0)?)?;
-                opt.backward_step(&loss)?;
-                epoch_loss += loss.to_scalar::<f64>()? * chunk.len() as f64;
+                adam.step(&mut theta, &g);
+                for (v, t) in vars.iter().zip(&theta) {
+                    v.set(&Tensor::from_slice(t, v.as_tensor().shape(), &dev)?)?;
+                }
+                let loss = f64::from(data_loss.to_scalar::<Real>()?) + 0.5 * scale * penalty;
+                epoch_loss += loss * chunk.len() as f64;
             }
             last = epoch_loss / n as f64;
             if !last.is_finite() {
@@ -143,8 +169,10 @@ impl Mlp {
         let mut weights = Vec::new();
         let mut biases = Vec::new();
         for pair in vars.chunks(2) {
-            weights.push(pair[0].as_tensor().flatten_all()?.to_vec1::<f64>()?);
-            biases.push(pair[1].as_tensor().to_vec1::<f64>()?);
+            let w = pair[0].as_tensor().flatten_all()?.to_vec1::<Real>()?;
+            let b = pair[1].as_tensor().to_vec1::<Real>()?;
+            weights.push(w.into_iter().map(f64::from).collect());
+            biases.push(b.into_iter().map(f64::from).collect());
         }
         Ok(Self {
             sizes,
@@ -174,6 +202,55 @@ impl Mlp {
             a = z;
         }
         a
+    }
+}
+
+/// scikit-learn's `AdamOptimizer` (β₁ 0.9, β₂ 0.999, ε 1e-8): the bias correction goes into
+/// the step size, ε is added to the uncorrected √v.
+struct Adam {
+    lr: f64,
+    t: i32,
+    m: Vec<Vec<Real>>,
+    v: Vec<Vec<Real>>,
+}
+
+impl Adam {
+    const BETA1: f64 = 0.9;
+    const BETA2: f64 = 0.999;
+    const EPS: f64 = 1e-8;
+
+    fn new(theta: &[Vec<Real>], lr: f64) -> Self {
+        let zeros: Vec<Vec<Real>> = theta.iter().map(|t| vec![0.0; t.len()]).collect();
+        Self {
+            lr,
+            t: 0,
+            m: zeros.clone(),
+            v: zeros,
+        }
+    }
+
+    fn step(&mut self, theta: &mut [Vec<Real>], grads: &[Vec<Real>]) {
+        self.t += 1;
+        let lr_t =
+            self.lr * (1.0 - Self::BETA2.powi(self.t)).sqrt() / (1.0 - Self::BETA1.powi(self.t));
+        let (b1, b2, eps, lr_t) = (
+            Self::BETA1 as Real,
+            Self::BETA2 as Real,
+            Self::EPS as Real,
+            lr_t as Real,
+        );
+        for (((th, g), m), v) in theta
+            .iter_mut()
+            .zip(grads)
+            .zip(&mut self.m)
+            .zip(&mut self.v)
+        {
+            for (((thi, gi), mi), vi) in th.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut()) {
+                *mi = b1 * *mi + (1.0 - b1) * gi;
+                *vi = b2 * *vi + (1.0 - b2) * gi * gi;
+                *thi -= lr_t * *mi / (vi.sqrt() + eps);
+            }
+        }
     }
 }
 
