@@ -255,7 +255,12 @@ fn sample_scenarios_replay_as_documented() {
 
 /// A scenario folder made from the living-room sample with absolute paths, edited by `edit`.
 fn edited_scenario(t: &CliTest, edit: impl Fn(&mut Value)) -> PathBuf {
-    let src = sample("pipeline/scenarios/fall-living-room");
+    copied_scenario(t, "fall-living-room", "S", edit)
+}
+
+/// A copy of sample scenario `name` at `to`, its relative paths made absolute.
+fn copied_scenario(t: &CliTest, name: &str, to: &str, edit: impl Fn(&mut Value)) -> PathBuf {
+    let src = sample(&format!("pipeline/scenarios/{name}"));
     let mut spec = read_json(&src.join("scenario.json"));
     spec["map"] = sample("calib2021-map/map.yaml")
         .display()
@@ -264,7 +269,7 @@ fn edited_scenario(t: &CliTest, edit: impl Fn(&mut Value)) -> PathBuf {
     spec["camera"]["viewpoints"]["approach"] =
         serde_json::json!([sample("pipeline/frames/empty-room.png")]);
     edit(&mut spec);
-    let dir = t.path("S");
+    let dir = t.path(to);
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::copy(src.join("rssi.csv"), dir.join("rssi.csv")).unwrap();
     std::fs::write(dir.join("scenario.json"), spec.to_string()).unwrap();
@@ -365,4 +370,104 @@ fn shared_paths_need_a_shared_folder() {
         .code(2)
         .stderr(predicate::str::contains("--shared"));
     assert!(!t.path("P").exists());
+}
+
+/// Multi-stage vision: FastestDet (COCO) boxes → scene features → a random forest trained by
+/// eval-vision --multi-stage on crops of the two sample images.
+#[test]
+fn multi_stage_vision_confirms_a_fall_with_a_coco_detector_and_a_classifier() {
+    let t = CliTest::new();
+    let fp1 = image::open(shared("data/images/fp1.png")).unwrap();
+    let fp2 = image::open(shared("data/images/fp2.png")).unwrap();
+    std::fs::create_dir_all(t.path("M/images/train")).unwrap();
+    for i in 0..8u32 {
+        for (name, img, class) in [("fp1", &fp1, 0), ("fp2", &fp2, 1)] {
+            img.crop_imm(i * 8, i * 4, 576, 432)
+                .save(t.path(&format!("M/images/train/{name}_{i}.png")))
+                .unwrap();
+            t.write(
+                &format!("M/labels/train/{name}_{i}.txt"),
+                &format!("{class} 0.5 0.6 0.6 0.3\n"),
+            );
+        }
+    }
+    std::fs::create_dir_all(t.path("M/images/test")).unwrap();
+    fp1.save(t.path("M/images/test/fp1.png")).unwrap();
+    fp2.save(t.path("M/images/test/fp2.png")).unwrap();
+    t.write("M/labels/test/fp1.txt", "0 0.45 0.76 0.47 0.15\n");
+    t.write("M/labels/test/fp2.txt", "1 0.5 0.65 0.9 0.27\n");
+    t.write(
+        "M/data.yaml",
+        "path: .\ntrain: images/train\ntest: images/test\nnames:\n  0: fallen\n  1: not_fallen\n",
+    );
+    let fastestdet = shared("data/models/fastestdet/FastestDet.onnx");
+    t.cmd()
+        .args([
+            "eval-vision",
+            "--multi-stage",
+            "--data",
+            "M/data.yaml",
+            "--out",
+            "O",
+        ])
+        .args(["--backend", "tract", "-q", "--model"])
+        .arg(&fastestdet)
+        .assert()
+        .success();
+    let features = t.path("O/FastestDet/features_train.csv");
+    assert!(features.is_file());
+    let localizer = train_localizer(&t);
+    copied_scenario(&t, "fall-living-room", "SC/fall", |_| {});
+    copied_scenario(&t, "sit-down-false-alarm", "SC/sit", |_| {});
+    let run = |features: &Path, out: &str| {
+        let mut cmd = t.cmd();
+        cmd.arg("pipeline-run")
+            .args(["--scenario", "SC", "--shared"])
+            .arg(shared(""))
+            .arg("--detector")
+            .arg(sample("pipeline/detector"))
+            .arg("--localizer")
+            .arg(&localizer)
+            .arg("--vision-model")
+            .arg(&fastestdet)
+            .arg("--stage2-features")
+            .arg(features)
+            .args(["--backend", "tract", "--out", out, "--json", "-q"]);
+        cmd
+    };
+    let out = run(&features, "P").assert().success().get_output().clone();
+    let j = stdout_json(&out);
+    let fall = scenario(&j["scenarios"], "fall");
+    assert_eq!(fall["triggers"][0]["decision"]["decision"], "alert");
+    assert_eq!(fall["triggers"][0]["decision"]["confirmed"], true);
+    let verdicts = &fall["triggers"][0]["verdicts"];
+    assert_eq!(verdicts[0], "no_person", "the empty room: {verdicts}");
+    assert_eq!(verdicts[1], "fallen");
+    // FastestDet finds no person on the bench in fp2 (28 boxes, none a person), so the robot
+    // sees nobody: dropped under strict, not an alert.
+    let sit = scenario(&j["scenarios"], "sit");
+    let sit = &sit["triggers"][0];
+    assert_eq!(sit["decision"]["decision"], "dropped");
+    assert!(
+        sit["verdicts"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|v| v == "no_person")
+    );
+    let m = read_json(&t.path("P/manifest.json"));
+    assert_eq!(m["parameters"]["stage2_classifier"], "random-forest");
+    // A features file with one class only cannot train the second stage.
+    let one_class: String = std::fs::read_to_string(&features)
+        .unwrap()
+        .lines()
+        .filter(|l| !l.contains(",1,"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let one = t.write("one_class.csv", &one_class);
+    run(&one, "Q")
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("one_class.csv").and(predicate::str::contains("both")));
+    assert!(!t.path("Q").exists());
 }

@@ -237,7 +237,13 @@ complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l backe
 ort\t'ONNX Runtime (error if its library cannot be found or loaded)'
 tract\t'tract (pure Rust)'"
 complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l shared -d 'Where `shared:` paths in scenarios point (default: $FALLTOOL_SHARED)' -r -F
-complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l conf -d 'Detections below this score are ignored' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l stage2-features -d 'Multi-stage vision (the paper\'s second configuration): --vision-model is then a COCO detector, and each frame\'s person/chair/bed/couch boxes become eval-vision\'s 13 scene features, classified by --stage2-classifier trained on this file (eval-vision --multi-stage writes it as OUT/MODEL/features_TRAIN.csv)' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l stage2-classifier -d 'The multi-stage classifier (trained on --stage2-features with --seed)' -r -f -a "random-forest\t''
+logistic-regression\t''
+gradient-boosting\t''
+svm\t''"
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l seed -d 'Seed of the multi-stage classifier' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l conf -d 'Detections below this score are ignored (the detector\'s confidence threshold)' -r
 complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l fallen-classes -d 'Vision classes that mean a fallen person (comma-separated, case-insensitive)' -r
 complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l person-classes -d 'Vision classes that mean a person who has not fallen' -r
 complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l k -d 'Positive windows among the last --n that fire a trigger' -r

@@ -26,6 +26,7 @@ use crate::pipeline::{
 };
 use crate::reliability::Policy;
 use crate::vision::backend::BackendChoice;
+use crate::vision::classify::ClassifierKind;
 use crate::vision::{Detection, Detector, DetectorOptions};
 
 pub const FILES: &[FileDoc] = &[
@@ -70,7 +71,13 @@ pub const FILES: &[FileDoc] = &[
     },
     FileDoc {
         path: "MODEL.onnx (--vision-model)",
-        what: "An end-to-end fallen-person detector (YOLOv8/11 or any head eval-vision reads).",
+        what: "An end-to-end fallen-person detector (YOLOv8/11 or any head eval-vision reads), \
+               or, with --stage2-features, a COCO detector for the multi-stage vision.",
+    },
+    FileDoc {
+        path: "FEATURES.csv (--stage2-features)",
+        what: "eval-vision --multi-stage's OUT/MODEL/features_TRAIN.csv: image,label_fallen \
+               (1 fallen, 0 not), then the 13 scene features; both labels must occur.",
     },
     FileDoc {
         path: "OUT/events.jsonl",
@@ -182,7 +189,27 @@ pub struct Args {
     #[arg(long, value_name = "DIR")]
     pub shared: Option<PathBuf>,
 
-    /// Detections below this score are ignored.
+    /// Multi-stage vision (the paper's second configuration): --vision-model is then a COCO
+    /// detector, and each frame's person/chair/bed/couch boxes become eval-vision's 13 scene
+    /// features, classified by --stage2-classifier trained on this file (eval-vision
+    /// --multi-stage writes it as OUT/MODEL/features_TRAIN.csv).
+    #[arg(long, value_name = "CSV")]
+    pub stage2_features: Option<PathBuf>,
+
+    /// The multi-stage classifier (trained on --stage2-features with --seed).
+    #[arg(
+        long,
+        value_enum,
+        default_value = "random-forest",
+        requires = "stage2_features"
+    )]
+    pub stage2_classifier: ClassifierKind,
+
+    /// Seed of the multi-stage classifier.
+    #[arg(long, default_value_t = 42)]
+    pub seed: u64,
+
+    /// Detections below this score are ignored (the detector's confidence threshold).
     #[arg(long, default_value_t = 0.25, value_name = "P")]
     pub conf: f32,
 
@@ -561,6 +588,69 @@ fn load_scenario(
     })
 }
 
+/// The multi-stage vision's second stage: a classifier on eval-vision's scene features.
+struct SecondStage {
+    kind: ClassifierKind,
+    x: Vec<Vec<f64>>,
+    y: Vec<usize>,
+    seed: u64,
+}
+
+/// Reads eval-vision's `features_*.csv` (`image,label_fallen,<13 features>`).
+fn read_features(path: &Path) -> Result<(Vec<Vec<f64>>, Vec<usize>)> {
+    use crate::vision::features::FEATURE_NAMES;
+    let text = read_text(path)?;
+    let mut lines = text.lines().enumerate();
+    let want = format!("image,label_fallen,{}", FEATURE_NAMES.join(","));
+    match lines.next() {
+        Some((_, h)) if h.trim_end() == want => {}
+        _ => bail!("{}: line 1: header must be `{want}`", path.display()),
+    }
+    let (mut x, mut y) = (Vec::new(), Vec::new());
+    for (i, l) in lines.filter(|(_, l)| !l.trim().is_empty()) {
+        let cells: Vec<&str> = l.trim_end().split(',').collect();
+        if cells.len() != FEATURE_NAMES.len() + 2 {
+            bail!(
+                "{}: line {}: {} columns, expected {}",
+                path.display(),
+                i + 1,
+                cells.len(),
+                FEATURE_NAMES.len() + 2
+            );
+        }
+        let label = match cells[1] {
+            "0" => 0,
+            "1" => 1,
+            other => bail!(
+                "{}: line {}: label_fallen `{other}` is not 0 or 1",
+                path.display(),
+                i + 1
+            ),
+        };
+        let mut row = Vec::with_capacity(FEATURE_NAMES.len());
+        for (name, cell) in FEATURE_NAMES.iter().zip(&cells[2..]) {
+            let v = cell.parse::<f64>().ok().filter(|v| v.is_finite());
+            let Some(v) = v else {
+                bail!(
+                    "{}: line {}: {name} `{cell}` is not a finite number",
+                    path.display(),
+                    i + 1
+                );
+            };
+            row.push(v);
+        }
+        x.push(row);
+        y.push(label);
+    }
+    if !(y.contains(&0) && y.contains(&1)) {
+        bail!(
+            "{}: the classifier needs both fallen (1) and not fallen (0) rows",
+            path.display()
+        );
+    }
+    Ok((x, y))
+}
+
 /// The real models behind the replay's stages.
 struct ModelStages<'a> {
     detector: &'a FallDetector,
@@ -570,7 +660,7 @@ struct ModelStages<'a> {
     planner: &'a PlannerConfig,
     fallen_classes: &'a [String],
     person_classes: &'a [String],
-    conf: f32,
+    second_stage: Option<&'a SecondStage>,
     /// Decoded frames by path: a replay shows the same recorded image more than once.
     images: HashMap<String, std::rc::Rc<image::RgbImage>>,
 }
@@ -628,17 +718,37 @@ impl Stages for ModelStages<'_> {
 
     fn judge(&mut self, frame: &str) -> Result<Judgement, StageError> {
         let img = self.image(frame)?;
-        let detections: Vec<Detection> = self
-            .vision
-            .detect(&img)
-            .map_err(|e| StageError {
-                stage: "vision",
-                message: format!("{frame}: {e}"),
-            })?
-            .into_iter()
-            .filter(|d| d.score >= self.conf)
-            .collect();
-        let verdict = if detections.iter().any(|d| class_in(d, self.fallen_classes)) {
+        let detections: Vec<Detection> = self.vision.detect(&img).map_err(|e| StageError {
+            stage: "vision",
+            message: format!("{frame}: {e}"),
+        })?;
+        let verdict = if let Some(stage) = self.second_stage {
+            if !detections.iter().any(|d| d.class_name == "person") {
+                FrameVerdict::NoPerson
+            } else {
+                let f = crate::vision::features::extract_features(
+                    &detections,
+                    img.width(),
+                    img.height(),
+                );
+                let score = crate::vision::classify::fit_score(
+                    stage.kind,
+                    &stage.x,
+                    &stage.y,
+                    &[f.to_vec()],
+                    stage.seed,
+                )
+                .map_err(|e| StageError {
+                    stage: "vision",
+                    message: format!("second stage: {e}"),
+                })?;
+                if score[0] > crate::vision::classify::decision_threshold(stage.kind) {
+                    FrameVerdict::Fallen
+                } else {
+                    FrameVerdict::NotFallen
+                }
+            }
+        } else if detections.iter().any(|d| class_in(d, self.fallen_classes)) {
             FrameVerdict::Fallen
         } else if detections.iter().any(|d| class_in(d, self.person_classes)) {
             FrameVerdict::NotFallen
@@ -882,10 +992,33 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
         manifest.add_input(&localizer_dir.join(f))?;
     }
     let localizer_load_s = t0.elapsed().as_secs_f64();
+    let second_stage = match &args.stage2_features {
+        Some(p) => {
+            let (x, y) = read_features(p)?;
+            manifest.add_input(p)?;
+            ctx.info(format!(
+                "multi-stage vision: {} on {} feature rows of {}",
+                args.stage2_classifier.as_str(),
+                x.len(),
+                p.display()
+            ));
+            Some(SecondStage {
+                kind: args.stage2_classifier,
+                x,
+                y,
+                seed: args.seed,
+            })
+        }
+        None => None,
+    };
     let mut vision = Detector::load(
         &args.vision_model,
         &DetectorOptions {
             backend: args.backend,
+            nms: crate::vision::heads::NmsParams {
+                conf: args.conf,
+                ..DetectorOptions::default().nms
+            },
             ..Default::default()
         },
     )
@@ -895,6 +1028,12 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
             args.vision_model.display()
         )
     })?;
+    if second_stage.is_some() && !vision.names().iter().any(|n| n == "person") {
+        bail!(
+            "--stage2-features: the vision model {} has no COCO \"person\" class",
+            args.vision_model.display()
+        );
+    }
     manifest.add_input(&args.vision_model)?;
     ctx.info(format!(
         "models: detector (windows of {} rows at {} Hz), localizer ({} anchors), vision {} on {}",
@@ -927,7 +1066,7 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
             planner: &planner,
             fallen_classes: &args.fallen_classes,
             person_classes: &args.person_classes,
-            conf: args.conf,
+            second_stage: second_stage.as_ref(),
             images: HashMap::new(),
         };
         let input = ReplayInput {
@@ -968,8 +1107,17 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
             })?;
             output.write(format!("{}/trip-{}.png", sc.name, trip.trigger), &png)?;
         }
-        let fallen = |d: &Detection| class_in(d, &args.fallen_classes);
         for (k, f) in r.frames.iter().enumerate() {
+            // Multi-stage: the persons of a frame judged fallen are the fallen boxes.
+            let multi_fallen =
+                second_stage.is_some() && f.judgement.verdict == FrameVerdict::Fallen;
+            let fallen = |d: &Detection| {
+                if second_stage.is_some() {
+                    multi_fallen && d.class_name == "person"
+                } else {
+                    class_in(d, &args.fallen_classes)
+                }
+            };
             let img = stages.image(&f.frame)?;
             let caption = format!(
                 "{} t={:.1} s {} → {:?}",

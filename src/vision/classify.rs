@@ -43,7 +43,8 @@ pub enum ClassifyError {
 }
 
 /// The four classifiers, in the paper's order.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
 pub enum ClassifierKind {
     RandomForest,
     LogisticRegression,
@@ -254,8 +255,16 @@ fn matrix(rows: &[Vec<f64>]) -> Result<DenseMatrix<f64>, ClassifyError> {
         .map_err(|e| ClassifyError::Fit("matrix", e.to_string()))
 }
 
+/// The score above which [`fit_score`]'s output means class 1 (fallen).
+pub fn decision_threshold(kind: ClassifierKind) -> f64 {
+    match kind {
+        ClassifierKind::Svm => 0.0,
+        _ => 0.5,
+    }
+}
+
 /// Trains `kind` on the train split and scores the test split (score of class 1).
-fn fit_score(
+pub fn fit_score(
     kind: ClassifierKind,
     x_train: &[Vec<f64>],
     y_train: &[usize],
@@ -366,10 +375,7 @@ pub fn train_and_test(
         return Err(ClassifyError::OneClass("fallen images"));
     }
     let scores = fit_score(kind, x_train, y_train, x_test, seed)?;
-    let threshold = match kind {
-        ClassifierKind::Svm => 0.0,
-        _ => 0.5,
-    };
+    let threshold = decision_threshold(kind);
     let pred: Vec<usize> = scores.iter().map(|&s| usize::from(s > threshold)).collect();
     let metrics = classification_metrics(y_test, &pred, 2);
     let (pr_recall, pr_precision, average_precision) = pr_curve(y_test, &scores);
