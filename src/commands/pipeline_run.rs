@@ -439,7 +439,10 @@ fn load_scenario(
             let p = at.path(&field, s)?;
             let bytes =
                 std::fs::read(&p).with_context(|| format!("cannot read {}", p.display()))?;
-            manifest.add_input(&p)?;
+            // Hash the bytes already read rather than reading the trial a second time.
+            manifest
+                .inputs
+                .push(crate::io::InputFile::from_bytes(&p, &bytes));
             crate::imu::parse_sisfall(&bytes, &mut raw)
                 .with_context(|| format!("invalid SisFall trial {}", p.display()))?;
             crate::imu::to_physical(&raw, preprocessing.accel)
