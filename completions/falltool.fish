@@ -87,7 +87,7 @@ complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l classifier-
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l classifier-batch-size -d 'Classifier minibatch size' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l classifier-learning-rate -d 'Classifier Adam learning rate' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l seed -d 'Seed for initialisation, shuffling, dropout masks and client selection' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l threads -d 'CPU threads: in fl mode clients of a round train in parallel, one thread each; in cl mode the matrix products use this many threads. Results do not depend on it' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l threads -d 'CPU threads: in fl mode clients of a round train in parallel, one thread each; in cl mode each batch\'s rows are split over the threads. Results do not depend on it' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l quick -d 'Smoke configuration: 2 rounds / epochs and 2 classifier epochs'
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l force -d 'Replace an existing --out folder'
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l json -d 'Print a machine-readable JSON summary on stdout instead of a table'

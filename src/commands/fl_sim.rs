@@ -136,7 +136,7 @@ pub struct Args {
     pub seed: u64,
 
     /// CPU threads: in fl mode clients of a round train in parallel, one thread each; in cl
-    /// mode the matrix products use this many threads. Results do not depend on it.
+    /// mode each batch's rows are split over the threads. Results do not depend on it.
     #[arg(long, default_value_t = 2)]
     pub threads: usize,
 
@@ -558,6 +558,18 @@ fn rounds_csv(records: &[RoundRecord]) -> String {
     s
 }
 
+/// Training frees and re-allocates the same multi-megabyte tensors every batch (candle allocates
+/// each op's result afresh). glibc serves such sizes with mmap and trims the heap top on free, so
+/// every reuse page-faults the memory in again; keeping freed memory in the process avoids that.
+fn keep_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only changes allocator parameters; called before any worker thread starts.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 1 << 30);
+    }
+}
+
 pub fn run(mut args: Args, ctx: &RunContext) -> Result<Outcome> {
     if args.quick {
         args.rounds = args.rounds.min(2);
@@ -577,13 +589,12 @@ pub fn run(mut args: Args, ctx: &RunContext) -> Result<Outcome> {
         bail!("--batch-size, --classifier-batch-size and --threads must be positive");
     }
     let threads = args.threads;
-    let kernel_threads = match args.mode {
-        Mode::Fl => 1,
-        Mode::Cl => threads,
-    };
-    // candle's matmul reads RAYON_NUM_THREADS on every call; set it before any thread starts.
+    // candle's own matmuls (the dense layers) read RAYON_NUM_THREADS on every call; at these
+    // sizes a second thread costs them more than it gains (measured), so they run on one, and
+    // the threads go to the LSTM layers' batch rows (cl) or to the clients of a round (fl).
     // SAFETY: single-threaded at this point (no pool or worker has been started yet).
-    unsafe { std::env::set_var("RAYON_NUM_THREADS", kernel_threads.to_string()) };
+    unsafe { std::env::set_var("RAYON_NUM_THREADS", "1") };
+    keep_freed_memory();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -667,6 +678,10 @@ pub fn run(mut args: Args, ctx: &RunContext) -> Result<Outcome> {
         classifier_learning_rate: args.classifier_learning_rate,
         classifier_epochs: args.classifier_epochs,
         seed: args.seed,
+        threads: match args.mode {
+            Mode::Fl => 1,
+            Mode::Cl => threads,
+        },
     };
     let started = std::time::Instant::now();
     // Wall time of each round / epoch (training plus the D_test validation pass): manifest only.

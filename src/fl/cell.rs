@@ -1,25 +1,31 @@
-//! The LSTM recurrence as one fused candle operation (what cuDNN's LSTM kernels do).
+//! An LSTM layer as one fused candle operation (what cuDNN's LSTM kernels do).
 //!
-//! An LSTM layer is `z_t = x_t W_ihᵀ + b + h_{t-1} W_hhᵀ` followed by the gate update. The
-//! input projections of all time steps are one matmul done by candle outside this op
-//! (`xp = X W_ihᵀ + b`, `[T, B, 4H]`). Written step by step with candle's own ops, the
-//! recurrence is ~15 graph nodes per step, and candle's backward of each per-step slice of
-//! `xp` materialises a zero-padded `[T, B, 4H]` gradient, so the backward pass grows with T²
-//! and allocates hundreds of megabytes per batch. Measured here that made training ~9× slower
-//! than Keras. This op runs the recurrence over all steps in one node and supplies its local
-//! derivative (back-propagation through time of the gate equations), so candle's autodiff
-//! still composes the gradient of the whole network — input projections, dropout, dense
-//! layer, loss and L2 penalty — and only the inside of this one node is fused.
+//! An LSTM layer is `z_t = [x_t | h_{t−1} | 1] Wᵀ` with `W = [W_ih | W_hh | b]` (`[4H, I+H+1]`),
+//! then the gate update, then (while training) inverted dropout on `h_t`. Written with
+//! candle's own ops that is ~15 graph nodes per step; candle's backward of each per-step slice
+//! materialises a zero-padded `[T, B, 4H]` gradient, and every node's gradient is accumulated
+//! into a freshly zeroed tensor, so the backward pass grew with T² and was ~9× slower than
+//! Keras. This op is the whole layer in one node and supplies its own derivative
+//! (back-propagation through time of the gate equations); candle's autodiff still composes the
+//! network around it (dense layer, loss, L2 penalty, Adam).
+//!
+//! Inside, each time step is one matrix product on candle's own gemm, and the element-wise
+//! cell is vectorised ([`super::simd`]). The batch rows never interact, so they are split
+//! over threads, each running all T steps of its rows: the result does not depend on the
+//! split. The weight gradient is one `dzᵀ · [x | h | 1]` product over all steps.
 //!
 //! Gate layout of the 4H columns: input i, forget f, output o, cell candidate g.
 
 use std::sync::Mutex;
 
-use candle_core::{CpuStorage, CustomOp2, Device, Layout, Shape, Tensor};
+use candle_core::{CpuStorage, CustomOp2, Layout, Shape, Storage, Tensor};
+use gemm::Parallelism;
+use rayon::prelude::*;
 
-fn sigmoid(v: f32) -> f32 {
-    1.0 / (1.0 + (-v).exp())
-}
+use super::simd;
+
+/// Fewest batch rows worth a thread of their own.
+const MIN_ROWS_PER_THREAD: usize = 16;
 
 fn f32_slice<'a>(
     storage: &'a CpuStorage,
@@ -35,36 +41,366 @@ fn f32_slice<'a>(
     }
 }
 
-/// What the forward pass keeps for the backward pass.
-struct Saved {
-    /// Cell states c_t, `[T, B, H]`.
-    c: Vec<f32>,
-    /// Activated gates (i, f, o, g), `[T, B, 4H]`.
-    gates: Vec<f32>,
+/// Runs `f` on the contiguous f32 values of a CPU tensor, without copying them.
+fn with_values<R>(t: &Tensor, what: &str, f: impl FnOnce(&[f32]) -> R) -> candle_core::Result<R> {
+    let t = t.contiguous()?;
+    let (storage, layout) = t.storage_and_layout();
+    let Storage::Cpu(cpu) = &*storage else {
+        candle_core::bail!("lstm: {what} must be on the CPU");
+    };
+    Ok(f(f32_slice(cpu, layout, what)?))
 }
 
-/// `(xp [T, B, 4H], w_hh [4H, H]) → h [T, B, H]` from zero initial state.
-pub struct LstmRecurrence {
+/// Sizes of one layer: time steps, batch rows, input width, hidden units.
+#[derive(Debug, Clone, Copy)]
+struct Dims {
+    t: usize,
+    b: usize,
+    i: usize,
+    h: usize,
+}
+
+impl Dims {
+    fn of(x: &Shape, w: &Shape) -> candle_core::Result<Self> {
+        let (t, b, i) = x.dims3()?;
+        let (h4, cols) = w.dims2()?;
+        let h = h4 / 4;
+        if h4 != 4 * h || h == 0 || cols != i + h + 1 {
+            candle_core::bail!("lstm: input {x:?} does not match packed weights {w:?}");
+        }
+        Ok(Self { t, b, i, h })
+    }
+
+    /// Columns of a step's product input `[x_t | h_{t−1} | 1]`.
+    fn k(&self) -> usize {
+        self.i + self.h + 1
+    }
+}
+
+/// What the forward pass keeps for the backward pass, each `[T, B, ·]`.
+struct Saved {
+    /// The product inputs `[x_t | h_{t−1} | 1]`, `I + H + 1` per row.
+    inputs: Vec<f32>,
+    /// Activated gates (i, f, o, g), `4H` per row.
+    gates: Vec<f32>,
+    /// Cell states c_t and tanh(c_t), `H` per row.
+    c: Vec<f32>,
+    tanh_c: Vec<f32>,
+}
+
+/// `(x [T, B, I], W [4H, I+H+1]) → h [T, B, H]` from zero initial state, with dropout.
+pub struct LstmLayer {
+    threads: usize,
+    /// Inverted-dropout factors on h (`[T, B, H]`: 0 or 1/(1−p)), when training.
+    dropout_mask: Option<Vec<f32>>,
     saved: Mutex<Option<Saved>>,
 }
 
-/// `a [m, k] · bᵀ` with `b [n, k]` (or `a · b` when `transpose_b` is false, `b [k, n]`) on
-/// candle's matmul (its gemm and thread setting), outside any autodiff graph.
-fn matmul(
-    a: &[f32],
-    m: usize,
-    k: usize,
-    b: &Tensor,
-    transpose_b: bool,
-) -> candle_core::Result<Vec<f32>> {
-    let a = Tensor::from_slice(a, (m, k), &Device::Cpu)?;
-    let b = if transpose_b { b.t()? } else { b.clone() };
-    a.matmul(&b)?.flatten_all()?.to_vec1::<f32>()
+/// A matrix inside a buffer: element (r, c) at `ptr + r · row_stride + c · col_stride`.
+#[derive(Clone, Copy)]
+struct Mat {
+    ptr: *const f32,
+    row_stride: usize,
+    col_stride: usize,
 }
 
-impl CustomOp2 for LstmRecurrence {
+// SAFETY: a `Mat` only reads, and what it points into outlives every thread using it.
+unsafe impl Send for Mat {}
+unsafe impl Sync for Mat {}
+
+impl Mat {
+    fn rows(values: &[f32], row_stride: usize) -> Self {
+        Self {
+            ptr: values.as_ptr(),
+            row_stride,
+            col_stride: 1,
+        }
+    }
+}
+
+/// A raw pointer that threads share to write disjoint rows of one buffer.
+#[derive(Clone, Copy)]
+struct Shared(*mut f32);
+// SAFETY: every user writes only the rows of its own batch chunk (see `rows_mut`).
+unsafe impl Send for Shared {}
+unsafe impl Sync for Shared {}
+
+impl Shared {
+    /// Rows `r0..r1` of time step `step` in a `[T, B, width]` buffer.
+    ///
+    /// # Safety
+    /// The buffer must hold `T · batch · width` values and no other live reference may
+    /// overlap these rows.
+    #[allow(clippy::mut_from_ref)]
+    unsafe fn rows_mut(
+        &self,
+        step: usize,
+        batch: usize,
+        (r0, r1): (usize, usize),
+        width: usize,
+    ) -> &mut [f32] {
+        unsafe {
+            std::slice::from_raw_parts_mut(
+                self.0.add((step * batch + r0) * width),
+                (r1 - r0) * width,
+            )
+        }
+    }
+}
+
+/// `dst [m × n] = lhs [m × k] · rhs [k × n]` on candle's own gemm, with `dst` row-major at
+/// stride `dst_row_stride`.
+///
+/// # Safety
+/// Every pointer must be valid for the extent its strides and sizes describe, and `dst` must
+/// not overlap `lhs` or `rhs`.
+unsafe fn matmul(
+    (m, n, k): (usize, usize, usize),
+    dst: *mut f32,
+    dst_row_stride: usize,
+    lhs: Mat,
+    rhs: Mat,
+    threads: usize,
+) {
+    let parallelism = if threads > 1 {
+        Parallelism::Rayon(threads)
+    } else {
+        Parallelism::None
+    };
+    let s = |v: usize| v as isize;
+    unsafe {
+        gemm::gemm(
+            m,
+            n,
+            k,
+            dst,
+            1,
+            s(dst_row_stride),
+            false,
+            lhs.ptr,
+            s(lhs.col_stride),
+            s(lhs.row_stride),
+            rhs.ptr,
+            s(rhs.col_stride),
+            s(rhs.row_stride),
+            0.0,
+            1.0,
+            false,
+            false,
+            false,
+            parallelism,
+        );
+    }
+}
+
+/// Contiguous batch-row ranges, one per thread.
+fn row_chunks(batch: usize, threads: usize) -> Vec<(usize, usize)> {
+    let n = threads.min(batch / MIN_ROWS_PER_THREAD).max(1);
+    (0..n)
+        .map(|k| (k * batch / n, (k + 1) * batch / n))
+        .collect()
+}
+
+impl LstmLayer {
+    fn for_each_chunk(&self, batch: usize, run_rows: impl Fn((usize, usize)) + Sync + Send) {
+        let chunks = row_chunks(batch, self.threads);
+        if chunks.len() == 1 {
+            run_rows(chunks[0]);
+        } else {
+            chunks.into_par_iter().for_each(run_rows);
+        }
+    }
+
+    fn forward(&self, x: &[f32], w: &[f32], d: Dims) -> Vec<f32> {
+        let Dims { t, b, i, h } = d;
+        let (h4, k) = (4 * h, d.k());
+        // Wᵀ as [I+H+1, 4H] row-major, so gemm reads it with unit column stride.
+        let mut w_t = vec![0f32; k * h4];
+        for (row, wr) in w.chunks_exact(k).enumerate() {
+            for (col, &v) in wr.iter().enumerate() {
+                w_t[col * h4 + row] = v;
+            }
+        }
+        let mut out = vec![0f32; t * b * h];
+        let mut inputs = vec![0f32; t * b * k];
+        let mut gates = vec![0f32; t * b * h4];
+        let mut c = vec![0f32; t * b * h];
+        let mut tanh_c = vec![0f32; t * b * h];
+        let ptrs = [&mut out, &mut inputs, &mut gates, &mut c, &mut tanh_c]
+            .map(|v| Shared(v.as_mut_ptr()));
+        let [out_p, in_p, g_p, c_p, tc_p] = ptrs;
+        self.for_each_chunk(b, |rows| {
+            let m = rows.1 - rows.0;
+            let zeros = vec![0f32; m * h];
+            let mut h_prev = vec![0f32; m * h];
+            for step in 0..t {
+                // SAFETY: each chunk touches only its own rows of each step.
+                unsafe {
+                    let a = in_p.rows_mut(step, b, rows, k);
+                    let x_rows = &x[(step * b + rows.0) * i..][..m * i];
+                    for ((ar, xr), hr) in a
+                        .chunks_exact_mut(k)
+                        .zip(x_rows.chunks_exact(i))
+                        .zip(h_prev.chunks_exact(h))
+                    {
+                        ar[..i].copy_from_slice(xr);
+                        ar[i..i + h].copy_from_slice(hr);
+                        ar[i + h] = 1.0;
+                    }
+                    let g = g_p.rows_mut(step, b, rows, h4);
+                    matmul(
+                        (m, h4, k),
+                        g.as_mut_ptr(),
+                        h4,
+                        Mat::rows(a, k),
+                        Mat::rows(&w_t, h4),
+                        1,
+                    );
+                    let c_prev: &[f32] = if step == 0 {
+                        &zeros
+                    } else {
+                        c_p.rows_mut(step - 1, b, rows, h)
+                    };
+                    simd::cell_forward(
+                        g,
+                        c_prev,
+                        c_p.rows_mut(step, b, rows, h),
+                        tc_p.rows_mut(step, b, rows, h),
+                        &mut h_prev,
+                        h,
+                    );
+                    let o = out_p.rows_mut(step, b, rows, h);
+                    match &self.dropout_mask {
+                        Some(mask) => {
+                            let mk = &mask[(step * b + rows.0) * h..][..m * h];
+                            for ((o, &hv), &f) in o.iter_mut().zip(&h_prev).zip(mk) {
+                                *o = hv * f;
+                            }
+                        }
+                        None => o.copy_from_slice(&h_prev),
+                    }
+                }
+            }
+        });
+        if let Ok(mut s) = self.saved.lock() {
+            *s = Some(Saved {
+                inputs,
+                gates,
+                c,
+                tanh_c,
+            });
+        }
+        out
+    }
+
+    /// dL/dW `[4H, I+H+1]` and, when wanted, dL/dx `[T, B, I]`, from dL/d(output).
+    fn backward(
+        &self,
+        saved: &Saved,
+        grad: &[f32],
+        w: &[f32],
+        d: Dims,
+        want_dx: bool,
+    ) -> (Vec<f32>, Option<Vec<f32>>) {
+        let Dims { t, b, i, h } = d;
+        let (h4, k) = (4 * h, d.k());
+        let mut dz = vec![0f32; t * b * h4];
+        let dz_p = Shared(dz.as_mut_ptr());
+        // W_hh inside W: rows of 4H, columns I..I+H.
+        let w_hh = Mat::rows(&w[i..], k);
+        self.for_each_chunk(b, |rows| {
+            let m = rows.1 - rows.0;
+            let zeros = vec![0f32; m * h];
+            let mut dh_out = vec![0f32; m * h];
+            let mut dh_next = vec![0f32; m * h];
+            let mut dc_next = vec![0f32; m * h];
+            let at = |step: usize, width: usize| (step * b + rows.0) * width;
+            for step in (0..t).rev() {
+                let (o4, o1) = (at(step, h4), at(step, h));
+                let g = &grad[o1..o1 + m * h];
+                match &self.dropout_mask {
+                    Some(mask) => {
+                        for ((d, &g), &f) in dh_out.iter_mut().zip(g).zip(&mask[o1..o1 + m * h]) {
+                            *d = g * f;
+                        }
+                    }
+                    None => dh_out.copy_from_slice(g),
+                }
+                let c_prev = if step == 0 {
+                    &zeros[..]
+                } else {
+                    &saved.c[at(step - 1, h)..][..m * h]
+                };
+                // SAFETY: each chunk writes only its own rows of dz.
+                let dz_rows = unsafe { dz_p.rows_mut(step, b, rows, h4) };
+                simd::cell_backward(
+                    &saved.gates[o4..o4 + m * h4],
+                    c_prev,
+                    &saved.tanh_c[o1..o1 + m * h],
+                    &dh_out,
+                    &dh_next,
+                    &mut dc_next,
+                    dz_rows,
+                    h,
+                );
+                if step > 0 {
+                    // z_t = … + h_{t−1} W_hhᵀ, so dL/dh_{t−1} = dz_t W_hh.
+                    // SAFETY: dh_next is this chunk's own m × H buffer.
+                    unsafe {
+                        matmul(
+                            (m, h, h4),
+                            dh_next.as_mut_ptr(),
+                            h,
+                            Mat::rows(dz_rows, h4),
+                            w_hh,
+                            1,
+                        );
+                    }
+                }
+            }
+        });
+        let rows = t * b;
+        let mut dw = vec![0f32; h4 * k];
+        // SAFETY (both products): dz holds T·B rows of 4H values, inputs T·B rows of I+H+1,
+        // W 4H rows of I+H+1; the destinations are sized m × n.
+        unsafe {
+            // dW = dzᵀ · [x | h_prev | 1] over all steps.
+            let dz_t = Mat {
+                ptr: dz.as_ptr(),
+                row_stride: 1,
+                col_stride: h4,
+            };
+            matmul(
+                (h4, k, rows),
+                dw.as_mut_ptr(),
+                k,
+                dz_t,
+                Mat::rows(&saved.inputs, k),
+                self.threads,
+            );
+        }
+        let dx = want_dx.then(|| {
+            let mut dx = vec![0f32; rows * i];
+            // dL/dx = dz · W_ih.
+            unsafe {
+                matmul(
+                    (rows, i, h4),
+                    dx.as_mut_ptr(),
+                    i,
+                    Mat::rows(&dz, h4),
+                    Mat::rows(w, k),
+                    self.threads,
+                );
+            }
+            dx
+        });
+        (dw, dx)
+    }
+}
+
+impl CustomOp2 for LstmLayer {
     fn name(&self) -> &'static str {
-        "lstm-recurrence"
+        "lstm-layer"
     }
 
     fn cpu_fwd(
@@ -74,68 +410,26 @@ impl CustomOp2 for LstmRecurrence {
         s2: &CpuStorage,
         l2: &Layout,
     ) -> candle_core::Result<(CpuStorage, Shape)> {
-        let (t, b, h4) = l1.shape().dims3()?;
-        let (h4w, h) = l2.shape().dims2()?;
-        if h4 != h4w || h4 != 4 * h {
-            candle_core::bail!(
-                "lstm: projections {:?} do not match recurrent kernel {:?}",
-                l1.shape(),
-                l2.shape()
-            );
+        let d = Dims::of(l1.shape(), l2.shape())?;
+        if let Some(mask) = &self.dropout_mask
+            && mask.len() != d.t * d.b * d.h
+        {
+            candle_core::bail!("lstm: dropout mask of {} values for {d:?}", mask.len());
         }
-        let xp = f32_slice(s1, l1, "input projections")?;
-        let w_hh = Tensor::from_slice(
-            f32_slice(s2, l2, "recurrent kernel")?,
-            (h4, h),
-            &Device::Cpu,
-        )?;
-        let mut hs = vec![0f32; t * b * h];
-        let mut cs = vec![0f32; t * b * h];
-        let mut gates = vec![0f32; t * b * h4];
-        for step in 0..t {
-            let rec = if step == 0 {
-                None
-            } else {
-                Some(matmul(
-                    &hs[(step - 1) * b * h..step * b * h],
-                    b,
-                    h,
-                    &w_hh,
-                    true,
-                )?)
-            };
-            for r in 0..b {
-                let base = (step * b + r) * h4;
-                let z = &xp[base..base + h4];
-                let g = &mut gates[base..base + h4];
-                for (k, gk) in g.iter_mut().enumerate() {
-                    let v = z[k] + rec.as_ref().map_or(0.0, |rv| rv[r * h4 + k]);
-                    *gk = if k < 3 * h { sigmoid(v) } else { v.tanh() };
-                }
-                let o = (step * b + r) * h;
-                for j in 0..h {
-                    let c_prev = if step == 0 { 0.0 } else { cs[o - b * h + j] };
-                    let c = g[h + j] * c_prev + g[j] * g[3 * h + j];
-                    cs[o + j] = c;
-                    hs[o + j] = g[2 * h + j] * c.tanh();
-                }
-            }
-        }
-        if let Ok(mut s) = self.saved.lock() {
-            *s = Some(Saved { c: cs, gates });
-        }
-        Ok((CpuStorage::F32(hs), Shape::from((t, b, h))))
+        let x = f32_slice(s1, l1, "input")?;
+        let w = f32_slice(s2, l2, "weights")?;
+        let out = self.forward(x, w, d);
+        Ok((CpuStorage::F32(out), Shape::from((d.t, d.b, d.h))))
     }
 
     fn bwd(
         &self,
-        xp: &Tensor,
-        w_hh: &Tensor,
-        res: &Tensor,
+        x: &Tensor,
+        w: &Tensor,
+        _res: &Tensor,
         grad_res: &Tensor,
     ) -> candle_core::Result<(Option<Tensor>, Option<Tensor>)> {
-        let (t, b, h4) = xp.dims3()?;
-        let h = h4 / 4;
+        let d = Dims::of(x.shape(), w.shape())?;
         let saved = self
             .saved
             .lock()
@@ -144,60 +438,33 @@ impl CustomOp2 for LstmRecurrence {
             .ok_or_else(|| {
                 candle_core::Error::Msg("lstm: backward without a forward pass".into())
             })?;
-        let hs = res.flatten_all()?.to_vec1::<f32>()?;
-        let dhs = grad_res.flatten_all()?.to_vec1::<f32>()?;
-        let w_hh = w_hh.contiguous()?;
-        let mut dz = vec![0f32; t * b * h4];
-        let mut dh_next = vec![0f32; b * h];
-        let mut dc_next = vec![0f32; b * h];
-        for step in (0..t).rev() {
-            for r in 0..b {
-                let o = (step * b + r) * h;
-                let gb = (step * b + r) * h4;
-                let g = &saved.gates[gb..gb + h4];
-                let dzr = &mut dz[gb..gb + h4];
-                for j in 0..h {
-                    let k = r * h + j;
-                    let (i, f, og, gg) = (g[j], g[h + j], g[2 * h + j], g[3 * h + j]);
-                    let tc = saved.c[o + j].tanh();
-                    let c_prev = if step == 0 {
-                        0.0
-                    } else {
-                        saved.c[o - b * h + j]
-                    };
-                    let dh = dhs[o + j] + dh_next[k];
-                    let dc = dc_next[k] + dh * og * (1.0 - tc * tc);
-                    dzr[j] = dc * gg * i * (1.0 - i);
-                    dzr[h + j] = dc * c_prev * f * (1.0 - f);
-                    dzr[2 * h + j] = dh * tc * og * (1.0 - og);
-                    dzr[3 * h + j] = dc * i * (1.0 - gg * gg);
-                    dc_next[k] = dc * f;
-                }
-            }
-            if step > 0 {
-                // rec_t = h_{t-1} W_hhᵀ, so dL/dh_{t-1} += dz_t W_hh.
-                dh_next = matmul(&dz[step * b * h4..(step + 1) * b * h4], b, h4, &w_hh, false)?;
-            }
-        }
-        // dW_hh = Σ_t dz_tᵀ h_{t-1}, as one matmul over steps 1..T.
-        let dev = xp.device();
-        let dw = if t > 1 {
-            let dz_tail = Tensor::from_slice(&dz[b * h4..], ((t - 1) * b, h4), dev)?;
-            let h_head = Tensor::from_slice(&hs[..(t - 1) * b * h], ((t - 1) * b, h), dev)?;
-            dz_tail.t()?.matmul(&h_head)?
-        } else {
-            Tensor::zeros((h4, h), candle_core::DType::F32, dev)?
-        };
-        Ok((Some(Tensor::from_vec(dz, (t, b, h4), dev)?), Some(dw)))
+        let want_dx = x.track_op();
+        let (dw, dx) = with_values(grad_res, "gradient", |g| {
+            with_values(w, "weights", |wv| self.backward(&saved, g, wv, d, want_dx))
+        })??;
+        let dev = x.device();
+        Ok((
+            dx.map(|v| Tensor::from_vec(v, (d.t, d.b, d.i), dev))
+                .transpose()?,
+            Some(Tensor::from_vec(dw, w.shape(), dev)?),
+        ))
     }
 }
 
-/// The hidden states `[T, B, H]` of an LSTM layer given its input projections
-/// `xp = X W_ihᵀ + b` (`[T, B, 4H]`) and recurrent kernel `w_hh` (`[4H, H]`).
-pub fn lstm_recurrence(xp: &Tensor, w_hh: &Tensor) -> candle_core::Result<Tensor> {
-    xp.contiguous()?.apply_op2(
-        &w_hh.contiguous()?,
-        LstmRecurrence {
+/// The hidden states `[T, B, H]` of an LSTM layer on time-major `x [T, B, I]` with packed
+/// weights `w = [W_ih | W_hh | b]` (`[4H, I+H+1]`), times `dropout_mask` (`[T, B, H]`) when
+/// given; the batch rows are split over `threads` threads of the current rayon pool.
+pub fn lstm_layer(
+    x: &Tensor,
+    w: &Tensor,
+    dropout_mask: Option<Vec<f32>>,
+    threads: usize,
+) -> candle_core::Result<Tensor> {
+    x.contiguous()?.apply_op2(
+        &w.contiguous()?,
+        LstmLayer {
+            threads: threads.max(1),
+            dropout_mask,
             saved: Mutex::new(None),
         },
     )
@@ -206,72 +473,105 @@ pub fn lstm_recurrence(xp: &Tensor, w_hh: &Tensor) -> candle_core::Result<Tensor
 #[cfg(test)]
 mod tests {
     use super::*;
-    use candle_core::Var;
+    use candle_core::{Device, Var};
 
     /// The same layer written step by step with candle's own ops and their autodiff.
-    fn reference(xp: &Tensor, w_hh: &Tensor) -> candle_core::Result<Tensor> {
-        let (t, b, h4) = xp.dims3()?;
-        let h = h4 / 4;
-        let mut hcur = Tensor::zeros((b, h), candle_core::DType::F32, xp.device())?;
+    fn reference(x: &Tensor, w: &Tensor, mask: Option<&Tensor>) -> candle_core::Result<Tensor> {
+        let (t, b, i) = x.dims3()?;
+        let h = w.dims2()?.0 / 4;
+        let w_ih = w.narrow(1, 0, i)?;
+        let w_hh = w.narrow(1, i, h)?;
+        let bias = w.narrow(1, i + h, 1)?.squeeze(1)?;
+        let mut hcur = Tensor::zeros((b, h), candle_core::DType::F32, x.device())?;
         let mut c = hcur.clone();
         let mut out = Vec::new();
         for step in 0..t {
-            let z = (xp.get(step)? + hcur.matmul(&w_hh.t()?)?)?;
-            let i = candle_nn::ops::sigmoid(&z.narrow(1, 0, h)?)?;
+            let z = (x.get(step)?.matmul(&w_ih.t()?)?.broadcast_add(&bias)?
+                + hcur.matmul(&w_hh.t()?)?)?;
+            let ig = candle_nn::ops::sigmoid(&z.narrow(1, 0, h)?)?;
             let f = candle_nn::ops::sigmoid(&z.narrow(1, h, h)?)?;
             let o = candle_nn::ops::sigmoid(&z.narrow(1, 2 * h, h)?)?;
             let g = z.narrow(1, 3 * h, h)?.tanh()?;
-            c = ((f * &c)? + (i * g)?)?;
+            c = ((f * &c)? + (ig * g)?)?;
             hcur = (o * c.tanh()?)?;
             out.push(hcur.clone());
         }
-        Tensor::stack(&out, 0)
+        let hs = Tensor::stack(&out, 0)?;
+        match mask {
+            Some(m) => hs * m,
+            None => Ok(hs),
+        }
     }
 
-    #[test]
-    fn fused_recurrence_matches_candle_autodiff() {
+    fn values(n: usize, a: usize, m: usize, scale: f32) -> Vec<f32> {
+        (0..n)
+            .map(|k| ((k * a % m) as f32 - m as f32 / 2.0) / scale)
+            .collect()
+    }
+
+    type Run = (Vec<f32>, Vec<f32>, Vec<f32>);
+
+    fn run(
+        (t, b, i, h): (usize, usize, usize, usize),
+        mask: Option<Vec<f32>>,
+        how: Option<usize>,
+    ) -> Run {
         let dev = Device::Cpu;
-        let (t, b, h) = (5, 3, 4);
-        let xv: Vec<f32> = (0..t * b * 4 * h)
-            .map(|k| ((k * 37 % 23) as f32 - 11.0) / 8.0)
-            .collect();
-        let wv: Vec<f32> = (0..4 * h * h)
-            .map(|k| ((k * 13 % 17) as f32 - 8.0) / 10.0)
-            .collect();
-        let weights = Tensor::from_vec(
-            (0..t * b * h)
-                .map(|k| (k % 7) as f32 / 3.0 - 1.0)
-                .collect::<Vec<_>>(),
-            (t, b, h),
+        let x = Var::from_vec(values(t * b * i, 37, 23, 8.0), (t, b, i), &dev).unwrap();
+        let w = Var::from_vec(
+            values(4 * h * (i + h + 1), 13, 17, 10.0),
+            (4 * h, i + h + 1),
             &dev,
         )
         .unwrap();
-        let mut results = Vec::new();
-        for fused in [true, false] {
-            let xp = Var::from_vec(xv.clone(), (t, b, 4 * h), &dev).unwrap();
-            let w = Var::from_vec(wv.clone(), (4 * h, h), &dev).unwrap();
-            let hs = if fused {
-                lstm_recurrence(xp.as_tensor(), w.as_tensor()).unwrap()
-            } else {
-                reference(xp.as_tensor(), w.as_tensor()).unwrap()
-            };
-            let loss = (&hs * &weights).unwrap().sqr().unwrap().sum_all().unwrap();
-            let g = loss.backward().unwrap();
-            let flat = |t: &Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
-            results.push((
-                flat(&hs),
-                flat(g.get(xp.as_tensor()).unwrap()),
-                flat(g.get(w.as_tensor()).unwrap()),
-            ));
-        }
-        let close = |a: &[f32], b: &[f32]| {
-            assert_eq!(a.len(), b.len());
-            for (x, y) in a.iter().zip(b) {
-                assert!((x - y).abs() < 1e-5, "{x} vs {y}");
+        let weights = Tensor::from_vec(values(t * b * h, 1, 7, 3.0), (t, b, h), &dev).unwrap();
+        let hs = match how {
+            Some(threads) => lstm_layer(x.as_tensor(), w.as_tensor(), mask, threads),
+            None => {
+                let m = mask.map(|m| Tensor::from_vec(m, (t, b, h), &dev).unwrap());
+                reference(x.as_tensor(), w.as_tensor(), m.as_ref())
             }
-        };
-        close(&results[0].0, &results[1].0);
-        close(&results[0].1, &results[1].1);
-        close(&results[0].2, &results[1].2);
+        }
+        .unwrap();
+        let loss = (&hs * &weights).unwrap().sqr().unwrap().sum_all().unwrap();
+        let g = loss.backward().unwrap();
+        let flat = |t: &Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        (
+            flat(&hs),
+            flat(g.get(x.as_tensor()).unwrap()),
+            flat(g.get(w.as_tensor()).unwrap()),
+        )
+    }
+
+    #[test]
+    fn fused_layer_matches_candle_autodiff() {
+        let dims = (5, 3, 2, 4);
+        let mask: Vec<f32> = (0..5 * 3 * 4)
+            .map(|k| if k % 3 == 0 { 0.0 } else { 1.5 })
+            .collect();
+        for mask in [None, Some(mask)] {
+            let fused = run(dims, mask.clone(), Some(1));
+            let want = run(dims, mask, None);
+            for (a, b) in [
+                (&fused.0, &want.0),
+                (&fused.1, &want.1),
+                (&fused.2, &want.2),
+            ] {
+                assert_eq!(a.len(), b.len());
+                for (x, y) in a.iter().zip(b) {
+                    assert!((x - y).abs() < 2e-5 * y.abs().max(1.0), "{x} vs {y}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn splitting_the_batch_over_threads_changes_no_bit() {
+        assert_eq!(row_chunks(48, 2), vec![(0, 24), (24, 48)]);
+        assert_eq!(row_chunks(48, 8), vec![(0, 16), (16, 32), (32, 48)]);
+        let dims = (6, 48, 3, 8);
+        let one = run(dims, None, Some(1));
+        assert_eq!(one, run(dims, None, Some(2)));
+        assert_eq!(one, run(dims, None, Some(3)));
     }
 }

@@ -7,6 +7,7 @@ pub mod data;
 pub mod metrics;
 pub mod model;
 pub mod nn;
+mod simd;
 pub mod train;
 
 pub use data::{Split, WindowMeta, WindowSet};

@@ -4,15 +4,15 @@
 //! FedAvg and saving need no framework); a model is rebuilt from them as candle `Var`s.
 //!
 //! Tensors are time-major: a batch of windows is `[T, B, C]`, so one time step is a contiguous
-//! `[B, C]` slice and the input projections of all steps are a single `[T·B, C] × [C, 4H]`
-//! matmul. Gate order inside the 4H columns is i, f, o, g (see [`super::cell`]).
+//! `[B, C]` slice. Each LSTM layer is one fused operation on its packed weights
+//! `[W_ih | W_hh | b]`; gate order inside the 4H columns is i, f, o, g (see [`super::cell`]).
 
 use candle_core::{DType, Device, Tensor, Var};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::cell::lstm_recurrence;
+use super::cell::lstm_layer;
 
 pub type CResult<T> = candle_core::Result<T>;
 
@@ -216,38 +216,81 @@ pub fn init_classifier(arch: &Architecture, rng: &mut ChaCha8Rng) -> Params {
     p
 }
 
-/// Inverted dropout with a mask drawn from the run's seeded generator (candle's own dropout
-/// draws from an unseeded one, which would break same-seed reproducibility).
+/// Inverted-dropout factors (0 with probability `p`, else 1/(1−p)) drawn from the run's
+/// seeded generator (candle's own dropout draws from an unseeded one, which would break
+/// same-seed reproducibility).
+fn dropout_mask(n: usize, p: f32, rng: &mut ChaCha8Rng) -> Vec<f32> {
+    let keep = 1.0 / (1.0 - p);
+    (0..n)
+        .map(|_| if rng.random::<f32>() < p { 0.0 } else { keep })
+        .collect()
+}
+
 fn dropout(x: &Tensor, p: f32, rng: &mut ChaCha8Rng) -> CResult<Tensor> {
     if p <= 0.0 {
         return Ok(x.clone());
     }
-    let keep = 1.0 / (1.0 - p);
-    let mask: Vec<f32> = (0..x.elem_count())
-        .map(|_| if rng.random::<f32>() < p { 0.0 } else { keep })
-        .collect();
-    x * Tensor::from_vec(mask, x.shape(), x.device())?
+    x * Tensor::from_vec(dropout_mask(x.elem_count(), p, rng), x.shape(), x.device())?
 }
 
+/// One LSTM layer's weights packed as `[W_ih | W_hh | b]`, `[4H, I+H+1]` (one variable, so the
+/// layer is one node of the graph).
 struct LstmVars {
-    w_ih: Var,
-    w_hh: Var,
-    b: Var,
+    w: Var,
+    input: usize,
     hidden: usize,
 }
 
 impl LstmVars {
-    /// Full-sequence LSTM over time-major `x [T, B, I]` → `[T, B, H]`.
-    fn forward(&self, x: &Tensor) -> CResult<Tensor> {
-        let (t, b, i) = x.dims3()?;
-        let h = self.hidden;
-        // The input projections of all time steps in one matmul.
-        let xp = x
-            .reshape((t * b, i))?
-            .matmul(&self.w_ih.as_tensor().t()?)?
-            .broadcast_add(self.b.as_tensor())?
-            .reshape((t, b, 4 * h))?;
-        lstm_recurrence(&xp, self.w_hh.as_tensor())
+    fn pack(w_ih: &[f32], w_hh: &[f32], b: &[f32], input: usize, hidden: usize) -> Vec<f32> {
+        let k = input + hidden + 1;
+        let mut w = Vec::with_capacity(4 * hidden * k);
+        for r in 0..4 * hidden {
+            w.extend_from_slice(&w_ih[r * input..(r + 1) * input]);
+            w.extend_from_slice(&w_hh[r * hidden..(r + 1) * hidden]);
+            w.push(b[r]);
+        }
+        w
+    }
+
+    /// `(W_ih, W_hh, b)` back out of the packed values.
+    fn unpack(&self) -> CResult<[Vec<f32>; 3]> {
+        let (i, h) = (self.input, self.hidden);
+        let w = self.w.as_tensor().flatten_all()?.to_vec1::<f32>()?;
+        let mut out = [Vec::new(), Vec::new(), Vec::new()];
+        for row in w.chunks_exact(i + h + 1) {
+            out[0].extend_from_slice(&row[..i]);
+            out[1].extend_from_slice(&row[i..i + h]);
+            out[2].push(row[i + h]);
+        }
+        Ok(out)
+    }
+
+    /// Full-sequence LSTM over time-major `x [T, B, I]` → `[T, B, H]`, with dropout on the
+    /// output when `rng` is given, the batch rows split over `threads`.
+    fn forward(
+        &self,
+        x: &Tensor,
+        dropout: Option<(f32, &mut ChaCha8Rng)>,
+        threads: usize,
+    ) -> CResult<Tensor> {
+        let mask = match dropout {
+            Some((p, rng)) if p > 0.0 => {
+                let (t, b, _) = x.dims3()?;
+                Some(dropout_mask(t * b * self.hidden, p, rng))
+            }
+            _ => None,
+        };
+        lstm_layer(x, self.w.as_tensor(), mask, threads)
+    }
+
+    /// `Σ W_ih²`.
+    fn input_kernel_sq_sum(&self) -> CResult<Tensor> {
+        self.w
+            .as_tensor()
+            .narrow(1, 0, self.input)?
+            .sqr()?
+            .sum_all()
     }
 }
 
@@ -258,50 +301,75 @@ pub struct Autoencoder {
     dense_w: Var,
     dense_b: Var,
     template: Params,
+    threads: usize,
 }
 
 impl Autoencoder {
     pub fn new(arch: &Architecture, params: &Params, dev: &Device) -> CResult<Self> {
-        let t = params.to_tensors(dev)?;
-        let mut it = t.into_iter().map(|(_, t)| Var::from_tensor(&t));
+        let mut values = params.values.iter();
         let mut layers = Vec::new();
-        for (_, h) in arch.lstm_layers() {
-            let (w_ih, w_hh, b) = (it.next(), it.next(), it.next());
-            match (w_ih, w_hh, b) {
-                (Some(w_ih), Some(w_hh), Some(b)) => layers.push(LstmVars {
-                    w_ih: w_ih?,
-                    w_hh: w_hh?,
-                    b: b?,
-                    hidden: h,
-                }),
-                _ => candle_core::bail!("autoencoder parameters are incomplete"),
+        for (input, hidden) in arch.lstm_layers() {
+            let (Some(w_ih), Some(w_hh), Some(b)) = (values.next(), values.next(), values.next())
+            else {
+                candle_core::bail!("autoencoder parameters are incomplete");
+            };
+            if w_ih.len() != 4 * hidden * input
+                || w_hh.len() != 4 * hidden * hidden
+                || b.len() != 4 * hidden
+            {
+                candle_core::bail!("autoencoder parameters do not match the architecture");
             }
+            let w = LstmVars::pack(w_ih, w_hh, b, input, hidden);
+            layers.push(LstmVars {
+                w: Var::from_vec(w, (4 * hidden, input + hidden + 1), dev)?,
+                input,
+                hidden,
+            });
         }
-        let (Some(dense_w), Some(dense_b)) = (it.next(), it.next()) else {
+        let n = params.values.len();
+        if n != 3 * layers.len() + 2 {
             candle_core::bail!("autoencoder parameters are incomplete");
-        };
+        }
+        let dense =
+            |k: usize| Var::from_vec(params.values[k].clone(), params.shapes[k].as_slice(), dev);
         Ok(Self {
             arch: arch.clone(),
             layers,
-            dense_w: dense_w?,
-            dense_b: dense_b?,
+            dense_w: dense(n - 2)?,
+            dense_b: dense(n - 1)?,
             template: params.clone(),
+            threads: 1,
         })
     }
 
+    /// Splits each batch's rows over `threads` threads of the current rayon pool (1 by
+    /// default); the result does not depend on it.
+    pub fn with_threads(mut self, threads: usize) -> Self {
+        self.threads = threads.max(1);
+        self
+    }
+
+    /// The trainable variables: one packed tensor per LSTM layer, then the dense layer.
     pub fn vars(&self) -> Vec<Var> {
-        let mut v = Vec::new();
-        for l in &self.layers {
-            v.extend([l.w_ih.clone(), l.w_hh.clone(), l.b.clone()]);
-        }
+        let mut v: Vec<Var> = self.layers.iter().map(|l| l.w.clone()).collect();
         v.extend([self.dense_w.clone(), self.dense_b.clone()]);
         v
     }
 
     pub fn params(&self) -> CResult<Params> {
         let mut p = self.template.clone();
-        for (slot, var) in p.values.iter_mut().zip(self.vars()) {
-            *slot = var.as_tensor().flatten_all()?.to_vec1::<f32>()?;
+        let mut slots = p.values.iter_mut();
+        for l in &self.layers {
+            for part in l.unpack()? {
+                if let Some(slot) = slots.next() {
+                    *slot = part;
+                }
+            }
+        }
+        for var in [&self.dense_w, &self.dense_b] {
+            if let Some(slot) = slots.next() {
+                *slot = var.as_tensor().flatten_all()?.to_vec1::<f32>()?;
+            }
         }
         Ok(p)
     }
@@ -311,10 +379,11 @@ impl Autoencoder {
     pub fn encode(&self, x: &Tensor, mut rng: Option<&mut ChaCha8Rng>) -> CResult<Tensor> {
         let mut h = x.clone();
         for l in &self.layers[..self.arch.encoder_units.len()] {
-            h = l.forward(&h)?;
-            if let Some(r) = rng.as_deref_mut() {
-                h = dropout(&h, self.arch.dropout, r)?;
-            }
+            h = l.forward(
+                &h,
+                rng.as_deref_mut().map(|r| (self.arch.dropout, r)),
+                self.threads,
+            )?;
         }
         Ok(h)
     }
@@ -323,10 +392,11 @@ impl Autoencoder {
     pub fn forward(&self, x: &Tensor, mut rng: Option<&mut ChaCha8Rng>) -> CResult<Tensor> {
         let mut h = self.encode(x, rng.as_deref_mut())?;
         for l in &self.layers[self.arch.encoder_units.len()..] {
-            h = l.forward(&h)?;
-            if let Some(r) = rng.as_deref_mut() {
-                h = dropout(&h, self.arch.dropout, r)?;
-            }
+            h = l.forward(
+                &h,
+                rng.as_deref_mut().map(|r| (self.arch.dropout, r)),
+                self.threads,
+            )?;
         }
         let (t, b, u) = h.dims3()?;
         h.reshape((t * b, u))?
@@ -339,7 +409,7 @@ impl Autoencoder {
     pub fn l2_penalty(&self) -> CResult<Tensor> {
         let mut total = Tensor::zeros((), DType::F32, self.dense_b.device())?;
         for l in &self.layers {
-            total = (total + l.w_ih.as_tensor().sqr()?.sum_all()?)?;
+            total = (total + l.input_kernel_sq_sum()?)?;
         }
         total * self.arch.l2
     }
@@ -397,5 +467,23 @@ impl Classifier {
             }
         }
         Ok(h)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn packed_layers_give_back_the_parameters_they_were_built_from() {
+        let arch = Architecture::paper(40, 6);
+        let init = init_autoencoder(&arch, &mut ChaCha8Rng::seed_from_u64(7));
+        let model = Autoencoder::new(&arch, &init, &Device::Cpu).unwrap();
+        assert_eq!(model.params().unwrap(), init);
+        assert_eq!(model.vars().len(), 3 + 2);
+        let mut short = init.clone();
+        short.values[1].pop();
+        assert!(Autoencoder::new(&arch, &short, &Device::Cpu).is_err());
     }
 }

@@ -13,6 +13,9 @@ use super::FlError;
 use super::data::WindowSet;
 use super::nn::{Architecture, Autoencoder, Classifier, Params, init_autoencoder, init_classifier};
 
+/// Windows per forward pass when only evaluating (no gradient).
+const EVAL_CHUNK: usize = 1024;
+
 /// Optimiser settings shared by both scenarios.
 #[derive(Debug, Clone, Serialize)]
 pub struct TrainConfig {
@@ -22,6 +25,9 @@ pub struct TrainConfig {
     pub classifier_learning_rate: f64,
     pub classifier_epochs: usize,
     pub seed: u64,
+    /// Threads each batch's rows are split over when one model trains alone (cl mode, and
+    /// evaluation); fl clients train one thread each.
+    pub threads: usize,
 }
 
 /// The federated protocol.
@@ -98,9 +104,14 @@ pub struct AutoencoderTrainer {
 }
 
 impl AutoencoderTrainer {
-    pub fn new(arch: &Architecture, params: &Params, lr: f64) -> candle_core::Result<Self> {
+    pub fn new(
+        arch: &Architecture,
+        params: &Params,
+        lr: f64,
+        threads: usize,
+    ) -> candle_core::Result<Self> {
         let dev = Device::Cpu;
-        let model = Autoencoder::new(arch, params, &dev)?;
+        let model = Autoencoder::new(arch, params, &dev)?.with_threads(threads);
         let opt = adam(model.vars(), lr)?;
         Ok(Self { model, opt, dev })
     }
@@ -137,7 +148,8 @@ impl AutoencoderTrainer {
     }
 }
 
-/// Mean reconstruction MSE of `params` on `windows` (no dropout).
+/// Mean reconstruction MSE of `params` on `windows` (no dropout). Chunks of windows are
+/// evaluated in parallel on the current pool and summed in order.
 pub fn reconstruction_mse(
     arch: &Architecture,
     params: &Params,
@@ -146,18 +158,20 @@ pub fn reconstruction_mse(
 ) -> candle_core::Result<f64> {
     let dev = Device::Cpu;
     let model = Autoencoder::new(arch, params, &dev)?;
-    let (mut total, mut n) = (0.0, 0usize);
-    for chunk in windows.chunks(1024) {
-        let x = Tensor::from_vec(
-            set.time_major(chunk),
-            (set.window, chunk.len(), set.channels),
-            &dev,
-        )?;
-        let recon = model.forward(&x, None)?.detach();
-        let sse = (recon - &x)?.sqr()?.sum_all()?.to_scalar::<f32>()?;
-        total += f64::from(sse);
-        n += chunk.len() * set.window * set.channels;
-    }
+    let sums = windows
+        .par_chunks(EVAL_CHUNK)
+        .map(|chunk| {
+            let x = Tensor::from_vec(
+                set.time_major(chunk),
+                (set.window, chunk.len(), set.channels),
+                &dev,
+            )?;
+            let recon = model.forward(&x, None)?.detach();
+            (recon - &x)?.sqr()?.sum_all()?.to_scalar::<f32>()
+        })
+        .collect::<candle_core::Result<Vec<f32>>>()?;
+    let total: f64 = sums.into_iter().map(f64::from).sum();
+    let n = windows.len() * set.window * set.channels;
     Ok(if n == 0 { f64::NAN } else { total / n as f64 })
 }
 
@@ -244,7 +258,7 @@ pub fn run_fl(
                         train.seed,
                         &[2, round as u64, c as u64],
                     ));
-                    let mut t = AutoencoderTrainer::new(arch, &global, train.learning_rate)?;
+                    let mut t = AutoencoderTrainer::new(arch, &global, train.learning_rate, 1)?;
                     let mut loss = 0.0;
                     for _ in 0..fl.local_epochs {
                         loss = t.epoch(set, &client.windows, train.batch_size, &mut rng)?;
@@ -304,7 +318,7 @@ pub fn run_cl(
         arch,
         &mut ChaCha8Rng::seed_from_u64(sub_seed(train.seed, &[0])),
     );
-    let mut t = AutoencoderTrainer::new(arch, &init, train.learning_rate)?;
+    let mut t = AutoencoderTrainer::new(arch, &init, train.learning_rate, train.threads)?;
     let mut rng = ChaCha8Rng::seed_from_u64(sub_seed(train.seed, &[3]));
     let mut records = Vec::new();
     for epoch in 1..=epochs {
@@ -336,17 +350,23 @@ pub fn latents(
 ) -> candle_core::Result<Vec<f32>> {
     let dev = Device::Cpu;
     let model = Autoencoder::new(arch, params, &dev)?;
-    let mut out = Vec::with_capacity(windows.len() * set.window * arch.latent_units());
-    for chunk in windows.chunks(1024) {
-        let x = Tensor::from_vec(
-            set.time_major(chunk),
-            (set.window, chunk.len(), set.channels),
-            &dev,
-        )?;
-        let z = model.encode(&x, None)?.transpose(0, 1)?.contiguous()?;
-        out.extend(z.flatten_all()?.to_vec1::<f32>()?);
-    }
-    Ok(out)
+    let parts = windows
+        .par_chunks(EVAL_CHUNK)
+        .map(|chunk| {
+            let x = Tensor::from_vec(
+                set.time_major(chunk),
+                (set.window, chunk.len(), set.channels),
+                &dev,
+            )?;
+            let z = model
+                .encode(&x, None)?
+                .detach()
+                .transpose(0, 1)?
+                .contiguous()?;
+            z.flatten_all()?.to_vec1::<f32>()
+        })
+        .collect::<candle_core::Result<Vec<Vec<f32>>>>()?;
+    Ok(parts.concat())
 }
 
 /// Trains the classifier on latents `[N, D]` with labels, cross-entropy on logits.
@@ -513,7 +533,7 @@ mod tests {
         let idx: Vec<usize> = (0..n).collect();
         let init = init_autoencoder(&arch, &mut ChaCha8Rng::seed_from_u64(1));
         let before = reconstruction_mse(&arch, &init, &set, &idx).unwrap();
-        let mut t = AutoencoderTrainer::new(&arch, &init, 1e-2).unwrap();
+        let mut t = AutoencoderTrainer::new(&arch, &init, 1e-2, 1).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(2);
         for _ in 0..30 {
             t.epoch(&set, &idx, 8, &mut rng).unwrap();
