@@ -25,8 +25,8 @@ pub struct TrainConfig {
     pub classifier_learning_rate: f64,
     pub classifier_epochs: usize,
     pub seed: u64,
-    /// Threads each batch's rows are split over when one model trains alone (cl mode, and
-    /// evaluation); fl clients train one thread each.
+    /// Threads each batch's rows are split over when one model trains alone (cl mode); fl
+    /// clients train on one thread each, and evaluation runs chunks of windows in parallel.
     pub threads: usize,
 }
 
