@@ -148,17 +148,19 @@ impl AutoencoderTrainer {
     }
 }
 
-/// Mean reconstruction MSE of `params` on `windows` (no dropout). Chunks of windows are
-/// evaluated in parallel on the current pool and summed in order.
-pub fn reconstruction_mse(
+/// `per_batch` on the autoencoder built from `params` and each batch of up to
+/// [`EVAL_CHUNK`] windows (time-major, no dropout), the batches run in parallel on the current
+/// pool; results in window order.
+fn map_eval_batches<R: Send>(
     arch: &Architecture,
     params: &Params,
     set: &WindowSet,
     windows: &[usize],
-) -> candle_core::Result<f64> {
+    per_batch: impl Fn(&Autoencoder, &Tensor) -> candle_core::Result<R> + Sync,
+) -> candle_core::Result<Vec<R>> {
     let dev = Device::Cpu;
     let model = Autoencoder::new(arch, params, &dev)?;
-    let sums = windows
+    windows
         .par_chunks(EVAL_CHUNK)
         .map(|chunk| {
             let x = Tensor::from_vec(
@@ -166,10 +168,23 @@ pub fn reconstruction_mse(
                 (set.window, chunk.len(), set.channels),
                 &dev,
             )?;
-            let recon = model.forward(&x, None)?.detach();
-            (recon - &x)?.sqr()?.sum_all()?.to_scalar::<f32>()
+            per_batch(&model, &x)
         })
-        .collect::<candle_core::Result<Vec<f32>>>()?;
+        .collect()
+}
+
+/// Mean reconstruction MSE of `params` on `windows` (no dropout), the batch sums added in
+/// order.
+pub fn reconstruction_mse(
+    arch: &Architecture,
+    params: &Params,
+    set: &WindowSet,
+    windows: &[usize],
+) -> candle_core::Result<f64> {
+    let sums = map_eval_batches(arch, params, set, windows, |model, x| {
+        let recon = model.forward(x, None)?.detach();
+        (recon - x)?.sqr()?.sum_all()?.to_scalar::<f32>()
+    })?;
     let total: f64 = sums.into_iter().map(f64::from).sum();
     let n = windows.len() * set.window * set.channels;
     Ok(if n == 0 { f64::NAN } else { total / n as f64 })
@@ -348,24 +363,14 @@ pub fn latents(
     set: &WindowSet,
     windows: &[usize],
 ) -> candle_core::Result<Vec<f32>> {
-    let dev = Device::Cpu;
-    let model = Autoencoder::new(arch, params, &dev)?;
-    let parts = windows
-        .par_chunks(EVAL_CHUNK)
-        .map(|chunk| {
-            let x = Tensor::from_vec(
-                set.time_major(chunk),
-                (set.window, chunk.len(), set.channels),
-                &dev,
-            )?;
-            let z = model
-                .encode(&x, None)?
-                .detach()
-                .transpose(0, 1)?
-                .contiguous()?;
-            z.flatten_all()?.to_vec1::<f32>()
-        })
-        .collect::<candle_core::Result<Vec<Vec<f32>>>>()?;
+    let parts = map_eval_batches(arch, params, set, windows, |model, x| {
+        let z = model
+            .encode(x, None)?
+            .detach()
+            .transpose(0, 1)?
+            .contiguous()?;
+        z.flatten_all()?.to_vec1::<f32>()
+    })?;
     Ok(parts.concat())
 }
 
