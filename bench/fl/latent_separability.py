@@ -1,6 +1,7 @@
 """How well do an autoencoder's latents separate falls? (the CL classifier diagnosis in BENCHMARKS.md)
 
 Usage: latent_separability.py PREP_DIR [--keras-epochs N] MODEL_DIR...
+(needs numpy, pyarrow and safetensors; tensorflow-cpu for --keras-epochs)
 
 For each falltool model folder (fl-sim's OUT/model), re-implements the encoder in numpy from
 autoencoder.safetensors, encodes 3,000 seeded windows of the labelled set L of PREP_DIR
@@ -12,24 +13,12 @@ windows, N epochs) and probes its encoder the same way.
 """
 import argparse
 import json
-import struct
 from pathlib import Path
 
 import numpy as np
+import pyarrow.compute as pc
 import pyarrow.parquet as pq
-
-
-def load_safetensors(path):
-    raw = Path(path).read_bytes()
-    n = struct.unpack("<Q", raw[:8])[0]
-    header = json.loads(raw[8 : 8 + n])
-    out = {}
-    for name, v in header.items():
-        if name == "__metadata__":
-            continue
-        start, end = v["data_offsets"]
-        out[name] = np.frombuffer(raw[8 + n + start : 8 + n + end], dtype=np.float32).reshape(v["shape"])
-    return out
+from safetensors.numpy import load_file
 
 
 def sigmoid(z):
@@ -54,7 +43,7 @@ def lstm(x, w_ih, w_hh, b):
 
 
 def falltool_latents(model_dir, x):
-    w = load_safetensors(Path(model_dir) / "autoencoder.safetensors")
+    w = load_file(Path(model_dir) / "autoencoder.safetensors")
     h = lstm(x, w["lstm0.w_ih"], w["lstm0.w_hh"], w["lstm0.b"])
     return lstm(h, w["lstm1.w_ih"], w["lstm1.w_hh"], w["lstm1.b"])
 
@@ -111,16 +100,22 @@ def main():
     ap.add_argument("models", nargs="*")
     ap.add_argument("--keras-epochs", type=int, default=0)
     a = ap.parse_args()
-    table = pq.read_table(Path(a.prep) / "windows.parquet").to_pandas()
-    stack = lambda rows: np.stack([np.asarray(w, np.float32) for w in rows["window"]]).reshape(len(rows), -1, 6)
-    labeled = table[table["split"] == "labeled"]
-    pick = labeled.iloc[np.random.default_rng(0).choice(len(labeled), 3000, replace=False)]
-    x, y = stack(pick), pick["label"].to_numpy().astype(np.float64)
+    table = pq.read_table(Path(a.prep) / "windows.parquet", columns=["split", "label", "window"])
+    # sisfall-prep writes string_view columns, which arrow's comparison kernels do not take.
+    table = table.set_column(0, "split", table["split"].cast("string"))
+
+    def windows(rows):
+        flat = rows.column("window").combine_chunks().flatten().to_numpy()
+        return flat.reshape(rows.num_rows, -1, 6)
+
+    labeled = table.filter(pc.equal(table["split"], "labeled"))
+    pick = labeled.take(np.random.default_rng(0).choice(labeled.num_rows, 3000, replace=False))
+    x, y = windows(pick), pick.column("label").to_numpy().astype(np.float64)
     for m in a.models:
         print(json.dumps({"model": m, **probes(falltool_latents(m, x), y)}))
     if a.keras_epochs:
-        train = table[(table["split"] == "d_train") & (table["label"] == 0)]
-        z, loss = keras_latents(x.shape[1], stack(train), x, a.keras_epochs)
+        adl = pc.and_(pc.equal(table["split"], "d_train"), pc.equal(table["label"], 0))
+        z, loss = keras_latents(x.shape[1], windows(table.filter(adl)), x, a.keras_epochs)
         print(json.dumps({"model": f"keras cl, {a.keras_epochs} epochs", "train_loss": round(float(loss), 5), **probes(z, y)}))
 
 
