@@ -11,6 +11,7 @@ pub mod cli;
 pub mod commands;
 pub mod docs;
 pub mod fl;
+pub mod formats;
 pub mod imu;
 pub mod io;
 pub mod localize;

@@ -1,0 +1,1 @@
+//! (format module: to be filled)
