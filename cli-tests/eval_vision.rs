@@ -4,7 +4,8 @@
 use std::path::{Path, PathBuf};
 
 use crate::common::{
-    CliTest, approx, fall_model, onnxruntime_library, read_json, repo, shared, stdout_json,
+    CliTest, approx, fall_model, onnxruntime_library, read_json, repo, require_onnxruntime, shared,
+    stdout_json,
 };
 use predicates::prelude::*;
 
@@ -341,8 +342,7 @@ fn bad_inputs_are_clear_errors_naming_the_file() {
 
 #[test]
 fn ort_and_tract_agree_on_the_tiny_models() {
-    let Some(lib) = onnxruntime_library() else {
-        eprintln!("skipped: no onnxruntime library (pip install onnxruntime==1.32.0)");
+    let Some(lib) = require_onnxruntime() else {
         return;
     };
     let t = CliTest::new();
