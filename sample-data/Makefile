@@ -17,17 +17,23 @@
 # The bag was made from calib2021's per-session table (calib4_df.csv), whose positions are in
 # that session's own SLAM frame; the map is registered to the merged table's frame
 # (calibration_df.csv). So the heatmap is drawn from the merged table, not from the bag.
-FALLTOOL ?= cargo run --quiet --locked --
+# The demo runs the release build: `make build` compiles it first, with cargo's progress shown
+# (the first build compiles every dependency; BENCHMARKS.md says how long that takes).
+FALLTOOL ?= cargo run --quiet --release --locked --
 OUT ?= out
 # Paths are given relative to the repository root, where FALLTOOL runs.
 S := sample-data
 SHARED ?= ../shared
 
-.PHONY: demo clean pipeline-detector
-demo: $(OUT)/bag-localizer/manifest.json $(OUT)/heatmap/manifest.json \
+.PHONY: demo build clean pipeline-detector
+demo: build $(OUT)/bag-localizer/manifest.json $(OUT)/heatmap/manifest.json \
       $(OUT)/localizer/manifest.json $(OUT)/reliability/report.json \
       $(OUT)/pipeline-reliability/report.json
 	@echo "demo outputs in sample-data/$(OUT)/"
+
+build:
+	@echo "building falltool (release); a first build on a 2-core machine takes about 20 minutes"
+	cd .. && cargo build --release --locked
 
 $(OUT)/fingerprint.csv: ble-bag/calib4_mcap/*
 	mkdir -p $(OUT)

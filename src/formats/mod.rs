@@ -5,6 +5,7 @@
 pub mod features;
 pub mod fingerprint;
 pub mod images;
+pub mod onnx;
 pub mod scenario;
 pub mod windows;
 pub mod yolo;

@@ -1,11 +1,22 @@
 //! ONNX inference engines: ONNX Runtime through `ort` (the library loaded at run time from
 //! `ORT_DYLIB_PATH` or an installed `onnxruntime` Python package, ≥ 1.31) and `tract`, pure
 //! Rust, as the fallback that needs nothing installed.
+//!
+//! Each engine is a Cargo feature (`ort`, on by default; `tract`, off by default because it
+//! doubles the build). The flags name both engines in every build, so scripts keep working; a
+//! run that asks for an engine the build lacks is told which feature to rebuild with.
+
+#[cfg(not(any(feature = "ort", feature = "tract")))]
+compile_error!("falltool needs at least one ONNX engine: enable the `ort` or `tract` feature");
 
 use std::path::{Path, PathBuf};
-use std::sync::{Arc, OnceLock};
+#[cfg(feature = "tract")]
+use std::sync::Arc;
+#[cfg(feature = "ort")]
+use std::sync::OnceLock;
 
 use serde::Serialize;
+#[cfg(feature = "tract")]
 use tract_onnx::prelude::*;
 
 /// Which engine to use.
@@ -50,6 +61,11 @@ pub enum BackendError {
     Ort(String),
     #[error("tract: {0}")]
     Tract(String),
+    #[error(
+        "this falltool was built without the {0} engine; rebuild with `cargo build --features {0}` \
+         or choose --backend {1}"
+    )]
+    NotBuilt(&'static str, &'static str),
 }
 
 /// The minimum ONNX Runtime minor version (`ort` rc.15 with the `api-31` feature).
@@ -57,6 +73,7 @@ pub const MIN_ORT_MINOR: u32 = 31;
 
 /// Where the ONNX Runtime library is: `ORT_DYLIB_PATH` if set, otherwise the `capi` folder of
 /// the `onnxruntime` package that `python3` imports, otherwise common site-packages folders.
+#[cfg(feature = "ort")]
 pub fn find_onnxruntime() -> Result<PathBuf, String> {
     if let Some(p) = std::env::var_os("ORT_DYLIB_PATH").filter(|p| !p.is_empty()) {
         let p = PathBuf::from(p);
@@ -100,6 +117,7 @@ pub fn find_onnxruntime() -> Result<PathBuf, String> {
 }
 
 /// `libonnxruntime.so.X.Y.Z` (or `libonnxruntime.so`) in a folder, the highest version first.
+#[cfg(feature = "ort")]
 fn library_in(dir: &Path) -> Option<PathBuf> {
     let mut libs: Vec<PathBuf> = std::fs::read_dir(dir)
         .ok()?
@@ -116,13 +134,16 @@ fn library_in(dir: &Path) -> Option<PathBuf> {
 }
 
 /// The loaded ONNX Runtime: environment, library path and version.
+#[cfg(feature = "ort")]
 struct OrtRuntime {
     env: ort::environment::Environment,
     path: PathBuf,
 }
 
+#[cfg(feature = "ort")]
 static ORT: OnceLock<Result<OrtRuntime, String>> = OnceLock::new();
 
+#[cfg(feature = "ort")]
 fn ort_runtime() -> Result<&'static OrtRuntime, BackendError> {
     let r = ORT.get_or_init(|| {
         let path = find_onnxruntime().map_err(|e| format!("not found: {e}"))?;
@@ -143,29 +164,56 @@ fn ort_runtime() -> Result<&'static OrtRuntime, BackendError> {
 }
 
 /// Whether ONNX Runtime can be loaded here (tries once per process).
+#[cfg(feature = "ort")]
 pub fn ort_available() -> bool {
     ort_runtime().is_ok()
 }
 
+/// Whether ONNX Runtime can be loaded here: never, in a build without it.
+#[cfg(not(feature = "ort"))]
+pub fn ort_available() -> bool {
+    false
+}
+
 /// The library ONNX Runtime was loaded from, once loaded.
+#[cfg(feature = "ort")]
 pub fn ort_library() -> Option<PathBuf> {
     ORT.get()
         .and_then(|r| r.as_ref().ok())
         .map(|rt| rt.path.clone())
 }
 
+/// The library ONNX Runtime was loaded from: none, in a build without it.
+#[cfg(not(feature = "ort"))]
+pub fn ort_library() -> Option<PathBuf> {
+    None
+}
+
+/// The engines this build has, in the order `auto` tries them.
+pub const BUILT_ENGINES: &[&str] = &[
+    #[cfg(feature = "ort")]
+    "ort",
+    #[cfg(feature = "tract")]
+    "tract",
+];
+
+#[cfg(feature = "tract")]
 type TractPlan = Arc<TypedRunnableModel>;
 
 /// A loaded model ready to run on `1 × 3 × H × W` inputs.
 pub enum Engine {
+    #[cfg(feature = "ort")]
     Ort(Box<ort::session::Session>),
+    #[cfg(feature = "tract")]
     Tract(TractPlan),
 }
 
 impl std::fmt::Debug for Engine {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(match self {
+            #[cfg(feature = "ort")]
             Engine::Ort(_) => "Engine::Ort",
+            #[cfg(feature = "tract")]
             Engine::Tract(_) => "Engine::Tract",
         })
     }
@@ -184,7 +232,7 @@ impl Engine {
             BackendChoice::Ort => BackendKind::Ort,
             BackendChoice::Tract => BackendKind::Tract,
             BackendChoice::Auto => {
-                if ort_available() {
+                if cfg!(feature = "ort") && (!cfg!(feature = "tract") || ort_available()) {
                     BackendKind::Ort
                 } else {
                     BackendKind::Tract
@@ -192,9 +240,17 @@ impl Engine {
             }
         };
         let engine = match kind {
+            #[cfg(feature = "ort")]
             BackendKind::Ort => Engine::Ort(Box::new(load_ort(model, threads)?)),
+            #[cfg(not(feature = "ort"))]
+            BackendKind::Ort => return Err(BackendError::NotBuilt("ort", "tract")),
+            #[cfg(feature = "tract")]
             BackendKind::Tract => Engine::Tract(load_tract(model, input_shape)?),
+            #[cfg(not(feature = "tract"))]
+            BackendKind::Tract => return Err(BackendError::NotBuilt("tract", "ort")),
         };
+        #[cfg(not(all(feature = "ort", feature = "tract")))]
+        let _ = (threads, input_shape);
         Ok((engine, kind))
     }
 
@@ -205,6 +261,7 @@ impl Engine {
         shape: [usize; 4],
     ) -> Result<(Vec<usize>, Vec<f32>), BackendError> {
         match self {
+            #[cfg(feature = "ort")]
             Engine::Ort(session) => {
                 let err = |e: ort::Error| BackendError::Ort(e.to_string());
                 let tensor = ort::value::TensorRef::from_array_view((shape, input)).map_err(err)?;
@@ -213,6 +270,7 @@ impl Engine {
                 let dims = out_shape.iter().map(|d| (*d).max(0) as usize).collect();
                 Ok((dims, data.to_vec()))
             }
+            #[cfg(feature = "tract")]
             Engine::Tract(plan) => {
                 let err = |e: TractError| BackendError::Tract(format!("{e:#}"));
                 let t = Tensor::from_shape(&shape, input).map_err(err)?;
@@ -227,6 +285,7 @@ impl Engine {
     }
 }
 
+#[cfg(feature = "ort")]
 fn load_ort(model: &Path, threads: usize) -> Result<ort::session::Session, BackendError> {
     let rt = ort_runtime()?;
     let err = |e: String| BackendError::Ort(format!("{}: {e}", model.display()));
@@ -244,6 +303,7 @@ fn load_ort(model: &Path, threads: usize) -> Result<ort::session::Session, Backe
         .map_err(|e| err(e.to_string()))
 }
 
+#[cfg(feature = "tract")]
 fn load_tract(model: &Path, shape: [usize; 4]) -> Result<TractPlan, BackendError> {
     let err = |e: TractError| BackendError::Tract(format!("{}: {e:#}", model.display()));
     tract_onnx::onnx()

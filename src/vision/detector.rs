@@ -16,8 +16,6 @@ use std::time::Instant;
 
 use image::RgbImage;
 use serde::Serialize;
-use tract_onnx::pb;
-use tract_onnx::prelude::Framework;
 
 use super::backend::{BackendChoice, BackendError, BackendKind, Engine};
 use super::heads::{self, Head, HeadError, NmsParams};
@@ -143,28 +141,6 @@ pub struct ModelInfo {
     pub metadata: Vec<(String, String)>,
 }
 
-fn dims_of(v: &pb::ValueInfoProto) -> Vec<Option<usize>> {
-    let Some(pb::type_proto::Value::TensorType(t)) =
-        v.r#type.as_ref().and_then(|t| t.value.as_ref())
-    else {
-        return Vec::new();
-    };
-    t.shape
-        .as_ref()
-        .map(|s| {
-            s.dim
-                .iter()
-                .map(|d| match d.value {
-                    Some(pb::tensor_shape_proto::dimension::Value::DimValue(v)) if v > 0 => {
-                        Some(v as usize)
-                    }
-                    _ => None,
-                })
-                .collect()
-        })
-        .unwrap_or_default()
-}
-
 /// Parses Ultralytics' `names` metadata, a Python dict literal such as
 /// `{0: 'Normal', 1: 'Fall'}`, into names ordered by class id.
 pub fn parse_names_literal(text: &str) -> Option<Vec<String>> {
@@ -222,31 +198,21 @@ pub fn read_model_info(path: &Path) -> Result<ModelInfo, DetectorError> {
             why: e.to_string(),
         })?
         .len();
-    let proto = tract_onnx::onnx()
-        .proto_model_for_path(path)
-        .map_err(|e| DetectorError::Read {
-            path: path.to_path_buf(),
-            why: format!("not an ONNX model ({e})"),
-        })?;
-    let model_err = |why: &str| DetectorError::Model {
+    let bytes = std::fs::read(path).map_err(|e| DetectorError::Read {
         path: path.to_path_buf(),
-        why: why.to_string(),
-    };
-    let graph = proto.graph.as_ref().ok_or_else(|| model_err("no graph"))?;
-    let initializers: std::collections::BTreeSet<&str> =
-        graph.initializer.iter().map(|t| t.name.as_str()).collect();
-    let input = graph
-        .input
-        .iter()
-        .find(|i| !initializers.contains(i.name.as_str()))
-        .ok_or_else(|| model_err("no input"))?;
-    let output = graph.output.first().ok_or_else(|| model_err("no output"))?;
-    let mut metadata: Vec<(String, String)> = proto
-        .metadata_props
-        .iter()
-        .map(|p| (p.key.clone(), p.value.clone()))
-        .collect();
-    metadata.sort();
+        why: e.to_string(),
+    })?;
+    let interface = crate::formats::onnx::read_interface(&bytes).map_err(|e| match e {
+        crate::formats::onnx::OnnxError::Decode(_) => DetectorError::Read {
+            path: path.to_path_buf(),
+            why: e.to_string(),
+        },
+        _ => DetectorError::Model {
+            path: path.to_path_buf(),
+            why: e.to_string(),
+        },
+    })?;
+    let metadata = interface.metadata;
     let get = |k: &str| {
         metadata
             .iter()
@@ -270,9 +236,9 @@ pub fn read_model_info(path: &Path) -> Result<ModelInfo, DetectorError> {
     Ok(ModelInfo {
         path: path.to_path_buf(),
         size_bytes,
-        input_name: input.name.clone(),
-        input_shape: dims_of(input),
-        output_shape: dims_of(output),
+        input_name: interface.input_name,
+        input_shape: interface.input_shape,
+        output_shape: interface.output_shape,
         names,
         imgsz,
         end2end,
