@@ -3,13 +3,18 @@
 //! localization → navigation → vision confirmation → decision.
 //!
 //! The models are behind the [`Stages`] trait so that the replay logic, the policies and the
-//! scoring are tested on their own; `commands::pipeline_run` plugs in the real models.
+//! scoring are tested on their own; [`stages::ModelStages`] plugs in the real models and
+//! [`session::replay_scenario`] runs one scenario through them.
 
 mod debounce;
 mod engine;
+pub mod report;
 mod replay;
 pub mod scenario;
 mod score;
+pub mod second_stage;
+pub mod session;
+pub mod stages;
 pub mod stream;
 
 pub use debounce::{DebounceConfig, Debouncer};
@@ -21,6 +26,6 @@ pub use replay::{
     Decision, Event, FrameVerdict, NavigationOutcome, ReplayConfig, ScenarioOutcome,
     TriggerOutcome, Truth, WindowScore, decide,
 };
-pub use scenario::{ScenarioError, ScenarioSpec};
+pub use scenario::{Scenario, ScenarioError, ScenarioSpec, load_scenarios};
 pub use score::{StageCounts, Summary, summarise};
 pub use stream::{PreparedStream, StreamWindow, prepare};
