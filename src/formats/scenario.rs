@@ -729,7 +729,9 @@ impl<'a> ScenarioReader<'a> {
                     return Err(ScenarioFolderError::field(
                         at.file,
                         &name,
-                        format!("a SisFall trial is {SISFALL_RATE_HZ} Hz but imu.rate_hz is {rate}"),
+                        format!(
+                            "a SisFall trial is {SISFALL_RATE_HZ} Hz but imu.rate_hz is {rate}"
+                        ),
                     ));
                 }
                 let p = at.path(&name, s)?;
@@ -747,7 +749,10 @@ impl<'a> ScenarioReader<'a> {
                 return Err(ScenarioFolderError::field(
                     at.file,
                     &name,
-                    format!("selects no samples ({} in the recording)", channels[0].len()),
+                    format!(
+                        "selects no samples ({} in the recording)",
+                        channels[0].len()
+                    ),
                 ));
             }
             stream.extend(&channels, a, b);
@@ -773,7 +778,9 @@ impl<'a> ScenarioReader<'a> {
             let timed = list
                 .into_iter()
                 .enumerate()
-                .map(|(k, (t, image))| Ok((t, frames_at.path(&format!("frame {}", k + 1), &image)?)))
+                .map(|(k, (t, image))| {
+                    Ok((t, frames_at.path(&format!("frame {}", k + 1), &image)?))
+                })
                 .collect::<Result<_, ScenarioFolderError>>()?;
             return Ok(FrameSource::Timed(timed));
         }

@@ -8,8 +8,8 @@
 
 mod debounce;
 mod engine;
-pub mod report;
 mod replay;
+pub mod report;
 pub mod scenario;
 mod score;
 pub mod second_stage;

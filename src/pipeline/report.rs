@@ -88,7 +88,11 @@ impl RunReport {
     }
 
     /// `summary.json`.
-    pub fn summary_json(&self, params: &ReplayParams, planner: &PlannerConfig) -> serde_json::Value {
+    pub fn summary_json(
+        &self,
+        params: &ReplayParams,
+        planner: &PlannerConfig,
+    ) -> serde_json::Value {
         serde_json::json!({
             "summary": &self.summary,
             "scenarios": &self.outcomes,

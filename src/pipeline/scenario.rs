@@ -5,11 +5,11 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::formats::scenario::FrameSource;
 pub use crate::formats::scenario::{
     Contact, ImuStream, RssiSample, SCENARIO_FORMAT, ScenarioError, ScenarioFolder,
     ScenarioFolderError, ScenarioReader, ScenarioSpec, imu_csv_header, scenario_dirs,
 };
-use crate::formats::scenario::FrameSource;
 use crate::io::InputFile;
 use crate::map::OccupancyGrid;
 use crate::map::planner::{Blocked, PlannerConfig};
@@ -259,15 +259,27 @@ mod tests {
             "{e}"
         );
         let e = message(&|s| s["truth"]["fall_time_s"] = 10.0.into());
-        assert!(e.contains("after the end of the IMU stream (1.50 s)"), "{e}");
+        assert!(
+            e.contains("after the end of the IMU stream (1.50 s)"),
+            "{e}"
+        );
         let e = message(&|s| s["map"] = "shared:maps/x.yaml".into());
-        assert!(e.contains("map is \"shared:maps/x.yaml\"") && e.contains("--shared"), "{e}");
+        assert!(
+            e.contains("map is \"shared:maps/x.yaml\"") && e.contains("--shared"),
+            "{e}"
+        );
         let e = message(&|s| s["rssi"] = "missing.csv".into());
-        assert!(e.contains("rssi: ") && e.contains("missing.csv does not exist"), "{e}");
+        assert!(
+            e.contains("rssi: ") && e.contains("missing.csv does not exist"),
+            "{e}"
+        );
         write_scenario(&d, |_| {});
         std::fs::write(d.join("rssi.csv"), "t_s,a\n2,-60\n1,-60\n").unwrap();
         let e = load(&d).unwrap_err().to_string();
-        assert!(e.contains("rssi.csv: line 3") && e.contains("backwards"), "{e}");
+        assert!(
+            e.contains("rssi.csv: line 3") && e.contains("backwards"),
+            "{e}"
+        );
         let empty = tempfile::tempdir().unwrap();
         let e = load(empty.path()).unwrap_err().to_string();
         assert!(e.contains("no scenario.json"), "{e}");

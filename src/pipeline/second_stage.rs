@@ -18,7 +18,9 @@ use smartcore::linear::logistic_regression::{LogisticRegression, LogisticRegress
 use smartcore::svm::svc::{SVC, SVCParameters};
 use smartcore::svm::{Kernel, Kernels};
 
-use crate::vision::classify::{ClassifierKind, ClassifyError, GradientBoosting, decision_threshold};
+use crate::vision::classify::{
+    ClassifierKind, ClassifyError, GradientBoosting, decision_threshold,
+};
 
 /// Trees of the random forest (as `fit_score`).
 const FOREST_TREES: u64 = 100;
@@ -123,7 +125,8 @@ impl SecondStage {
                 let scale = Standardiser::fit(x);
                 let xt: Vec<Vec<f64>> = x.iter().map(|r| scale.apply(r)).collect();
                 let params = LogisticRegressionParameters::default().with_alpha(1.0);
-                let lr = LogisticRegression::fit(&matrix(&xt)?, &labels, params).map_err(fit_err)?;
+                let lr =
+                    LogisticRegression::fit(&matrix(&xt)?, &labels, params).map_err(fit_err)?;
                 let m = xt[0].len();
                 Fitted::Logistic {
                     coefficients: (0..m).map(|j| *lr.coefficients().get((0, j))).collect(),
@@ -273,7 +276,11 @@ pub fn parse_training_features(text: &str) -> Result<(Vec<Vec<f64>>, Vec<usize>)
     for (i, l) in lines.filter(|(_, l)| !l.trim().is_empty()) {
         let cells: Vec<&str> = l.trim_end().split(',').collect();
         if cells.len() != FEATURE_NAMES.len() + 2 {
-            let why = format!("{} columns, expected {}", cells.len(), FEATURE_NAMES.len() + 2);
+            let why = format!(
+                "{} columns, expected {}",
+                cells.len(),
+                FEATURE_NAMES.len() + 2
+            );
             return Err(at(i + 1, why));
         }
         let label = match cells[1] {
@@ -306,7 +313,9 @@ mod tests {
     fn data() -> (Vec<Vec<f64>>, Vec<usize>) {
         let mut state = 7u64;
         let mut noise = move || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (state >> 11) as f64 / (1u64 << 53) as f64
         };
         let (mut x, mut y) = (Vec::new(), Vec::new());
@@ -328,8 +337,8 @@ mod tests {
         for kind in ClassifierKind::ALL {
             let stage = SecondStage::fit(kind, train_x, train_y, 42).unwrap();
             for row in &x[30..] {
-                let per_frame = fit_score(kind, train_x, train_y, std::slice::from_ref(row), 42)
-                    .unwrap()[0];
+                let per_frame =
+                    fit_score(kind, train_x, train_y, std::slice::from_ref(row), 42).unwrap()[0];
                 assert_eq!(stage.score(row).unwrap(), per_frame, "{kind:?}");
                 assert_eq!(
                     stage.is_fallen(row).unwrap(),
@@ -346,7 +355,10 @@ mod tests {
         let zeros = vec!["0.5"; FEATURE_NAMES.len()].join(",");
         let text = format!("{header}\na.png,1,{zeros}\n\nb.png,0,{zeros}\n");
         let (x, y) = parse_training_features(&text).unwrap();
-        assert_eq!((x.len(), x[0].len(), y), (2, FEATURE_NAMES.len(), vec![1, 0]));
+        assert_eq!(
+            (x.len(), x[0].len(), y),
+            (2, FEATURE_NAMES.len(), vec![1, 0])
+        );
         let bad = format!("{header}\na.png,2,{zeros}\n");
         let e = parse_training_features(&bad).unwrap_err().to_string();
         assert!(e.starts_with("line 2: label_fallen `2`"), "{e}");
@@ -355,7 +367,12 @@ mod tests {
             parse_training_features(&one),
             Err(FeaturesError::OneClass)
         ));
-        assert!(parse_training_features("x\n").unwrap_err().to_string().starts_with("line 1"));
+        assert!(
+            parse_training_features("x\n")
+                .unwrap_err()
+                .to_string()
+                .starts_with("line 1")
+        );
     }
 
     #[test]

@@ -140,14 +140,14 @@ impl<'m, 'a> ModelStages<'m, 'a> {
 
 impl Stages for ModelStages<'_, '_> {
     fn classify(&mut self, windows: &[f32]) -> Result<Vec<f64>, StageError> {
-        let predictions =
-            self.models
-                .detector
-                .classify_raw(windows)
-                .map_err(|e| StageError {
-                    stage: "detector",
-                    message: e.to_string(),
-                })?;
+        let predictions = self
+            .models
+            .detector
+            .classify_raw(windows)
+            .map_err(|e| StageError {
+                stage: "detector",
+                message: e.to_string(),
+            })?;
         Ok(predictions
             .iter()
             .map(|p| f64::from(p.fall_probability))
