@@ -14,11 +14,11 @@ use crate::io::{Manifest, RunOutput};
 use crate::localize::Localizer;
 use crate::map::planner::PlannerConfig;
 use crate::pipeline::report::{RunReport, latency_stats, table};
-use crate::pipeline::scenario::{ScenarioReader, load_scenarios, unique_names};
+use crate::pipeline::scenario::{Scenario, ScenarioReader, load_scenarios, unique_names};
 use crate::pipeline::second_stage::{SecondStage, parse_training_features};
 use crate::pipeline::session::{Session, replay_scenario};
 use crate::pipeline::stages::{Models, VisionClasses, VisionRule};
-use crate::pipeline::{DebounceConfig, ReplayConfig, ReplayParams};
+use crate::pipeline::{DebounceConfig, Replay, ReplayConfig, ReplayParams};
 use crate::reliability::Policy;
 use crate::vision::backend::BackendChoice;
 use crate::vision::classify::ClassifierKind;
@@ -432,6 +432,33 @@ fn load_vision(args: &Args, multi_stage: bool, manifest: &mut Manifest) -> Resul
     Ok(vision)
 }
 
+/// Replays every scenario, writing its own files as it goes; returns the replays and the
+/// lines of `events.jsonl` and `labelled_false_positives.jsonl`.
+fn replay_all(
+    scenarios: &[Scenario],
+    models: &mut Models,
+    session: &Session,
+    out: &RunOutput,
+    ctx: &RunContext,
+) -> Result<(Vec<Replay>, String, String)> {
+    let bar = crate::io::progress_bar(scenarios.len() as u64, "scenarios", ctx.quiet);
+    let mut replays = Vec::with_capacity(scenarios.len());
+    let (mut events, mut labelled) = (String::new(), String::new());
+    for sc in scenarios {
+        let run = replay_scenario(sc, models, session)?;
+        // Per-scenario files are not listed in the manifest (they never were).
+        for (path, bytes) in &run.files {
+            out.dir().write(path, bytes)?;
+        }
+        events.push_str(&run.events);
+        labelled.push_str(&run.labelled_false_positives);
+        bar.inc(1);
+        replays.push(run.replay);
+    }
+    bar.finish_and_clear();
+    Ok((replays, events, labelled))
+}
+
 pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     let settings = Settings::from_args(&args)?;
     let mut out = RunOutput::create(&args.out, args.force, "pipeline-run", &args, None)?;
@@ -485,21 +512,7 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
         planner: &settings.planner,
         preprocessing: &preprocessing,
     };
-    let bar = crate::io::progress_bar(scenarios.len() as u64, "scenarios", ctx.quiet);
-    let mut replays = Vec::with_capacity(scenarios.len());
-    let (mut events, mut labelled) = (String::new(), String::new());
-    for sc in &scenarios {
-        let run = replay_scenario(sc, &mut models, &session)?;
-        // Per-scenario files are not listed in the manifest (they never were).
-        for (path, bytes) in &run.files {
-            out.dir().write(path, bytes)?;
-        }
-        events.push_str(&run.events);
-        labelled.push_str(&run.labelled_false_positives);
-        bar.inc(1);
-        replays.push(run.replay);
-    }
-    bar.finish_and_clear();
+    let (replays, events, labelled) = replay_all(&scenarios, &mut models, &session, &out, ctx)?;
 
     let report = RunReport::new(&replays, args.match_before_s);
     out.write("events.jsonl", events.as_bytes())?;
