@@ -1,13 +1,15 @@
-//! `falltool`: parse the command line, dispatch, map the result to an exit status.
+//! `falltool`: parse the command line, set what belongs to the whole process, dispatch, map
+//! the result to an exit status.
 
 use std::process::ExitCode;
 
 use clap::Parser;
-use falltool::cli::{Cli, dispatch};
+use falltool::cli::{Cli, Command, dispatch};
 use falltool::commands::Outcome;
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    process_settings(&cli);
     match dispatch(cli) {
         Ok(Outcome::Success) => ExitCode::SUCCESS,
         Ok(Outcome::CheckFailed(why)) => {
@@ -21,5 +23,31 @@ fn main() -> ExitCode {
             }
             ExitCode::from(2)
         }
+    }
+}
+
+/// Environment and allocator settings: process-wide, so made here, before any thread starts,
+/// rather than by the library.
+fn process_settings(cli: &Cli) {
+    if let Command::FlSim(_) = cli.command {
+        // candle's own matmuls (the dense layers) read RAYON_NUM_THREADS on every call; at
+        // fl-sim's sizes a second thread costs them more than it gains (measured), so they run
+        // on one, and --threads goes to the LSTM layers' batch rows (cl) or to the clients of a
+        // round (fl), on fl-sim's own pool.
+        // SAFETY: single-threaded here (no pool or worker has been started yet).
+        unsafe { std::env::set_var("RAYON_NUM_THREADS", "1") };
+        keep_freed_memory();
+    }
+}
+
+/// Training frees and re-allocates the same multi-megabyte tensors every batch (candle allocates
+/// each op's result afresh). glibc serves such sizes with mmap and trims the heap top on free, so
+/// every reuse page-faults the memory in again; keeping freed memory in the process avoids that.
+fn keep_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only changes allocator parameters; called before any other thread starts.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 1 << 30);
     }
 }

@@ -96,91 +96,74 @@ pub struct LstmLayer {
     saved: Mutex<Option<Saved>>,
 }
 
-/// A matrix inside a buffer: element (r, c) at `ptr + r · row_stride + c · col_stride`.
+/// A matrix inside a slice: element (r, c) at `values[r · row_stride + c · col_stride]`.
 #[derive(Clone, Copy)]
-struct Mat {
-    ptr: *const f32,
+struct Mat<'a> {
+    values: &'a [f32],
     row_stride: usize,
     col_stride: usize,
 }
 
-// SAFETY: a `Mat` only reads, and what it points into outlives every thread using it.
-unsafe impl Send for Mat {}
-unsafe impl Sync for Mat {}
-
-impl Mat {
-    fn rows(values: &[f32], row_stride: usize) -> Self {
+impl<'a> Mat<'a> {
+    fn rows(values: &'a [f32], row_stride: usize) -> Self {
         Self {
-            ptr: values.as_ptr(),
+            values,
             row_stride,
             col_stride: 1,
         }
     }
-}
 
-/// A raw pointer that threads share to write disjoint rows of one buffer.
-#[derive(Clone, Copy)]
-struct Shared(*mut f32);
-// SAFETY: every user writes only the rows of its own batch chunk (see `rows_mut`).
-unsafe impl Send for Shared {}
-unsafe impl Sync for Shared {}
-
-impl Shared {
-    /// Rows `r0..r1` of time step `step` in a `[T, B, width]` buffer.
-    ///
-    /// # Safety
-    /// The buffer must hold `T · batch · width` values and no other live reference may
-    /// overlap these rows.
-    #[allow(clippy::mut_from_ref)]
-    unsafe fn rows_mut(
-        &self,
-        step: usize,
-        batch: usize,
-        (r0, r1): (usize, usize),
-        width: usize,
-    ) -> &mut [f32] {
-        unsafe {
-            std::slice::from_raw_parts_mut(
-                self.0.add((step * batch + r0) * width),
-                (r1 - r0) * width,
-            )
-        }
+    /// Whether every element of a `rows × cols` matrix lies inside the slice.
+    fn covers(&self, rows: usize, cols: usize) -> bool {
+        extent_fits(
+            self.values.len(),
+            rows,
+            cols,
+            self.row_stride,
+            self.col_stride,
+        )
     }
 }
 
+fn extent_fits(len: usize, rows: usize, cols: usize, row_stride: usize, col_stride: usize) -> bool {
+    rows == 0 || cols == 0 || (rows - 1) * row_stride + (cols - 1) * col_stride < len
+}
+
 /// `dst [m × n] = lhs [m × k] · rhs [k × n]` on candle's own gemm, with `dst` row-major at
-/// stride `dst_row_stride`.
-///
-/// # Safety
-/// Every pointer must be valid for the extent its strides and sizes describe, and `dst` must
-/// not overlap `lhs` or `rhs`.
-unsafe fn matmul(
+/// stride `dst_row_stride`. Panics if a matrix does not fit its slice.
+fn matmul(
     (m, n, k): (usize, usize, usize),
-    dst: *mut f32,
+    dst: &mut [f32],
     dst_row_stride: usize,
-    lhs: Mat,
-    rhs: Mat,
+    lhs: Mat<'_>,
+    rhs: Mat<'_>,
     threads: usize,
 ) {
+    assert!(
+        lhs.covers(m, k) && rhs.covers(k, n) && extent_fits(dst.len(), m, n, dst_row_stride, 1),
+        "lstm: a {m}×{k} · {k}×{n} product does not fit its buffers"
+    );
     let parallelism = if threads > 1 {
         Parallelism::Rayon(threads)
     } else {
         Parallelism::None
     };
     let s = |v: usize| v as isize;
+    // SAFETY: the assertion above keeps every element gemm reads (lhs, rhs) or writes (dst)
+    // inside its slice, and `dst` is borrowed mutably, so it overlaps neither input.
     unsafe {
         gemm::gemm(
             m,
             n,
             k,
-            dst,
+            dst.as_mut_ptr(),
             1,
             s(dst_row_stride),
             false,
-            lhs.ptr,
+            lhs.values.as_ptr(),
             s(lhs.col_stride),
             s(lhs.row_stride),
-            rhs.ptr,
+            rhs.values.as_ptr(),
             s(rhs.col_stride),
             s(rhs.row_stride),
             0.0,
@@ -201,16 +184,48 @@ fn row_chunks(batch: usize, threads: usize) -> Vec<(usize, usize)> {
         .collect()
 }
 
-impl LstmLayer {
-    fn for_each_chunk(&self, batch: usize, run_rows: impl Fn((usize, usize)) + Sync + Send) {
-        let chunks = row_chunks(batch, self.threads);
-        if chunks.len() == 1 {
-            run_rows(chunks[0]);
-        } else {
-            chunks.into_par_iter().for_each(run_rows);
+/// Splits a `[T, B, width]` buffer by the batch-row ranges `chunks` (contiguous, from row 0
+/// to B): for each chunk, its rows of every step, so that each thread owns its rows outright.
+fn chunk_rows<'a>(
+    buffer: &'a mut [f32],
+    (t, b): (usize, usize),
+    width: usize,
+    chunks: &[(usize, usize)],
+) -> Vec<Vec<&'a mut [f32]>> {
+    let mut per_chunk: Vec<Vec<&'a mut [f32]>> =
+        chunks.iter().map(|_| Vec::with_capacity(t)).collect();
+    let mut rest = buffer;
+    for _ in 0..t {
+        for (rows, &(r0, r1)) in per_chunk.iter_mut().zip(chunks) {
+            let (head, tail) = std::mem::take(&mut rest).split_at_mut((r1 - r0) * width);
+            rows.push(head);
+            rest = tail;
         }
+        debug_assert_eq!(chunks.last().map_or(0, |c| c.1), b);
     }
+    per_chunk
+}
 
+/// Runs `run` on every chunk's work, in parallel when there is more than one.
+fn for_each_chunk<W: Send>(work: Vec<W>, run: impl Fn(W) + Sync + Send) {
+    if work.len() == 1 {
+        work.into_iter().for_each(run);
+    } else {
+        work.into_par_iter().for_each(run);
+    }
+}
+
+/// One chunk's rows of the forward pass's buffers, each one `[m, ·]` slice per step.
+struct ForwardRows<'a> {
+    rows: (usize, usize),
+    out: Vec<&'a mut [f32]>,
+    inputs: Vec<&'a mut [f32]>,
+    gates: Vec<&'a mut [f32]>,
+    c: Vec<&'a mut [f32]>,
+    tanh_c: Vec<&'a mut [f32]>,
+}
+
+impl LstmLayer {
     fn forward(&self, x: &[f32], w: &[f32], d: Dims) -> Vec<f32> {
         let Dims { t, b, i, h } = d;
         let (h4, k) = (4 * h, d.k());
@@ -226,59 +241,62 @@ impl LstmLayer {
         let mut gates = vec![0f32; t * b * h4];
         let mut c = vec![0f32; t * b * h];
         let mut tanh_c = vec![0f32; t * b * h];
-        let ptrs = [&mut out, &mut inputs, &mut gates, &mut c, &mut tanh_c]
-            .map(|v| Shared(v.as_mut_ptr()));
-        let [out_p, in_p, g_p, c_p, tc_p] = ptrs;
-        self.for_each_chunk(b, |rows| {
-            let m = rows.1 - rows.0;
+        let chunks = row_chunks(b, self.threads);
+        let work: Vec<ForwardRows<'_>> = chunks
+            .iter()
+            .zip(chunk_rows(&mut out, (t, b), h, &chunks))
+            .zip(chunk_rows(&mut inputs, (t, b), k, &chunks))
+            .zip(chunk_rows(&mut gates, (t, b), h4, &chunks))
+            .zip(chunk_rows(&mut c, (t, b), h, &chunks))
+            .zip(chunk_rows(&mut tanh_c, (t, b), h, &chunks))
+            .map(
+                |(((((&rows, out), inputs), gates), c), tanh_c)| ForwardRows {
+                    rows,
+                    out,
+                    inputs,
+                    gates,
+                    c,
+                    tanh_c,
+                },
+            )
+            .collect();
+        for_each_chunk(work, |mut v| {
+            let m = v.rows.1 - v.rows.0;
             let zeros = vec![0f32; m * h];
             let mut h_prev = vec![0f32; m * h];
             for step in 0..t {
-                // SAFETY: each chunk touches only its own rows of each step.
-                unsafe {
-                    let a = in_p.rows_mut(step, b, rows, k);
-                    let x_rows = &x[(step * b + rows.0) * i..][..m * i];
-                    for ((ar, xr), hr) in a
-                        .chunks_exact_mut(k)
-                        .zip(x_rows.chunks_exact(i))
-                        .zip(h_prev.chunks_exact(h))
-                    {
-                        ar[..i].copy_from_slice(xr);
-                        ar[i..i + h].copy_from_slice(hr);
-                        ar[i + h] = 1.0;
-                    }
-                    let g = g_p.rows_mut(step, b, rows, h4);
-                    matmul(
-                        (m, h4, k),
-                        g.as_mut_ptr(),
-                        h4,
-                        Mat::rows(a, k),
-                        Mat::rows(&w_t, h4),
-                        1,
-                    );
-                    let c_prev: &[f32] = if step == 0 {
-                        &zeros
-                    } else {
-                        c_p.rows_mut(step - 1, b, rows, h)
-                    };
-                    simd::cell_forward(
-                        g,
-                        c_prev,
-                        c_p.rows_mut(step, b, rows, h),
-                        tc_p.rows_mut(step, b, rows, h),
-                        &mut h_prev,
-                        h,
-                    );
-                    let o = out_p.rows_mut(step, b, rows, h);
-                    match &self.dropout_mask {
-                        Some(mask) => {
-                            let mk = &mask[(step * b + rows.0) * h..][..m * h];
-                            for ((o, &hv), &f) in o.iter_mut().zip(&h_prev).zip(mk) {
-                                *o = hv * f;
-                            }
+                let a = &mut *v.inputs[step];
+                let x_rows = &x[(step * b + v.rows.0) * i..][..m * i];
+                for ((ar, xr), hr) in a
+                    .chunks_exact_mut(k)
+                    .zip(x_rows.chunks_exact(i))
+                    .zip(h_prev.chunks_exact(h))
+                {
+                    ar[..i].copy_from_slice(xr);
+                    ar[i..i + h].copy_from_slice(hr);
+                    ar[i + h] = 1.0;
+                }
+                let g = &mut *v.gates[step];
+                matmul((m, h4, k), g, h4, Mat::rows(a, k), Mat::rows(&w_t, h4), 1);
+                let (done, now) = v.c.split_at_mut(step);
+                let c_prev: &[f32] = if step == 0 { &zeros } else { &done[step - 1] };
+                simd::cell_forward(
+                    g,
+                    c_prev,
+                    &mut *now[0],
+                    &mut *v.tanh_c[step],
+                    &mut h_prev,
+                    h,
+                );
+                let o = &mut *v.out[step];
+                match &self.dropout_mask {
+                    Some(mask) => {
+                        let mk = &mask[(step * b + v.rows.0) * h..][..m * h];
+                        for ((o, &hv), &f) in o.iter_mut().zip(&h_prev).zip(mk) {
+                            *o = hv * f;
                         }
-                        None => o.copy_from_slice(&h_prev),
                     }
+                    None => o.copy_from_slice(&h_prev),
                 }
             }
         });
@@ -305,10 +323,15 @@ impl LstmLayer {
         let Dims { t, b, i, h } = d;
         let (h4, k) = (4 * h, d.k());
         let mut dz = vec![0f32; t * b * h4];
-        let dz_p = Shared(dz.as_mut_ptr());
         // W_hh inside W: rows of 4H, columns I..I+H.
         let w_hh = Mat::rows(&w[i..], k);
-        self.for_each_chunk(b, |rows| {
+        let chunks = row_chunks(b, self.threads);
+        let work: Vec<_> = chunks
+            .iter()
+            .copied()
+            .zip(chunk_rows(&mut dz, (t, b), h4, &chunks))
+            .collect();
+        for_each_chunk(work, |(rows, mut dz_rows)| {
             let m = rows.1 - rows.0;
             let zeros = vec![0f32; m * h];
             let mut dh_out = vec![0f32; m * h];
@@ -331,8 +354,7 @@ impl LstmLayer {
                 } else {
                     &saved.c[at(step - 1, h)..][..m * h]
                 };
-                // SAFETY: each chunk writes only its own rows of dz.
-                let dz_rows = unsafe { dz_p.rows_mut(step, b, rows, h4) };
+                let dz_step = &mut *dz_rows[step];
                 simd::cell_backward(
                     &saved.gates[o4..o4 + m * h4],
                     c_prev,
@@ -340,58 +362,36 @@ impl LstmLayer {
                     &dh_out,
                     &dh_next,
                     &mut dc_next,
-                    dz_rows,
+                    dz_step,
                     h,
                 );
                 if step > 0 {
                     // z_t = … + h_{t−1} W_hhᵀ, so dL/dh_{t−1} = dz_t W_hh.
-                    // SAFETY: dh_next is this chunk's own m × H buffer.
-                    unsafe {
-                        matmul(
-                            (m, h, h4),
-                            dh_next.as_mut_ptr(),
-                            h,
-                            Mat::rows(dz_rows, h4),
-                            w_hh,
-                            1,
-                        );
-                    }
+                    matmul((m, h, h4), &mut dh_next, h, Mat::rows(dz_step, h4), w_hh, 1);
                 }
             }
         });
         let rows = t * b;
         let mut dw = vec![0f32; h4 * k];
-        // SAFETY (both products): dz holds T·B rows of 4H values, inputs T·B rows of I+H+1,
-        // W 4H rows of I+H+1; the destinations are sized m × n.
-        unsafe {
-            // dW = dzᵀ · [x | h_prev | 1] over all steps.
-            let dz_t = Mat {
-                ptr: dz.as_ptr(),
-                row_stride: 1,
-                col_stride: h4,
-            };
-            matmul(
-                (h4, k, rows),
-                dw.as_mut_ptr(),
-                k,
-                dz_t,
-                Mat::rows(&saved.inputs, k),
-                self.threads,
-            );
-        }
+        // dW = dzᵀ · [x | h_prev | 1] over all steps.
+        let dz_t = Mat {
+            values: &dz,
+            row_stride: 1,
+            col_stride: h4,
+        };
+        let inputs = Mat::rows(&saved.inputs, k);
+        matmul((h4, k, rows), &mut dw, k, dz_t, inputs, self.threads);
         let dx = want_dx.then(|| {
             let mut dx = vec![0f32; rows * i];
             // dL/dx = dz · W_ih.
-            unsafe {
-                matmul(
-                    (rows, i, h4),
-                    dx.as_mut_ptr(),
-                    i,
-                    Mat::rows(&dz, h4),
-                    Mat::rows(w, k),
-                    self.threads,
-                );
-            }
+            matmul(
+                (rows, i, h4),
+                &mut dx,
+                i,
+                Mat::rows(&dz, h4),
+                Mat::rows(w, k),
+                self.threads,
+            );
             dx
         });
         (dw, dx)

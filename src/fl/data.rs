@@ -1,35 +1,12 @@
-//! Windows of the sisfall-prep contract, as plain vectors.
+//! Windows of the sisfall-prep contract, as plain vectors, and the prep folder they come in.
 
-use serde::Serialize;
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
 
-/// The subject split of sisfall-prep: the cloud's labelled set L, and the users' data D split
-/// into D_train (trains the autoencoder) and D_test (validation during training).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Split {
-    Labeled,
-    DTrain,
-    DTest,
-}
-
-impl Split {
-    pub fn parse(text: &str) -> Option<Self> {
-        match text {
-            "labeled" => Some(Self::Labeled),
-            "d_train" => Some(Self::DTrain),
-            "d_test" => Some(Self::DTest),
-            _ => None,
-        }
-    }
-
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Self::Labeled => "labeled",
-            Self::DTrain => "d_train",
-            Self::DTest => "d_test",
-        }
-    }
-}
+use crate::formats::windows::{self, WindowsError};
+pub use crate::imu::Split;
+use crate::imu::folder::{self, Durations, FolderError};
+use crate::scaling::MinMaxScaler;
 
 /// Where a window comes from.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -83,5 +60,120 @@ impl WindowSet {
     /// Indices of the windows that satisfy `keep`, in file order.
     pub fn select(&self, keep: impl Fn(&WindowMeta) -> bool) -> Vec<usize> {
         (0..self.len()).filter(|&i| keep(&self.meta[i])).collect()
+    }
+}
+
+/// What sisfall-prep wrote: the windows, the scaler, the preprocessing chain and the trials.
+#[derive(Debug, Clone)]
+pub struct PrepFolder {
+    pub set: WindowSet,
+    /// Windows with a description (the activity table was applied).
+    pub descriptions: usize,
+    pub scaling: MinMaxScaler,
+    /// scaler.json as written.
+    pub scaler: serde_json::Value,
+    /// The effective chain (imu::Preprocessing) sisfall-prep recorded.
+    pub preprocessing: serde_json::Value,
+    pub durations: Durations,
+    /// D_train subjects by trials.csv (some may have no window).
+    pub d_train_subjects: BTreeSet<String>,
+}
+
+/// Why a sisfall-prep folder cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum PrepError {
+    #[error("{} is missing (is {} a sisfall-prep output folder?)", file.display(), dir.display())]
+    Missing { file: PathBuf, dir: PathBuf },
+    #[error(transparent)]
+    Windows(#[from] WindowsError),
+    #[error(transparent)]
+    Folder(#[from] FolderError),
+}
+
+/// The window length the prep manifest declares, if it names one.
+fn declared_window(manifest: &serde_json::Value) -> Option<usize> {
+    let params = manifest.get("parameters").unwrap_or(manifest);
+    ["window", "window_size", "window_rows"]
+        .iter()
+        .find_map(|k| params.get(*k).and_then(|v| v.as_u64()))
+        .map(|w| w as usize)
+}
+
+impl PrepFolder {
+    /// The files of a prep folder fl-sim reads, each checked to exist.
+    pub fn files(dir: &Path) -> Result<[PathBuf; 4], PrepError> {
+        let files = [
+            "windows.parquet",
+            "scaler.json",
+            "manifest.json",
+            "trials.csv",
+        ]
+        .map(|f| dir.join(f));
+        if let Some(file) = files.iter().find(|p| !p.is_file()) {
+            return Err(PrepError::Missing {
+                file: file.clone(),
+                dir: dir.to_path_buf(),
+            });
+        }
+        Ok(files)
+    }
+
+    pub fn read(dir: &Path) -> Result<Self, PrepError> {
+        let [windows_p, scaler_p, manifest_p, trials_p] = Self::files(dir)?;
+        let prep_manifest = folder::read_json(&manifest_p)?;
+        // The effective chain that sisfall-prep recorded, which pipeline-run applies to a
+        // live stream; older manifests only have the flags.
+        let preprocessing = prep_manifest
+            .pointer("/details/preprocessing")
+            .or_else(|| prep_manifest.get("parameters"))
+            .cloned()
+            .unwrap_or(prep_manifest.clone());
+        let (scaling, scaler) = folder::read_scaler(&scaler_p)?;
+        let windows = windows::read(&windows_p, declared_window(&prep_manifest))?;
+        let (durations, d_train_subjects) = folder::read_trials(&trials_p)?;
+        Ok(Self {
+            set: windows.set,
+            descriptions: windows.described,
+            scaling,
+            scaler,
+            preprocessing,
+            durations,
+            d_train_subjects,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn declared_window_reads_parameters_or_the_top_level() {
+        let m = serde_json::json!({"parameters": {"window": 40}});
+        assert_eq!(declared_window(&m), Some(40));
+        assert_eq!(
+            declared_window(&serde_json::json!({"window_rows": 8})),
+            Some(8)
+        );
+        assert_eq!(declared_window(&serde_json::json!({"rate": 20})), None);
+    }
+
+    #[test]
+    fn missing_files_name_the_folder() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("windows.parquet"), b"").unwrap();
+        let err = PrepFolder::read(dir.path()).unwrap_err().to_string();
+        assert!(err.contains("scaler.json is missing (is "), "{err}");
+    }
+
+    #[test]
+    fn time_major_interleaves_windows_per_step() {
+        let set = WindowSet {
+            window: 2,
+            channels: 1,
+            meta: Vec::new(),
+            values: vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
+        };
+        assert_eq!(set.time_major(&[0, 2]), [1.0, 5.0, 2.0, 6.0]);
     }
 }

@@ -7,10 +7,11 @@ pub mod data;
 pub mod metrics;
 pub mod model;
 pub mod nn;
+pub mod sim;
 mod simd;
 pub mod train;
 
-pub use data::{Split, WindowMeta, WindowSet};
+pub use data::{PrepFolder, Split, WindowMeta, WindowSet};
 pub use model::{FallDetector, MinMaxScaler, ModelConfig, Prediction};
 pub use nn::{Architecture, Params};
 
@@ -28,4 +29,6 @@ pub enum FlError {
     Model(String),
     #[error(transparent)]
     Candle(#[from] candle_core::Error),
+    #[error("cannot start the worker threads")]
+    Threads(#[from] rayon::ThreadPoolBuildError),
 }

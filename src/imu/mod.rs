@@ -2,12 +2,17 @@
 //! Federated Fall Detection"): SisFall trials → physical units → resampled, smoothed series →
 //! overlapping windows → labels, fall-window selection, subject splits and min-max scaling.
 //!
-//! Everything here takes and returns plain Rust values; `commands::sisfall_prep` does the files.
+//! Everything here takes and returns plain Rust values, except [`source`] (the dataset's
+//! folders) and [`folder`] (sisfall-prep's scaler.json and trials.csv); `commands::sisfall_prep`
+//! decides which files.
 
 pub mod catalog;
+pub mod dataset;
+pub mod folder;
 pub mod parse;
 pub mod prep;
 pub mod signal;
+pub mod source;
 pub mod split;
 
 pub use crate::scaling::MinMaxScaler;
@@ -19,4 +24,4 @@ pub use prep::{
     window_count,
 };
 pub use signal::{Ewm, LinearGridReads, SignalError};
-pub use split::{Split, split_subjects, split_windows};
+pub use split::{Split, SplitMode, split_subjects, split_windows};

@@ -10,7 +10,9 @@ use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-/// Which part of the data a subject or window belongs to.
+/// Which part of the data a subject or window belongs to: the cloud's labelled set L, and the
+/// users' data D split into D_train (trains the autoencoder) and D_test (validation during
+/// training). sisfall-prep assigns it; fl-sim reads it back from windows.parquet.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Split {
@@ -25,6 +27,11 @@ pub enum Split {
 impl Split {
     pub const ALL: [Split; 3] = [Split::Labeled, Split::DTrain, Split::DTest];
 
+    /// The name windows.parquet and trials.csv use, read back ([`Split::as_str`]'s inverse).
+    pub fn parse(text: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|s| s.as_str() == text)
+    }
+
     pub fn as_str(self) -> &'static str {
         match self {
             Split::Labeled => "labeled",
@@ -38,6 +45,17 @@ impl Split {
     pub fn is_training(self) -> bool {
         matches!(self, Split::Labeled | Split::DTrain)
     }
+}
+
+/// What is assigned at random: whole subjects (the paper's protocol) or single windows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum SplitMode {
+    /// Subject-independent: each subject's windows all land in one of L, D_train, D_test.
+    Subjects,
+    /// Each window assigned at random (LEAKY: overlapping windows of one trial land on both
+    /// sides; the manifest measures the leak).
+    Windows,
 }
 
 /// Sizes (L, D_test) for `n` items: L = round(labeled_fraction · n), D_test =
@@ -116,6 +134,15 @@ mod tests {
         assert_eq!(a, b, "input order must not matter");
         let c = split_subjects(ids.iter().map(String::as_str), 0.3, 0.15, 7);
         assert_ne!(a, c, "another seed gives another split");
+    }
+
+    #[test]
+    fn names_round_trip() {
+        for s in Split::ALL {
+            assert_eq!(Split::parse(s.as_str()), Some(s));
+            assert_eq!(serde_json::to_value(s).unwrap(), s.as_str());
+        }
+        assert_eq!(Split::parse("train"), None);
     }
 
     #[test]

@@ -1,0 +1,505 @@
+//! One run of the paper's SF2D experiment (Section "Experiments"): the clients and sets of
+//! the sisfall-prep split, the autoencoder trained federated (FL) or centrally (CL), the
+//! classifier on its frozen encoder trained on L, and the evaluation on D = D_train ∪ D_test.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::time::Instant;
+
+use serde::Serialize;
+
+use super::FlError;
+use super::data::{PrepFolder, Split, WindowMeta, WindowSet};
+use super::metrics::{self, EventMetrics, WindowEvent, WindowMetrics};
+use super::model::{self, MODEL_FORMAT, ModelConfig};
+use super::nn::{Architecture, Params};
+use super::train::{self, Client, EpochRecord, FlConfig, RoundRecord, TrainConfig};
+use crate::imu::folder::Durations;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Mode {
+    /// One simulated edge client per D_train subject, FedAvg each round.
+    Fl,
+    /// The same autoencoder trained centrally on all of D_train.
+    Cl,
+}
+
+impl Mode {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Mode::Fl => "fl",
+            Mode::Cl => "cl",
+        }
+    }
+
+    /// The paper's Table of SF2D results (percent).
+    pub fn paper_figures(self) -> PaperFigures {
+        match self {
+            Mode::Fl => PaperFigures {
+                accuracy: 99.19,
+                precision: 99.69,
+                recall: 99.47,
+                f1: 99.58,
+            },
+            Mode::Cl => PaperFigures {
+                accuracy: 99.33,
+                precision: 99.67,
+                recall: 99.63,
+                f1: 99.65,
+            },
+        }
+    }
+}
+
+/// Everything one run needs besides the data.
+#[derive(Debug, Clone)]
+pub struct SimConfig {
+    pub mode: Mode,
+    /// FL rounds.
+    pub rounds: usize,
+    /// CL epochs.
+    pub epochs: usize,
+    pub fl: FlConfig,
+    /// `threads` in here is ignored: see [`SimConfig::threads`].
+    pub train: TrainConfig,
+    /// Worker threads: fl clients of a round train in parallel, one thread each; in cl each
+    /// batch's rows are split over them. Results do not depend on it.
+    pub threads: usize,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct PaperFigures {
+    pub accuracy: f64,
+    pub precision: f64,
+    pub recall: f64,
+    pub f1: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Evaluation {
+    pub window: WindowMetrics,
+    pub events: EventMetrics,
+    pub by_age_group: BTreeMap<String, (WindowMetrics, EventMetrics)>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct ClientInfo {
+    pub subject: String,
+    pub windows: usize,
+}
+
+/// metrics.json.
+#[derive(Debug, Clone, Serialize)]
+pub struct MetricsDoc {
+    pub mode: Mode,
+    pub seed: u64,
+    pub windows: BTreeMap<String, usize>,
+    pub clients: Vec<ClientInfo>,
+    pub excluded_clients: Vec<String>,
+    pub paper_percent: PaperFigures,
+    /// The paper's evaluation set D = D_train ∪ D_test (users whose labels were never used).
+    pub d: Evaluation,
+    pub d_test: Evaluation,
+    pub labeled_set_fit: WindowMetrics,
+    pub rounds: Vec<RoundRecord>,
+    pub classifier_epochs: Vec<EpochRecord>,
+}
+
+/// Who trains on what: the clients (D_train subjects with ADL windows) and the window sets.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    pub clients: Vec<Client>,
+    /// D_train subjects without ADL windows: they cannot train.
+    pub excluded: Vec<String>,
+    /// D_test's ADL windows: the reconstruction loss reported each round.
+    pub validation: Vec<usize>,
+    /// L: trains the classifier.
+    pub labeled: Vec<usize>,
+    /// D = D_train ∪ D_test: evaluated.
+    pub d_all: Vec<usize>,
+    pub d_test: Vec<usize>,
+    /// Windows per `<split>_<adl|fall>`.
+    pub counts: BTreeMap<String, usize>,
+}
+
+impl Plan {
+    /// `d_train_subjects` adds subjects that have no window at all (from trials.csv).
+    pub fn new(set: &WindowSet, d_train_subjects: &BTreeSet<String>) -> Self {
+        let mut subjects = d_train_subjects.clone();
+        subjects.extend(
+            set.meta
+                .iter()
+                .filter(|m| m.split == Split::DTrain)
+                .map(|m| m.subject.clone()),
+        );
+        let (mut clients, mut excluded) = (Vec::new(), Vec::new());
+        for s in subjects {
+            let w = set.select(|m| m.split == Split::DTrain && m.label == 0 && m.subject == s);
+            if w.is_empty() {
+                excluded.push(s);
+            } else {
+                clients.push(Client {
+                    subject: s,
+                    windows: w,
+                });
+            }
+        }
+        let mut counts = BTreeMap::new();
+        for s in Split::ALL {
+            for (lb, name) in [(0u8, "adl"), (1u8, "fall")] {
+                let n = set
+                    .meta
+                    .iter()
+                    .filter(|m| m.split == s && m.label == lb)
+                    .count();
+                counts.insert(format!("{}_{name}", s.as_str()), n);
+            }
+        }
+        Self {
+            clients,
+            excluded,
+            validation: set.select(|m| m.split == Split::DTest && m.label == 0),
+            labeled: set.select(|m| m.split == Split::Labeled),
+            d_all: set.select(|m| m.split != Split::Labeled),
+            d_test: set.select(|m| m.split == Split::DTest),
+            counts,
+        }
+    }
+
+    pub fn training_windows(&self) -> usize {
+        self.clients.iter().map(|c| c.windows.len()).sum()
+    }
+}
+
+/// Progress of a run, for a caller that shows it.
+#[derive(Debug)]
+pub enum Event<'a> {
+    /// Autoencoder training starts: `steps` FL rounds or CL epochs.
+    AutoencoderStarted {
+        steps: usize,
+    },
+    /// One FL round or CL epoch is done, `elapsed_s` after training started.
+    Step {
+        record: &'a RoundRecord,
+        elapsed_s: f64,
+    },
+    AutoencoderDone,
+    ClassifierStarted {
+        epochs: usize,
+    },
+    ClassifierEpoch(&'a EpochRecord),
+    ClassifierDone,
+}
+
+/// A finished run.
+#[derive(Debug)]
+pub struct SimResult {
+    pub autoencoder: Params,
+    pub classifier: Params,
+    pub metrics: MetricsDoc,
+    pub autoencoder_seconds: f64,
+    /// Wall time of each round / epoch (training plus the D_test validation pass).
+    pub round_seconds: Vec<f64>,
+    pub classifier_seconds: f64,
+}
+
+/// Window- and event-level metrics of `predicted` (one per window of `idx`) overall and per
+/// age group; false alarms per hour use each trial's duration.
+pub fn evaluate(
+    set: &WindowSet,
+    idx: &[usize],
+    predicted: &[u8],
+    durations: &Durations,
+) -> Evaluation {
+    let one = |keep: &dyn Fn(&WindowMeta) -> bool| {
+        let (mut t, mut p, mut ev) = (Vec::new(), Vec::new(), Vec::new());
+        for (k, &i) in idx.iter().enumerate() {
+            let m = &set.meta[i];
+            if keep(m) {
+                t.push(m.label);
+                p.push(predicted[k]);
+                ev.push(WindowEvent {
+                    trial: (m.subject.as_str(), m.activity.as_str(), m.trial.as_str()),
+                    start_row: m.start_row,
+                    label: m.label,
+                    predicted: predicted[k],
+                });
+            }
+        }
+        let events = metrics::event_metrics(&ev, set.window as u32, |(s, a, t)| {
+            durations
+                .get(&(s.to_string(), a.to_string(), t.to_string()))
+                .copied()
+                .unwrap_or(0.0)
+        });
+        (metrics::window_metrics(&t, &p), events)
+    };
+    let (window, events) = one(&|_| true);
+    let groups: BTreeSet<&str> = idx
+        .iter()
+        .map(|&i| set.meta[i].age_group.as_str())
+        .collect();
+    let by_age_group = groups
+        .into_iter()
+        .map(|g| (g.to_string(), one(&|m: &WindowMeta| m.age_group == g)))
+        .collect();
+    Evaluation {
+        window,
+        events,
+        by_age_group,
+    }
+}
+
+/// Trains the autoencoder as `cfg.mode` says, on a pool of `cfg.threads` threads.
+fn train_autoencoder(
+    arch: &Architecture,
+    set: &WindowSet,
+    plan: &Plan,
+    cfg: &SimConfig,
+    pool: &rayon::ThreadPool,
+    on_event: &mut (impl FnMut(Event<'_>) + Send),
+) -> Result<(Params, Vec<RoundRecord>, Vec<f64>), FlError> {
+    let started = Instant::now();
+    let mut round_seconds = Vec::new();
+    let mut lap = Instant::now();
+    let step = |record: &RoundRecord| {
+        round_seconds.push(lap.elapsed().as_secs_f64());
+        lap = Instant::now();
+        let elapsed_s = started.elapsed().as_secs_f64();
+        on_event(Event::Step { record, elapsed_s });
+    };
+    let mut tc = cfg.train.clone();
+    let (ae, rounds) = match cfg.mode {
+        Mode::Fl => {
+            tc.threads = 1;
+            let clients = &plan.clients;
+            train::run_fl(
+                arch,
+                &tc,
+                &cfg.fl,
+                set,
+                clients,
+                &plan.validation,
+                pool,
+                step,
+            )?
+        }
+        Mode::Cl => {
+            tc.threads = cfg.threads;
+            let windows: Vec<usize> = plan
+                .clients
+                .iter()
+                .flat_map(|c| c.windows.iter().copied())
+                .collect();
+            pool.install(|| {
+                train::run_cl(arch, &tc, cfg.epochs, set, &windows, &plan.validation, step)
+            })?
+        }
+    };
+    Ok((ae, rounds, round_seconds))
+}
+
+/// The whole experiment on `set` (see the module doc); `on_event` hears of its progress.
+pub fn simulate(
+    set: &WindowSet,
+    plan: &Plan,
+    durations: &Durations,
+    cfg: &SimConfig,
+    mut on_event: impl FnMut(Event<'_>) + Send,
+) -> Result<SimResult, FlError> {
+    let arch = Architecture::paper(set.window, set.channels);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(cfg.threads)
+        .build()?;
+    let started = Instant::now();
+    on_event(Event::AutoencoderStarted {
+        steps: match cfg.mode {
+            Mode::Fl => cfg.rounds,
+            Mode::Cl => cfg.epochs,
+        },
+    });
+    let (ae, rounds, round_seconds) =
+        train_autoencoder(&arch, set, plan, cfg, &pool, &mut on_event)?;
+    on_event(Event::AutoencoderDone);
+    let autoencoder_seconds = started.elapsed().as_secs_f64();
+
+    let started_clf = Instant::now();
+    let (l_latents, d_latents) = pool.install(|| -> Result<_, FlError> {
+        Ok((
+            train::latents(&arch, &ae, set, &plan.labeled)?,
+            train::latents(&arch, &ae, set, &plan.d_all)?,
+        ))
+    })?;
+    let l_labels: Vec<u8> = plan.labeled.iter().map(|&i| set.meta[i].label).collect();
+    on_event(Event::ClassifierStarted {
+        epochs: cfg.train.classifier_epochs,
+    });
+    let mut tc = cfg.train.clone();
+    tc.threads = match cfg.mode {
+        Mode::Fl => 1,
+        Mode::Cl => cfg.threads,
+    };
+    let (clf, clf_epochs) = pool.install(|| {
+        train::train_classifier(&arch, &tc, &l_latents, &l_labels, |e| {
+            on_event(Event::ClassifierEpoch(e))
+        })
+    })?;
+    on_event(Event::ClassifierDone);
+    let l_pred = train::predict(&arch, &clf, &l_latents, plan.labeled.len())?;
+    let d_pred = train::predict(&arch, &clf, &d_latents, plan.d_all.len())?;
+    let classifier_seconds = started_clf.elapsed().as_secs_f64();
+
+    let d = evaluate(set, &plan.d_all, &d_pred, durations);
+    let pos: BTreeMap<usize, usize> = plan
+        .d_all
+        .iter()
+        .enumerate()
+        .map(|(k, &i)| (i, k))
+        .collect();
+    let d_test_pred: Vec<u8> = plan.d_test.iter().map(|i| d_pred[pos[i]]).collect();
+    let d_test = evaluate(set, &plan.d_test, &d_test_pred, durations);
+    let metrics = MetricsDoc {
+        mode: cfg.mode,
+        seed: cfg.train.seed,
+        windows: plan.counts.clone(),
+        clients: plan
+            .clients
+            .iter()
+            .map(|c| ClientInfo {
+                subject: c.subject.clone(),
+                windows: c.windows.len(),
+            })
+            .collect(),
+        excluded_clients: plan.excluded.clone(),
+        paper_percent: cfg.mode.paper_figures(),
+        d,
+        d_test,
+        labeled_set_fit: metrics::window_metrics(&l_labels, &l_pred),
+        rounds,
+        classifier_epochs: clf_epochs,
+    };
+    Ok(SimResult {
+        autoencoder: ae,
+        classifier: clf,
+        metrics,
+        autoencoder_seconds,
+        round_seconds,
+        classifier_seconds,
+    })
+}
+
+/// model/config.json for a detector trained by `simulate` on `prep`.
+pub fn model_config(set: &WindowSet, prep: &PrepFolder, mode: Mode, seed: u64) -> ModelConfig {
+    ModelConfig {
+        format: MODEL_FORMAT.to_string(),
+        architecture: Architecture::paper(set.window, set.channels),
+        layout: model::LAYOUT.to_string(),
+        mode: mode.as_str().to_string(),
+        seed,
+        classes: vec!["adl".into(), "fall".into()],
+        channels: model::channel_names(),
+        scaling: prep.scaling.clone(),
+        preprocessing: prep.preprocessing.clone(),
+        scaler: prep.scaler.clone(),
+    }
+}
+
+/// rounds.csv.
+pub fn rounds_csv(records: &[RoundRecord]) -> String {
+    let mut s = String::from(
+        "round,clients_selected,clients_trained,mean_client_loss,global_val_loss,upload_bytes_per_client\n",
+    );
+    for r in records {
+        s.push_str(&format!(
+            "{},{},{},{:.8},{:.8},{}\n",
+            r.round,
+            r.clients_selected,
+            r.clients_trained,
+            r.mean_client_loss,
+            r.global_val_loss,
+            r.upload_bytes_per_client
+        ));
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn meta(subject: &str, split: Split, label: u8, age: &str, start_row: u32) -> WindowMeta {
+        WindowMeta {
+            subject: subject.into(),
+            age_group: age.into(),
+            activity: if label == 1 { "F01" } else { "D01" }.into(),
+            trial: "R01".into(),
+            start_row,
+            label,
+            split,
+        }
+    }
+
+    fn set() -> WindowSet {
+        let meta = vec![
+            meta("SA01", Split::Labeled, 1, "young", 0),
+            meta("SA01", Split::Labeled, 0, "young", 0),
+            meta("SA02", Split::DTrain, 0, "young", 0),
+            meta("SA02", Split::DTrain, 1, "young", 0),
+            meta("SE01", Split::DTrain, 1, "elderly", 0),
+            meta("SE02", Split::DTest, 0, "elderly", 0),
+            meta("SE02", Split::DTest, 1, "elderly", 0),
+        ];
+        WindowSet {
+            window: 2,
+            channels: 1,
+            values: vec![0.0; meta.len() * 2],
+            meta,
+        }
+    }
+
+    #[test]
+    fn plan_excludes_clients_without_adl_windows() {
+        let set = set();
+        let extra: BTreeSet<String> = ["SA09".to_string()].into();
+        let plan = Plan::new(&set, &extra);
+        assert_eq!(plan.clients.len(), 1);
+        assert_eq!(plan.clients[0].subject, "SA02");
+        assert_eq!(plan.clients[0].windows, [2]);
+        assert_eq!(plan.excluded, ["SA09", "SE01"]);
+        assert_eq!(plan.training_windows(), 1);
+        assert_eq!(plan.validation, [5]);
+        assert_eq!(plan.labeled, [0, 1]);
+        assert_eq!(plan.d_all, [2, 3, 4, 5, 6]);
+        assert_eq!(plan.d_test, [5, 6]);
+        assert_eq!(plan.counts["d_train_fall"], 2);
+        assert_eq!(plan.counts["labeled_adl"], 1);
+        assert_eq!(plan.counts.len(), 6);
+    }
+
+    #[test]
+    fn evaluation_splits_by_age_group() {
+        let set = set();
+        let idx = [2, 3, 4, 5, 6];
+        let durations = Durations::new();
+        let e = evaluate(&set, &idx, &[0, 1, 0, 1, 1], &durations);
+        assert_eq!(e.window.windows, 5);
+        assert_eq!(e.window.confusion, [[1, 1], [1, 2]]);
+        assert_eq!(e.by_age_group["young"].0.windows, 2);
+        assert_eq!(e.by_age_group["elderly"].0.confusion, [[0, 1], [1, 1]]);
+    }
+
+    #[test]
+    fn rounds_csv_has_fixed_decimals() {
+        let r = RoundRecord {
+            round: 1,
+            clients_selected: 3,
+            clients_trained: 2,
+            clients_dropped: vec!["SA01".into()],
+            mean_client_loss: 0.5,
+            global_val_loss: 1.0 / 3.0,
+            upload_bytes_per_client: 400,
+        };
+        let csv = rounds_csv(&[r]);
+        assert_eq!(csv.lines().nth(1), Some("1,3,2,0.50000000,0.33333333,400"));
+    }
+}
