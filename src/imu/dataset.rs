@@ -404,7 +404,12 @@ mod tests {
         for (subject, split) in d.columns.subject.iter().zip(&d.columns.split) {
             assert_eq!(d.subject_split[*subject], *split);
         }
-        assert_eq!(d.leakage, Leakage::default());
+        let tests = d.columns.split.iter().filter(|s| **s == Split::DTest).count();
+        let no_leak = Leakage {
+            d_test_windows: tests as u64,
+            ..Leakage::default()
+        };
+        assert_eq!(d.leakage, no_leak);
         let total: u64 = d.counts.values().map(|c| c.fall + c.adl).sum();
         assert_eq!(total, 8);
         // Scaled values stay in [-1, 1] on training windows; the extremes are reached.
