@@ -406,3 +406,27 @@ fn bad_input_exits_2_naming_the_file_and_column() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("scaler.json is missing"));
     assert!(!t.path("o1").exists() && !t.path("o2").exists() && !t.path("o3").exists());
 }
+
+/// In cl mode the LSTM layers split each batch's rows over --threads: no output may change.
+#[test]
+fn cl_mode_outputs_do_not_depend_on_threads() {
+    let t = CliTest::new();
+    let data = Folder {
+        windows_per_trial: 16,
+        ..Default::default()
+    }
+    .write(&t.path("prep"));
+    let args = ["--quick", "--mode", "cl", "--batch-size", "64"];
+    run_ok(&t, &data, "one", &[&args[..], &["--threads", "1"]].concat());
+    run_ok(&t, &data, "three", &[&args[..], &["--threads", "3"]].concat());
+    for f in [
+        "metrics.json",
+        "rounds.csv",
+        "model/autoencoder.safetensors",
+        "model/classifier.safetensors",
+    ] {
+        let one = std::fs::read(t.path(&format!("one/{f}"))).unwrap();
+        let three = std::fs::read(t.path(&format!("three/{f}"))).unwrap();
+        assert!(one == three, "{f} differs between --threads 1 and 3");
+    }
+}

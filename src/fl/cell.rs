@@ -279,7 +279,7 @@ impl LstmLayer {
                 let g = &mut *v.gates[step];
                 matmul((m, h4, k), g, h4, Mat::rows(a, k), Mat::rows(&w_t, h4), 1);
                 let (done, now) = v.c.split_at_mut(step);
-                let c_prev: &[f32] = if step == 0 { &zeros } else { &done[step - 1] };
+                let c_prev: &[f32] = if step == 0 { &zeros } else { done[step - 1] };
                 simd::cell_forward(
                     g,
                     c_prev,

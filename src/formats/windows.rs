@@ -197,13 +197,10 @@ pub fn write(
         ("start_row", columns.start_row.len()),
         ("label", columns.label.len()),
         ("split", columns.split.len()),
-        ("window", values.len() / width),
+        // Whole windows only: a partial one counts as a row too many.
+        ("window", values.len().div_ceil(width)),
     ];
-    if let Some(&(column, got)) = lengths
-        .iter()
-        .find(|&&(_, got)| got != rows)
-        .or((values.len() % width != 0).then_some(&("window", values.len())))
-    {
+    if let Some(&(column, got)) = lengths.iter().find(|&&(_, got)| got != rows) {
         return Err(WindowsError::Ragged {
             path: path.to_path_buf(),
             column,

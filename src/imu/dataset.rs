@@ -404,7 +404,12 @@ mod tests {
         for (subject, split) in d.columns.subject.iter().zip(&d.columns.split) {
             assert_eq!(d.subject_split[*subject], *split);
         }
-        let tests = d.columns.split.iter().filter(|s| **s == Split::DTest).count();
+        let tests = d
+            .columns
+            .split
+            .iter()
+            .filter(|s| **s == Split::DTest)
+            .count();
         let no_leak = Leakage {
             d_test_windows: tests as u64,
             ..Leakage::default()
