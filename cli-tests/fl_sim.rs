@@ -418,7 +418,12 @@ fn cl_mode_outputs_do_not_depend_on_threads() {
     .write(&t.path("prep"));
     let args = ["--quick", "--mode", "cl", "--batch-size", "64"];
     run_ok(&t, &data, "one", &[&args[..], &["--threads", "1"]].concat());
-    run_ok(&t, &data, "three", &[&args[..], &["--threads", "3"]].concat());
+    run_ok(
+        &t,
+        &data,
+        "three",
+        &[&args[..], &["--threads", "3"]].concat(),
+    );
     for f in [
         "metrics.json",
         "rounds.csv",

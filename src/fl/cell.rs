@@ -12,7 +12,9 @@
 //! Inside, each time step is one matrix product on candle's own gemm, and the element-wise
 //! cell is vectorised ([`super::simd`]). The batch rows never interact, so they are split
 //! over threads, each running all T steps of its rows: the result does not depend on the
-//! split. The weight gradient is one `dzᵀ · [x | h | 1]` product over all steps.
+//! split. Each thread is handed its own `&mut` rows of every buffer ([`chunk_rows`]), so the
+//! split is safe by construction; the one `unsafe` left is the gemm call, behind bounds
+//! checks. The weight gradient is one `dzᵀ · [x | h | 1]` product over all steps.
 //!
 //! Gate layout of the 4H columns: input i, forget f, output o, cell candidate g.
 
