@@ -10,5 +10,6 @@ mod generated;
 mod heatmap;
 mod pipeline_run;
 mod sisfall_prep;
+mod snapshots;
 mod train_localizer;
 mod yolo_convert;
