@@ -7,6 +7,7 @@
 
 pub mod cdr;
 pub mod extract;
+pub mod fingerprint;
 mod mcap_storage;
 pub mod metadata;
 pub mod msgdef;

@@ -9,10 +9,12 @@ use anyhow::{Context, Result, bail};
 use serde::Serialize;
 
 use super::{FileDoc, Outcome, RunContext};
-use crate::align::survey::{Method, SurveyInput, align_survey};
+use crate::align::survey::Method;
 use crate::align::{AsofDirection, Residuals};
 use crate::bag::extract::{ExtractSpec, Extracted, RssiFields, TimeBase, extract};
+use crate::bag::fingerprint::{SurveySettings, fingerprint_table, poses_csv};
 use crate::bag::{Bag, Storage};
+use crate::formats::fingerprint::{AnchorsDoc, sidecar};
 use crate::io::{Manifest, write_file_atomic, write_json_atomic};
 
 pub const FILES: &[FileDoc] = &[
@@ -177,19 +179,6 @@ pub struct Args {
 }
 
 #[derive(Debug, Serialize)]
-struct AnchorEntry {
-    id: String,
-    index: usize,
-    column: usize,
-}
-
-#[derive(Debug, Serialize)]
-struct AnchorsDoc {
-    anchors: Vec<AnchorEntry>,
-    fill: Option<f64>,
-}
-
-#[derive(Debug, Serialize)]
 struct Summary {
     bag: String,
     storage: Storage,
@@ -207,109 +196,84 @@ struct Summary {
     definitions: BTreeMap<String, crate::bag::msgdef::DefinitionSource>,
 }
 
-fn sidecar(out: &Path, suffix: &str) -> PathBuf {
-    let name = out
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "fingerprint".into());
-    out.with_file_name(format!("{name}{suffix}"))
-}
-
-/// Exact decimal seconds from nanoseconds.
-fn seconds_text(ns: i64) -> String {
-    let sign = if ns < 0 { "-" } else { "" };
-    let a = ns.unsigned_abs();
-    format!("{sign}{}.{:09}", a / 1_000_000_000, a % 1_000_000_000)
-}
-
-fn float_text(v: f64) -> String {
-    if v.is_nan() {
-        "NaN".into()
-    } else if v == v.trunc() && v.abs() < 1e15 {
-        format!("{v:.1}")
-    } else {
-        format!("{v}")
-    }
-}
-
-/// Anchor ids in a stable order: numerically when all are integers, else as text.
-fn anchor_order(ids: impl IntoIterator<Item = String>, prior: Vec<String>) -> Vec<String> {
-    let mut seen: std::collections::BTreeSet<String> = ids.into_iter().collect();
-    let mut order = Vec::new();
-    for p in prior {
-        seen.remove(&p);
-        order.push(p);
-    }
-    let mut rest: Vec<String> = seen.into_iter().collect();
-    if rest.iter().all(|s| s.parse::<i64>().is_ok()) {
-        rest.sort_by_key(|s| s.parse::<i64>().unwrap_or(0));
-    }
-    order.extend(rest);
-    order
-}
-
-fn read_prior_anchors(path: &Path) -> Result<Vec<String>> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let doc: serde_json::Value =
-        serde_json::from_str(&text).with_context(|| format!("{} is not JSON", path.display()))?;
-    let list = doc["anchors"]
-        .as_array()
-        .with_context(|| format!("{}: no \"anchors\" array", path.display()))?;
-    list.iter()
-        .enumerate()
-        .map(|(i, a)| {
-            a["id"]
-                .as_str()
-                .map(str::to_string)
-                .with_context(|| format!("{}: anchors[{i}] has no string \"id\"", path.display()))
-        })
-        .collect()
-}
-
-fn write_poses_csv(path: &Path, ex: &Extracted, args: &Args, force: bool) -> Result<()> {
-    let mut rows: Vec<(i64, usize, String)> = Vec::new();
-    let mut push = |p: &crate::bag::extract::StampedTransform, topic: &str, seq: usize| {
-        let t = &p.transform;
-        let line = format!(
-            "{},{topic},{},{},{},{},{},{},{},{},{},{},{}\n",
-            p.log_ns,
-            p.stamp_ns.div_euclid(1_000_000_000),
-            p.stamp_ns.rem_euclid(1_000_000_000),
-            p.frame_id,
-            p.child_frame_id,
-            t.translation[0],
-            t.translation[1],
-            t.translation[2],
-            t.rotation[0],
-            t.rotation[1],
-            t.rotation[2],
-            t.rotation[3]
-        );
-        rows.push((p.log_ns, seq, line));
-    };
-    for (i, p) in ex.odom.iter().enumerate() {
-        push(p, &args.odom_topic, i);
-    }
-    for (i, p) in ex.drift.iter().enumerate() {
-        push(p, &args.tf_topic, ex.odom.len() + i);
-    }
-    rows.sort_by_key(|r| (r.0, r.1));
-    let mut text = String::from(
-        "log_time_ns,topic,stamp_sec,stamp_nanosec,frame_id,child_frame_id,x,y,z,qx,qy,qz,qw\n",
-    );
-    for r in rows {
-        text.push_str(&r.2);
-    }
-    write_file_atomic(path, text.as_bytes(), force)
-}
-
 fn refuse_existing(path: &Path, force: bool) -> Result<()> {
     if path.exists() && !force {
         bail!(
             "{} already exists (use --force to replace it)",
             path.display()
         );
+    }
+    Ok(())
+}
+
+fn tf_topic(args: &Args) -> Option<&str> {
+    (args.tf_topic != "none").then_some(args.tf_topic.as_str())
+}
+
+fn extract_spec(args: &Args) -> ExtractSpec {
+    ExtractSpec {
+        odom_topic: args.odom_topic.clone(),
+        tf_topic: tf_topic(args).map(str::to_string),
+        map_frame: args.map_frame.clone(),
+        odom_frame: args.odom_frame.clone(),
+        rssi: args.out.is_some().then(|| {
+            (
+                args.rssi_topic.clone(),
+                RssiFields {
+                    id_field: args.rssi_id_field.clone(),
+                    value_field: args.rssi_value_field.clone(),
+                    stamp_field: (args.time == TimeBase::Header)
+                        .then(|| args.rssi_stamp_field.clone()),
+                },
+            )
+        }),
+    }
+}
+
+fn survey_settings(args: &Args) -> Result<SurveySettings> {
+    Ok(SurveySettings {
+        time: args.time,
+        stamp_field: args.rssi_stamp_field.clone(),
+        method: match args.align {
+            AlignArg::Dtw => Method::Dtw {
+                window: args.dtw_window,
+                max_cells: args.dtw_max_cells,
+            },
+            AlignArg::Nearest => Method::Nearest {
+                direction: match args.direction {
+                    DirectionArg::Backward => AsofDirection::Backward,
+                    DirectionArg::Forward => AsofDirection::Forward,
+                    DirectionArg::Nearest => AsofDirection::Nearest,
+                },
+                tolerance_s: args.tolerance,
+            },
+            AlignArg::Interp => Method::Interp,
+        },
+        use_drift: tf_topic(args).is_some(),
+        fill: args.fill,
+        prior_anchors: match &args.anchors_from {
+            Some(p) => AnchorsDoc::read_ids(p)?,
+            None => Vec::new(),
+        },
+    })
+}
+
+/// The streams the table needs, each named when it is empty.
+fn check_streams(args: &Args, ex: &Extracted) -> Result<()> {
+    let bag = args.bag.display();
+    if ex.odom.is_empty() {
+        bail!("{bag}: no odometry messages on {}", args.odom_topic);
+    }
+    if tf_topic(args).is_some() && ex.drift.is_empty() {
+        bail!(
+            "{bag}: no {}→{} transform on {} (use --tf-topic none if the map frame is the odometry frame)",
+            args.map_frame,
+            args.odom_frame,
+            args.tf_topic
+        );
+    }
+    if ex.rssi.is_empty() {
+        bail!("{bag}: no messages on the RSSI topic {}", args.rssi_topic);
     }
     Ok(())
 }
@@ -336,26 +300,7 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     for (p, _) in &bag.files {
         manifest.add_input(p)?;
     }
-    let tf_topic = (args.tf_topic != "none").then(|| args.tf_topic.clone());
-    let want_rssi = args.out.is_some();
-    let spec = ExtractSpec {
-        odom_topic: args.odom_topic.clone(),
-        tf_topic: tf_topic.clone(),
-        map_frame: args.map_frame.clone(),
-        odom_frame: args.odom_frame.clone(),
-        rssi: want_rssi.then(|| {
-            (
-                args.rssi_topic.clone(),
-                RssiFields {
-                    id_field: args.rssi_id_field.clone(),
-                    value_field: args.rssi_value_field.clone(),
-                    stamp_field: (args.time == TimeBase::Header)
-                        .then(|| args.rssi_stamp_field.clone()),
-                },
-            )
-        }),
-    };
-    let mut ex = extract(&bag, &spec)
+    let mut ex = extract(&bag, &extract_spec(&args))
         .with_context(|| format!("cannot read the streams from {}", args.bag.display()))?;
     ctx.info(format!(
         "read {} odometry poses, {} map→odom transforms, {} RSSI messages from {}",
@@ -365,7 +310,7 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
         args.bag.display()
     ));
     if let Some(p) = &args.poses_csv {
-        write_poses_csv(p, &ex, &args, args.force)?;
+        write_file_atomic(p, &poses_csv(&ex, &args.odom_topic, &args.tf_topic)?, args.force)?;
         ctx.info(format!("wrote {}", p.display()));
     }
     let Some(out) = args.out.clone() else {
@@ -376,181 +321,37 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
             "odom_poses": ex.odom.len(),
             "drift_transforms": ex.drift.len(),
         });
-        ctx.print_summary(
-            &summary,
-            &format!(
-                "{} odometry poses, {} map→odom transforms decoded\n",
-                ex.odom.len(),
-                ex.drift.len()
-            ),
-        )?;
+        let table = format!(
+            "{} odometry poses, {} map→odom transforms decoded\n",
+            ex.odom.len(),
+            ex.drift.len()
+        );
+        ctx.print_summary(&summary, &table)?;
         return Ok(Outcome::Success);
     };
-
-    if ex.odom.is_empty() {
-        bail!(
-            "{}: no odometry messages on {}",
-            args.bag.display(),
-            args.odom_topic
-        );
-    }
-    if tf_topic.is_some() && ex.drift.is_empty() {
-        bail!(
-            "{}: no {}→{} transform on {} (use --tf-topic none if the map frame is the odometry frame)",
-            args.bag.display(),
-            args.map_frame,
-            args.odom_frame,
-            args.tf_topic
-        );
-    }
-    if ex.rssi.is_empty() {
-        bail!(
-            "{}: no messages on the RSSI topic {}",
-            args.bag.display(),
-            args.rssi_topic
-        );
-    }
-    // Times on the chosen clock, sorted (file order is receive order, which may differ).
-    let rssi_time = |m: &crate::bag::extract::RssiMessage| -> Result<i64> {
-        match args.time {
-            TimeBase::Log => Ok(m.log_ns),
-            TimeBase::Header => m.stamp_ns.with_context(|| {
-                format!(
-                    "RSSI message at log time {} ns has no stamp at `{}` (use --time log or --rssi-stamp-field)",
-                    m.log_ns, args.rssi_stamp_field
-                )
-            }),
-        }
-    };
-    let base = args.time;
-    ex.odom.sort_by_key(|p| p.time_ns(base));
-    ex.drift.sort_by_key(|p| p.time_ns(base));
-    let mut rssi: Vec<(i64, &crate::bag::extract::RssiMessage)> = ex
-        .rssi
-        .iter()
-        .map(|m| Ok((rssi_time(m)?, m)))
-        .collect::<Result<_>>()?;
-    rssi.sort_by_key(|r| r.0);
-    let t0 = ex.odom[0].time_ns(base).min(rssi[0].0);
-    let secs = |ns: i64| (ns - t0) as f64 / 1e9;
-    let odom_t: Vec<f64> = ex.odom.iter().map(|p| secs(p.time_ns(base))).collect();
-    let odom: Vec<_> = ex.odom.iter().map(|p| p.transform).collect();
-    let drift_t: Vec<f64> = ex.drift.iter().map(|p| secs(p.time_ns(base))).collect();
-    let drift: Vec<_> = ex.drift.iter().map(|p| p.transform).collect();
-    let rssi_t: Vec<f64> = rssi.iter().map(|r| secs(r.0)).collect();
-    let overlap = |a: &[f64], b: &[f64]| a.first() <= b.last() && b.first() <= a.last();
-    if !overlap(&odom_t, &rssi_t) {
+    check_streams(&args, &ex)?;
+    let table = fingerprint_table(&mut ex, &survey_settings(&args)?)?;
+    if !table.clocks_overlap {
+        let (used, other) = match args.time {
+            TimeBase::Header => ("header", "log"),
+            TimeBase::Log => ("log", "header"),
+        };
         ctx.warn(format!(
-            "the RSSI and odometry times do not overlap on the {} clock; try --time {}",
-            if base == TimeBase::Header {
-                "header"
-            } else {
-                "log"
-            },
-            if base == TimeBase::Header {
-                "log"
-            } else {
-                "header"
-            }
+            "the RSSI and odometry times do not overlap on the {used} clock; try --time {other}"
         ));
     }
-    let method = match args.align {
-        AlignArg::Dtw => Method::Dtw {
-            window: args.dtw_window,
-            max_cells: args.dtw_max_cells,
-        },
-        AlignArg::Nearest => Method::Nearest {
-            direction: match args.direction {
-                DirectionArg::Backward => AsofDirection::Backward,
-                DirectionArg::Forward => AsofDirection::Forward,
-                DirectionArg::Nearest => AsofDirection::Nearest,
-            },
-            tolerance_s: args.tolerance,
-        },
-        AlignArg::Interp => Method::Interp,
-    };
-    let input = SurveyInput {
-        odom_t: &odom_t,
-        odom: &odom,
-        drift: tf_topic
-            .as_ref()
-            .map(|_| (drift_t.as_slice(), drift.as_slice())),
-        rssi_t: &rssi_t,
-    };
-    let aligned = align_survey(&input, method).context("alignment failed")?;
-
-    let prior = match &args.anchors_from {
-        Some(p) => read_prior_anchors(p)?,
-        None => Vec::new(),
-    };
-    let anchors = anchor_order(
-        rssi.iter()
-            .flat_map(|(_, m)| m.readings.iter().map(|(id, _)| id.clone())),
-        prior,
-    );
-    let column: BTreeMap<&str, usize> = anchors
-        .iter()
-        .enumerate()
-        .map(|(i, a)| (a.as_str(), i))
-        .collect();
-    let mut csv = String::from("Timestamp,X_Pos,Y_Pos");
-    for a in &anchors {
-        if a.contains([',', '"', '\n']) {
-            let _ = write!(csv, ",\"{}\"", a.replace('"', "\"\""));
-        } else {
-            let _ = write!(csv, ",{a}");
-        }
-    }
-    csv.push('\n');
-    let missing = args.fill.unwrap_or(f64::NAN);
-    let mut rows = 0usize;
-    for ((ns, m), pose) in rssi.iter().zip(&aligned.pose_of_rssi) {
-        let Some(pose) = pose else { continue };
-        let mut values = vec![missing; anchors.len()];
-        for (id, v) in &m.readings {
-            values[column[id.as_str()]] = *v;
-        }
-        let _ = write!(
-            csv,
-            "{},{},{}",
-            seconds_text(*ns),
-            float_text(pose.translation[0]),
-            float_text(pose.translation[1])
-        );
-        for v in values {
-            let _ = write!(csv, ",{}", float_text(v));
-        }
-        csv.push('\n');
-        rows += 1;
-    }
-    if rows == 0 {
-        bail!(
-            "no RSSI sample found a pose (see the residuals; try --align interp or a larger --tolerance)"
-        );
-    }
-    let anchors_doc = AnchorsDoc {
-        anchors: anchors
-            .iter()
-            .enumerate()
-            .map(|(i, a)| AnchorEntry {
-                id: a.clone(),
-                index: i,
-                column: 3 + i,
-            })
-            .collect(),
-        fill: args.fill,
-    };
+    let aligned = &table.alignment;
     let summary = Summary {
         bag: args.bag.display().to_string(),
         storage: bag.storage(),
-        time_base: base,
+        time_base: args.time,
         align: args.align,
         messages: ex.messages.clone(),
         odom_poses: ex.odom.len(),
         drift_transforms: ex.drift.len(),
         rssi_messages: ex.rssi.len(),
-        rows,
-        anchors: anchors.clone(),
+        rows: table.rows,
+        anchors: table.anchors.clone(),
         drift_residuals: aligned.drift_residuals.clone(),
         rssi_residuals: Some(aligned.rssi_residuals.clone()),
         dtw_distances_s: aligned.dtw_distances.clone(),
@@ -558,8 +359,8 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     };
     let anchors_path = sidecar(&out, ".anchors.json");
     let manifest_path = sidecar(&out, ".manifest.json");
-    write_file_atomic(&out, csv.as_bytes(), args.force)?;
-    write_json_atomic(&anchors_path, &anchors_doc, args.force)?;
+    write_file_atomic(&out, &table.csv, args.force)?;
+    write_json_atomic(&anchors_path, &AnchorsDoc::new(&table.anchors, args.fill), args.force)?;
     manifest.add_output(out.display().to_string());
     manifest.add_output(anchors_path.display().to_string());
     if let Some(p) = &args.poses_csv {
@@ -623,30 +424,4 @@ fn render_table(s: &Summary) -> String {
         let _ = writeln!(t, "  DTW distances (s): {}", d.join(", "));
     }
     t
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn text_forms() {
-        assert_eq!(seconds_text(1_500_000_001), "1.500000001");
-        assert_eq!(seconds_text(-1_500_000_000), "-1.500000000");
-        assert_eq!(float_text(f64::NAN), "NaN");
-        assert_eq!(float_text(-60.0), "-60.0");
-        assert_eq!(float_text(-60.25), "-60.25");
-        assert_eq!(
-            anchor_order(["10".into(), "3".into(), "4".into()], vec![]),
-            ["3", "4", "10"]
-        );
-        assert_eq!(
-            anchor_order(["b".into(), "a".into()], vec!["b".into()]),
-            ["b", "a"]
-        );
-        assert_eq!(
-            sidecar(Path::new("x/fp.csv"), ".anchors.json"),
-            Path::new("x/fp.anchors.json")
-        );
-    }
 }

@@ -15,7 +15,9 @@ pub mod eval;
 pub mod gp;
 pub mod mlp;
 pub mod model;
+pub mod rssi_map;
 pub mod svr;
+pub mod training;
 pub mod tree;
 
 use serde::{Deserialize, Serialize};
@@ -51,6 +53,13 @@ pub enum LocalizeError {
     SavedModel(String),
     #[error("expected {expected} RSSI values (one per anchor), got {got}")]
     WrongWidth { expected: usize, got: usize },
+    #[error("{flag}: {message}")]
+    Setting {
+        flag: &'static str,
+        message: String,
+    },
+    #[error("no model produced a finite error")]
+    NoFiniteError,
 }
 
 /// The input configurations of the paper's Table: raw RSSI, or RSSI plus the new features.
