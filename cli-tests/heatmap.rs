@@ -365,3 +365,32 @@ fn existing_output_needs_force_and_missing_value_is_honoured() {
     assert_eq!(s["anchors"][0]["min_block_dbm"], -60.0);
     assert_eq!(s["range_dbm"], serde_json::json!([-90.0, -40.0]));
 }
+
+/// The shared column flags: `?` globs, and missing-value spellings of either old reader.
+#[test]
+fn rssi_globs_and_missing_spellings_are_shared_with_train_localizer() {
+    let t = CliTest::new();
+    let map = shared("data/maps/nav2/nav2_costmap_2d/test/map/TenByTen.yaml");
+    t.write(
+        "fp.csv",
+        "ts,x,y,r1,r2,r10\n0,1.5,1.5,-60,n/a,-70\n1,1.5,1.5,-NaN,-50,-70\n",
+    );
+    let out = t
+        .cmd()
+        .args(["--json", "heatmap", "--fingerprint", "fp.csv", "--map"])
+        .arg(&map)
+        .args(["--x-col", "x", "--y-col", "y", "--rssi-cols", "r?"])
+        .args(["--out", "hm"])
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s = stdout_json(&out);
+    assert_eq!(s["anchors"].as_array().unwrap().len(), 2, "r10 is not r?");
+    assert_eq!(s["anchors"][0]["samples_missing"], 1);
+    assert_eq!(s["anchors"][1]["samples_missing"], 1);
+}

@@ -454,3 +454,60 @@ fn bad_inputs_are_clear_errors() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("localizer.json"));
 }
+
+/// `train-localizer predict --input` and the older `--predict` spelling give the same bytes;
+/// `--missing-value` (shared with heatmap) turns a filled value back into "not heard".
+#[test]
+fn predict_subcommand_matches_the_old_spelling() {
+    let t = CliTest::new();
+    t.write("fp.csv", &small_csv());
+    t.cmd()
+        .args(["-q", "train-localizer", "--fingerprint", "fp.csv"])
+        .args(["--group-col", "session", "--models", "dt", "--out", "o"])
+        .assert()
+        .success();
+    t.cmd()
+        .args(["-q", "train-localizer", "predict", "--model", "o/model"])
+        .args(["--input", "fp.csv", "--out", "new.csv"])
+        .assert()
+        .success();
+    t.cmd()
+        .args([
+            "-q",
+            "train-localizer",
+            "--model",
+            "o/model",
+            "--predict",
+            "fp.csv",
+        ])
+        .args(["--out", "old.csv"])
+        .assert()
+        .success();
+    let new = std::fs::read(t.path("new.csv")).unwrap();
+    assert_eq!(new, std::fs::read(t.path("old.csv")).unwrap());
+    assert!(new.starts_with(b"row,x_pred,y_pred,x,y,error\n"));
+    let manifest = read_json(&t.path("new.csv.manifest.json"));
+    assert_eq!(manifest["subcommand"], "train-localizer predict");
+    // Subcommand flags do not mix with the training flags.
+    t.cmd()
+        .args(["train-localizer", "--fingerprint", "fp.csv", "predict"])
+        .args(["--model", "o/model", "--input", "fp.csv"])
+        .assert()
+        .code(2);
+
+    t.write("filled.csv", &small_csv().replace(",,s", ",-100,s"));
+    let out = t
+        .cmd()
+        .args(["--json", "train-localizer", "--fingerprint", "filled.csv"])
+        .args(["--group-col", "session", "--missing-value", "-100"])
+        .args(["--models", "dt", "--out", "f"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("never heard") && err.contains("a3"), "{err}");
+}

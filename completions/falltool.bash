@@ -76,6 +76,21 @@ _falltool() {
             falltool__subcmd__help,yolo-convert)
                 cmd="falltool__subcmd__help__subcmd__yolo__subcmd__convert"
                 ;;
+            falltool__subcmd__help__subcmd__train__subcmd__localizer,predict)
+                cmd="falltool__subcmd__help__subcmd__train__subcmd__localizer__subcmd__predict"
+                ;;
+            falltool__subcmd__train__subcmd__localizer,help)
+                cmd="falltool__subcmd__train__subcmd__localizer__subcmd__help"
+                ;;
+            falltool__subcmd__train__subcmd__localizer,predict)
+                cmd="falltool__subcmd__train__subcmd__localizer__subcmd__predict"
+                ;;
+            falltool__subcmd__train__subcmd__localizer__subcmd__help,help)
+                cmd="falltool__subcmd__train__subcmd__localizer__subcmd__help__subcmd__help"
+                ;;
+            falltool__subcmd__train__subcmd__localizer__subcmd__help,predict)
+                cmd="falltool__subcmd__train__subcmd__localizer__subcmd__help__subcmd__predict"
+                ;;
             *)
                 ;;
         esac
@@ -597,8 +612,22 @@ _falltool() {
             return 0
             ;;
         falltool__subcmd__help__subcmd__train__subcmd__localizer)
-            opts=""
+            opts="predict"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 3 ]] ; then
+                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+                return 0
+            fi
+            case "${prev}" in
+                *)
+                    COMPREPLY=()
+                    ;;
+            esac
+            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+            return 0
+            ;;
+        falltool__subcmd__help__subcmd__train__subcmd__localizer__subcmd__predict)
+            opts=""
+            if [[ ${cur} == -* || ${COMP_CWORD} -eq 4 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
             fi
@@ -841,7 +870,7 @@ _falltool() {
             return 0
             ;;
         falltool__subcmd__train__subcmd__localizer)
-            opts="-q -h -V --fingerprint --out --force --predict --model --x-col --y-col --rssi-cols --group-col --group-gap --time-col --time-unit --missing-rssi --models --features --test-fraction --seed --select --threads --svr-c --svr-epsilon --svr-gamma --rf-trees --rf-max-features --max-depth --min-samples-leaf --mlp-hidden --mlp-alpha --mlp-learning-rate --mlp-epochs --mlp-batch --gb-trees --gb-learning-rate --gb-max-depth --gb-subsample --gp-fit-subset --gp-max-train --json --quiet --help --version"
+            opts="-q -h -V --fingerprint --out --force --predict --model --x-col --y-col --rssi-cols --missing-value --group-col --group-gap --time-col --time-unit --missing-rssi --models --features --test-fraction --seed --select --threads --svr-c --svr-epsilon --svr-gamma --rf-trees --rf-max-features --max-depth --min-samples-leaf --mlp-hidden --mlp-alpha --mlp-learning-rate --mlp-epochs --mlp-batch --gb-trees --gb-learning-rate --gb-max-depth --gb-subsample --gp-fit-subset --gp-max-train --json --quiet --help --version predict help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -872,6 +901,10 @@ _falltool() {
                     return 0
                     ;;
                 --rssi-cols)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --missing-value)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
@@ -988,6 +1021,90 @@ _falltool() {
                     return 0
                     ;;
                 --gp-max-train)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                *)
+                    COMPREPLY=()
+                    ;;
+            esac
+            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+            return 0
+            ;;
+        falltool__subcmd__train__subcmd__localizer__subcmd__help)
+            opts="predict help"
+            if [[ ${cur} == -* || ${COMP_CWORD} -eq 3 ]] ; then
+                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+                return 0
+            fi
+            case "${prev}" in
+                *)
+                    COMPREPLY=()
+                    ;;
+            esac
+            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+            return 0
+            ;;
+        falltool__subcmd__train__subcmd__localizer__subcmd__help__subcmd__help)
+            opts=""
+            if [[ ${cur} == -* || ${COMP_CWORD} -eq 4 ]] ; then
+                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+                return 0
+            fi
+            case "${prev}" in
+                *)
+                    COMPREPLY=()
+                    ;;
+            esac
+            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+            return 0
+            ;;
+        falltool__subcmd__train__subcmd__localizer__subcmd__help__subcmd__predict)
+            opts=""
+            if [[ ${cur} == -* || ${COMP_CWORD} -eq 4 ]] ; then
+                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+                return 0
+            fi
+            case "${prev}" in
+                *)
+                    COMPREPLY=()
+                    ;;
+            esac
+            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+            return 0
+            ;;
+        falltool__subcmd__train__subcmd__localizer__subcmd__predict)
+            opts="-q -h -V --model --input --out --force --x-col --y-col --rssi-cols --missing-value --json --quiet --help --version"
+            if [[ ${cur} == -* || ${COMP_CWORD} -eq 3 ]] ; then
+                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+                return 0
+            fi
+            case "${prev}" in
+                --model)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --input)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --out)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --x-col)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --y-col)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --rssi-cols)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --missing-value)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;

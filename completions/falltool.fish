@@ -32,7 +32,7 @@ complete -c falltool -n "__fish_falltool_needs_command" -f -a "sisfall-prep" -d 
 complete -c falltool -n "__fish_falltool_needs_command" -f -a "fl-sim" -d 'Train the paper\'s semi-supervised fall detector (LSTM autoencoder, federated or central, then a classifier on the frozen encoder) and evaluate it on the users\' data D'
 complete -c falltool -n "__fish_falltool_needs_command" -f -a "bag-to-fingerprint" -d 'Build the paper\'s RSSI fingerprint table from a ROS 2 bag'
 complete -c falltool -n "__fish_falltool_needs_command" -f -a "heatmap" -d 'Draw an RSSI heatmap per anchor over an occupancy map'
-complete -c falltool -n "__fish_falltool_needs_command" -f -a "train-localizer" -d 'Train and compare BLE RSSI localizers (the paper\'s Table of six models, with and without new features), save the best for pipeline-run, or apply a saved model with --predict'
+complete -c falltool -n "__fish_falltool_needs_command" -f -a "train-localizer" -d 'Train and compare BLE RSSI localizers (the paper\'s Table of six models, with and without new features) and save the best for pipeline-run; `predict` applies a saved model'
 complete -c falltool -n "__fish_falltool_needs_command" -f -a "yolo-convert" -d 'Restructure the E-FPDS fallen-person dataset into the Ultralytics YOLO layout'
 complete -c falltool -n "__fish_falltool_needs_command" -f -a "eval-vision" -d 'Evaluate YOLO detectors exported to ONNX (paper §"End-to-End YOLO")'
 complete -c falltool -n "__fish_falltool_needs_command" -f -a "pipeline-run" -d 'Replay recorded scenarios through the online framework and measure it'
@@ -127,9 +127,9 @@ complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l fingerprin
 complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l map -d 'nav2 map YAML (image, resolution, origin, negate, thresholds, mode)' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l out -d 'Output folder for the PNGs, blocks.csv, summary.json and manifest.json' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l block -d 'Block side in map pixels over which RSSI is averaged' -r
-complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l x-col -d 'Column holding x (metres, map frame)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l y-col -d 'Column holding y (metres, map frame)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l rssi-cols -d 'Anchor columns, comma-separated; a trailing * matches a prefix (rssi_*). Default: every column but Timestamp, X_Pos and Y_Pos of a bag-to-fingerprint table' -r
+complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l x-col -d 'Position column x [m, map frame] (default X_Pos; train-localizer also tries x)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l y-col -d 'Position column y [m, map frame] (default Y_Pos; train-localizer also tries y)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l rssi-cols -d 'RSSI (anchor) columns, comma-separated names or globs (* and ?, e.g. rssi_*), in the order that becomes the anchor -> column map. Default: heatmap, the anchor columns of a bag-to-fingerprint table; train-localizer, every column but the position, time and session columns' -r
 complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l missing-value -d 'Treat this RSSI value as "no reading" (e.g. -100 for a table written with --fill -100)' -r
 complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l range -d 'Colour range LOW:HIGH in dBm (default: the block means of all anchors, to whole dB)' -r
 complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l anchor-positions -d 'Anchor positions to mark (CSV with columns id, x, y)' -r -F
@@ -140,50 +140,67 @@ complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -l json -d 'P
 complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
 complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c falltool -n "__fish_falltool_using_subcommand heatmap" -s V -l version -d 'Print version'
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l fingerprint -d 'Fingerprint CSV to train on (bag-to-fingerprint\'s format or any CSV with a column map)' -r -F
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l out -d 'Output folder (training) or predictions CSV (with --predict; optional there)' -r -F
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l predict -d 'Predict mode: RSSI rows to localize with the model in --model' -r -F
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l model -d 'Saved model folder (OUT/model of a training run), for --predict' -r -F
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l x-col -d 'Position column x [m] (default X_Pos, else x)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l y-col -d 'Position column y [m] (default Y_Pos, else y)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l rssi-cols -d 'RSSI columns: comma-separated names or globs (* and ?), in the order that becomes the anchor -> column map' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l group-col -d 'Session column for leave-one-session-out' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l group-gap -d 'Derive sessions from the time column: a new session starts after a gap longer than this many seconds' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l time-col -d 'Time column for --group-gap (default Timestamp, else ts); excluded from the RSSI columns' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l time-unit -d 'Unit of the time column' -r -f -a "s\t''
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l fingerprint -d 'Fingerprint CSV to train on (bag-to-fingerprint\'s format or any CSV with a column map)' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l out -d 'Output folder' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l predict -d 'Deprecated spelling of `predict --input CSV` (with --model; --out is then a file)' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l model -d 'Deprecated spelling of `predict --model DIR`' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l x-col -d 'Position column x [m, map frame] (default X_Pos; train-localizer also tries x)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l y-col -d 'Position column y [m, map frame] (default Y_Pos; train-localizer also tries y)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l rssi-cols -d 'RSSI (anchor) columns, comma-separated names or globs (* and ?, e.g. rssi_*), in the order that becomes the anchor -> column map. Default: heatmap, the anchor columns of a bag-to-fingerprint table; train-localizer, every column but the position, time and session columns' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l missing-value -d 'Treat this RSSI value as "no reading" (e.g. -100 for a table written with --fill -100)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l group-col -d 'Session column for leave-one-session-out' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l group-gap -d 'Derive sessions from the time column: a new session starts after a gap longer than this many seconds' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l time-col -d 'Time column for --group-gap (default Timestamp, else ts); excluded from the RSSI columns' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l time-unit -d 'Unit of the time column' -r -f -a "s\t''
 ms\t''
 us\t''
 ns\t''"
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l missing-rssi -d 'RSSI [dBm] substituted for a missing reading' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l models -d 'Models to compare (comma-separated): svr, random-forest, decision-tree, mlp, gradient-boosting, gaussian-process, or all' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l features -d 'Feature sets: raw, with-new-features (or new), or both' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l test-fraction -d 'Fraction of rows in the hold-out test part' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l seed -d 'Seed for the split, the forest, boosting subsamples, the MLP and the GP subsets' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l select -d 'Save this model instead of the best: MODEL or MODEL:FEATURES (e.g. random-forest:new)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l threads -d 'Worker threads for the parallel fits (default: all cores); results do not depend on it' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l svr-c -d 'SVR regularisation C' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l svr-epsilon -d 'SVR epsilon-tube width [m]' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l svr-gamma -d 'SVR RBF gamma (default: \'scale\' = 1 / (features x input variance))' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l rf-trees -d 'Random-forest trees' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l rf-max-features -d 'Random-forest features tried per split (default: all, scikit-learn\'s regression default)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l max-depth -d 'Random-forest and decision-tree maximum depth (default: unlimited)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l min-samples-leaf -d 'Minimum samples per leaf (forest, tree, boosting)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l mlp-hidden -d 'MLP hidden layer sizes, comma-separated' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l mlp-alpha -d 'MLP L2 penalty alpha' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l mlp-learning-rate -d 'MLP Adam learning rate' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l mlp-epochs -d 'MLP maximum epochs' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l mlp-batch -d 'MLP mini-batch size' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l gb-trees -d 'Gradient-boosting rounds per axis' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l gb-learning-rate -d 'Gradient-boosting learning rate' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l gb-max-depth -d 'Gradient-boosting tree depth' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l gb-subsample -d 'Gradient-boosting row subsample per round' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l gp-fit-subset -d 'GP: training points the likelihood is maximised on' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l gp-max-train -d 'GP: most training points of the final solve (a seeded subset beyond that)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l force -d 'Replace an existing output'
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -l json -d 'Print a machine-readable JSON summary on stdout instead of a table'
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -s h -l help -d 'Print help'
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer" -s V -l version -d 'Print version'
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l missing-rssi -d 'RSSI [dBm] substituted for a missing reading' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l models -d 'Models to compare (comma-separated): svr, random-forest, decision-tree, mlp, gradient-boosting, gaussian-process, or all' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l features -d 'Feature sets: raw, with-new-features (or new), or both' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l test-fraction -d 'Fraction of rows in the hold-out test part' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l seed -d 'Seed for the split, the forest, boosting subsamples, the MLP and the GP subsets' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l select -d 'Save this model instead of the best: MODEL or MODEL:FEATURES (e.g. random-forest:new)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l threads -d 'Worker threads for the parallel fits (default: all cores); results do not depend on it' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l svr-c -d 'SVR regularisation C' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l svr-epsilon -d 'SVR epsilon-tube width [m]' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l svr-gamma -d 'SVR RBF gamma (default: \'scale\' = 1 / (features x input variance))' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l rf-trees -d 'Random-forest trees' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l rf-max-features -d 'Random-forest features tried per split (default: all, scikit-learn\'s regression default)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l max-depth -d 'Random-forest and decision-tree maximum depth (default: unlimited)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l min-samples-leaf -d 'Minimum samples per leaf (forest, tree, boosting)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l mlp-hidden -d 'MLP hidden layer sizes, comma-separated' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l mlp-alpha -d 'MLP L2 penalty alpha' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l mlp-learning-rate -d 'MLP Adam learning rate' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l mlp-epochs -d 'MLP maximum epochs' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l mlp-batch -d 'MLP mini-batch size' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l gb-trees -d 'Gradient-boosting rounds per axis' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l gb-learning-rate -d 'Gradient-boosting learning rate' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l gb-max-depth -d 'Gradient-boosting tree depth' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l gb-subsample -d 'Gradient-boosting row subsample per round' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l gp-fit-subset -d 'GP: training points the likelihood is maximised on' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l gp-max-train -d 'GP: most training points of the final solve (a seeded subset beyond that)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l force -d 'Replace an existing output'
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l json -d 'Print a machine-readable JSON summary on stdout instead of a table'
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -s h -l help -d 'Print help'
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -s V -l version -d 'Print version'
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -f -a "predict" -d 'Localize RSSI rows with a saved model (OUT/model of a training run)'
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and __fish_seen_subcommand_from predict" -l model -d 'Saved model folder (OUT/model of a training run)' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and __fish_seen_subcommand_from predict" -l input -d 'RSSI rows to localize (columns named by the model\'s anchor ids)' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and __fish_seen_subcommand_from predict" -l out -d 'Predictions CSV (with PRED.csv.manifest.json beside it); default: print them' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and __fish_seen_subcommand_from predict" -l x-col -d 'Position column x [m, map frame] (default X_Pos; train-localizer also tries x)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and __fish_seen_subcommand_from predict" -l y-col -d 'Position column y [m, map frame] (default Y_Pos; train-localizer also tries y)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and __fish_seen_subcommand_from predict" -l rssi-cols -d 'RSSI (anchor) columns, comma-separated names or globs (* and ?, e.g. rssi_*), in the order that becomes the anchor -> column map. Default: heatmap, the anchor columns of a bag-to-fingerprint table; train-localizer, every column but the position, time and session columns' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and __fish_seen_subcommand_from predict" -l missing-value -d 'Treat this RSSI value as "no reading" (e.g. -100 for a table written with --fill -100)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and __fish_seen_subcommand_from predict" -l force -d 'Replace an existing output'
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and __fish_seen_subcommand_from predict" -l json -d 'Print a machine-readable JSON summary on stdout instead of a table'
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and __fish_seen_subcommand_from predict" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and __fish_seen_subcommand_from predict" -s h -l help -d 'Print help'
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and __fish_seen_subcommand_from predict" -s V -l version -d 'Print version'
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and __fish_seen_subcommand_from help" -f -a "predict" -d 'Localize RSSI rows with a saved model (OUT/model of a training run)'
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and __fish_seen_subcommand_from help" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
 complete -c falltool -n "__fish_falltool_using_subcommand yolo-convert" -l input -d 'The E-FPDS root (the folder holding split1 … split13)' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand yolo-convert" -l out -d 'The YOLO dataset folder to create' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand yolo-convert" -l imgsz -d 'Resize every image to this size: N (N×N) or WxH. Default: keep the original size' -r
@@ -289,9 +306,10 @@ complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_s
 complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision pipeline-run combine-reliability help" -f -a "fl-sim" -d 'Train the paper\'s semi-supervised fall detector (LSTM autoencoder, federated or central, then a classifier on the frozen encoder) and evaluate it on the users\' data D'
 complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision pipeline-run combine-reliability help" -f -a "bag-to-fingerprint" -d 'Build the paper\'s RSSI fingerprint table from a ROS 2 bag'
 complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision pipeline-run combine-reliability help" -f -a "heatmap" -d 'Draw an RSSI heatmap per anchor over an occupancy map'
-complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision pipeline-run combine-reliability help" -f -a "train-localizer" -d 'Train and compare BLE RSSI localizers (the paper\'s Table of six models, with and without new features), save the best for pipeline-run, or apply a saved model with --predict'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision pipeline-run combine-reliability help" -f -a "train-localizer" -d 'Train and compare BLE RSSI localizers (the paper\'s Table of six models, with and without new features) and save the best for pipeline-run; `predict` applies a saved model'
 complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision pipeline-run combine-reliability help" -f -a "yolo-convert" -d 'Restructure the E-FPDS fallen-person dataset into the Ultralytics YOLO layout'
 complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision pipeline-run combine-reliability help" -f -a "eval-vision" -d 'Evaluate YOLO detectors exported to ONNX (paper §"End-to-End YOLO")'
 complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision pipeline-run combine-reliability help" -f -a "pipeline-run" -d 'Replay recorded scenarios through the online framework and measure it'
 complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision pipeline-run combine-reliability help" -f -a "combine-reliability" -d 'Combine per-stage rates or counts into the serial system\'s recall and false alarms'
 complete -c falltool -n "__fish_falltool_using_subcommand help; and not __fish_seen_subcommand_from sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision pipeline-run combine-reliability help" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
+complete -c falltool -n "__fish_falltool_using_subcommand help; and __fish_seen_subcommand_from train-localizer" -f -a "predict" -d 'Localize RSSI rows with a saved model (OUT/model of a training run)'

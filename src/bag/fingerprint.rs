@@ -5,7 +5,12 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
+use std::fmt::Write as _;
+
+use super::Storage;
 use super::extract::{Extracted, RssiMessage, TimeBase};
+use super::msgdef::DefinitionSource;
+use crate::align::Residuals;
 use crate::align::dtw::DtwError;
 use crate::align::survey::{Method, SurveyAlignment, SurveyInput, align_survey};
 use crate::formats::fingerprint::FingerprintWriter;
@@ -99,8 +104,7 @@ pub fn fingerprint_table(
     let drift_t: Vec<f64> = ex.drift.iter().map(|p| secs(p.time_ns(base))).collect();
     let drift: Vec<_> = ex.drift.iter().map(|p| p.transform).collect();
     let rssi_t: Vec<f64> = rssi.iter().map(|r| secs(r.0)).collect();
-    let clocks_overlap =
-        odom_t.first() <= rssi_t.last() && rssi_t.first() <= odom_t.last();
+    let clocks_overlap = odom_t.first() <= rssi_t.last() && rssi_t.first() <= odom_t.last();
     let input = SurveyInput {
         odom_t: &odom_t,
         odom: &odom,
@@ -184,8 +188,120 @@ pub fn poses_csv(ex: &Extracted, odom_topic: &str, tf_topic: &str) -> csv::Resul
     for (_, _, cells) in rows {
         w.write_record(&cells)?;
     }
-    w.into_inner()
-        .map_err(|e| csv::Error::from(e.into_error()))
+    w.into_inner().map_err(|e| csv::Error::from(e.into_error()))
+}
+
+/// The alignment method as the user names it (`--align`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum Alignment {
+    /// DTW on the timestamp sequences, as the paper does.
+    Dtw,
+    /// As-of join (pandas merge_asof) within --tolerance.
+    Nearest,
+    /// tf2-style interpolation at the RSSI time (linear translation, slerp rotation).
+    Interp,
+}
+
+/// What the subcommand prints (and records in its manifest).
+#[derive(Debug, serde::Serialize)]
+pub struct SurveySummary {
+    pub bag: String,
+    pub storage: Storage,
+    pub time_base: TimeBase,
+    pub align: Alignment,
+    pub messages: BTreeMap<String, usize>,
+    pub odom_poses: usize,
+    pub drift_transforms: usize,
+    pub rssi_messages: usize,
+    pub rows: usize,
+    pub anchors: Vec<String>,
+    pub drift_residuals: Option<Residuals>,
+    pub rssi_residuals: Option<Residuals>,
+    pub dtw_distances_s: Vec<f64>,
+    pub definitions: BTreeMap<String, DefinitionSource>,
+}
+
+fn residual_line(s: &mut String, name: &str, r: &Residuals) {
+    let _ = writeln!(
+        s,
+        "  {name:<18} {:>7} {:>9} {:>10.4} {:>10.4} {:>10.4} {:>10.4} {:>10.4}",
+        r.matched, r.unmatched, r.mean_s, r.mean_abs_s, r.median_abs_s, r.p95_abs_s, r.max_abs_s
+    );
+}
+
+impl SurveySummary {
+    pub fn new(
+        bag: String,
+        storage: Storage,
+        time_base: TimeBase,
+        align: Alignment,
+        ex: &Extracted,
+        table: &SurveyTable,
+    ) -> Self {
+        let aligned = &table.alignment;
+        Self {
+            bag,
+            storage,
+            time_base,
+            align,
+            messages: ex.messages.clone(),
+            odom_poses: ex.odom.len(),
+            drift_transforms: ex.drift.len(),
+            rssi_messages: ex.rssi.len(),
+            rows: table.rows,
+            anchors: table.anchors.clone(),
+            drift_residuals: aligned.drift_residuals.clone(),
+            rssi_residuals: Some(aligned.rssi_residuals.clone()),
+            dtw_distances_s: aligned.dtw_distances.clone(),
+            definitions: ex.definitions.clone(),
+        }
+    }
+
+    /// The human-readable summary: counts and the residuals of each alignment stage.
+    pub fn render_table(&self) -> String {
+        let s = self;
+        let mut t = String::new();
+        let _ = writeln!(
+            t,
+            "bag {} ({:?}), time base {:?}, alignment {:?}",
+            s.bag, s.storage, s.time_base, s.align
+        );
+        let _ = writeln!(
+            t,
+            "  {} odometry poses, {} map→odom transforms, {} RSSI messages → {} rows, {} anchors: {}",
+            s.odom_poses,
+            s.drift_transforms,
+            s.rssi_messages,
+            s.rows,
+            s.anchors.len(),
+            s.anchors.join(" ")
+        );
+        let _ = writeln!(
+            t,
+            "Alignment residuals (target time − matched time, seconds):"
+        );
+        let _ = writeln!(
+            t,
+            "  {:<18} {:>7} {:>9} {:>10} {:>10} {:>10} {:>10} {:>10}",
+            "stage", "matched", "unmatched", "mean", "mean|.|", "median|.|", "p95|.|", "max|.|"
+        );
+        if let Some(r) = &s.drift_residuals {
+            residual_line(&mut t, "odom ↔ map→odom", r);
+        }
+        if let Some(r) = &s.rssi_residuals {
+            residual_line(&mut t, "pose ↔ RSSI", r);
+        }
+        if !s.dtw_distances_s.is_empty() {
+            let d: Vec<String> = s
+                .dtw_distances_s
+                .iter()
+                .map(|d| format!("{d:.4}"))
+                .collect();
+            let _ = writeln!(t, "  DTW distances (s): {}", d.join(", "));
+        }
+        t
+    }
 }
 
 #[cfg(test)]
@@ -243,7 +359,13 @@ mod tests {
         );
         let poses = String::from_utf8(poses_csv(&ex, "/odom", "/tf").unwrap()).unwrap();
         assert_eq!(poses.lines().count(), 3);
-        assert!(poses.lines().nth(1).unwrap().starts_with("0,/odom,0,0,odom,base_link,0,"));
+        assert!(
+            poses
+                .lines()
+                .nth(1)
+                .unwrap()
+                .starts_with("0,/odom,0,0,odom,base_link,0,")
+        );
     }
 
     #[test]

@@ -1,19 +1,19 @@
 //! `falltool bag-to-fingerprint`: a recorded ROS 2 bag → the paper's fingerprint table
 //! (Table "Fingerprinting Dataset Format": Timestamp, X_Pos, Y_Pos, one column per anchor).
 
-use std::collections::BTreeMap;
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use serde::Serialize;
 
 use super::{FileDoc, Outcome, RunContext};
+use crate::align::AsofDirection;
 use crate::align::survey::Method;
-use crate::align::{AsofDirection, Residuals};
+use crate::bag::Bag;
 use crate::bag::extract::{ExtractSpec, Extracted, RssiFields, TimeBase, extract};
-use crate::bag::fingerprint::{SurveySettings, fingerprint_table, poses_csv};
-use crate::bag::{Bag, Storage};
+use crate::bag::fingerprint::{
+    Alignment, SurveySettings, SurveySummary, fingerprint_table, poses_csv,
+};
 use crate::formats::fingerprint::{AnchorsDoc, sidecar};
 use crate::io::{Manifest, write_file_atomic, write_json_atomic};
 
@@ -64,17 +64,6 @@ Examples:
       --rssi-value-field 'readings[].rssi'
   falltool bag-to-fingerprint --bag run.mcap --out fp.csv --align nearest --tolerance 0.2 --fill -100
   falltool bag-to-fingerprint --bag nav2_turtlebot.mcap --poses-csv poses.csv";
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
-#[serde(rename_all = "snake_case")]
-pub enum AlignArg {
-    /// DTW on the timestamp sequences, as the paper does.
-    Dtw,
-    /// As-of join (pandas merge_asof) within --tolerance.
-    Nearest,
-    /// tf2-style interpolation at the RSSI time (linear translation, slerp rotation).
-    Interp,
-}
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
@@ -146,8 +135,8 @@ pub struct Args {
     pub time: TimeBase,
 
     /// Alignment method.
-    #[arg(long, value_enum, default_value_t = AlignArg::Dtw)]
-    pub align: AlignArg,
+    #[arg(long, value_enum, default_value_t = Alignment::Dtw)]
+    pub align: Alignment,
 
     /// Sakoe–Chiba window for DTW in samples (dtaidistance's `window`); default: full matrix.
     #[arg(long, value_name = "N")]
@@ -176,24 +165,6 @@ pub struct Args {
     /// Replace existing outputs.
     #[arg(long)]
     pub force: bool,
-}
-
-#[derive(Debug, Serialize)]
-struct Summary {
-    bag: String,
-    storage: Storage,
-    time_base: TimeBase,
-    align: AlignArg,
-    messages: BTreeMap<String, usize>,
-    odom_poses: usize,
-    drift_transforms: usize,
-    rssi_messages: usize,
-    rows: usize,
-    anchors: Vec<String>,
-    drift_residuals: Option<Residuals>,
-    rssi_residuals: Option<Residuals>,
-    dtw_distances_s: Vec<f64>,
-    definitions: BTreeMap<String, crate::bag::msgdef::DefinitionSource>,
 }
 
 fn refuse_existing(path: &Path, force: bool) -> Result<()> {
@@ -235,11 +206,11 @@ fn survey_settings(args: &Args) -> Result<SurveySettings> {
         time: args.time,
         stamp_field: args.rssi_stamp_field.clone(),
         method: match args.align {
-            AlignArg::Dtw => Method::Dtw {
+            Alignment::Dtw => Method::Dtw {
                 window: args.dtw_window,
                 max_cells: args.dtw_max_cells,
             },
-            AlignArg::Nearest => Method::Nearest {
+            Alignment::Nearest => Method::Nearest {
                 direction: match args.direction {
                     DirectionArg::Backward => AsofDirection::Backward,
                     DirectionArg::Forward => AsofDirection::Forward,
@@ -247,7 +218,7 @@ fn survey_settings(args: &Args) -> Result<SurveySettings> {
                 },
                 tolerance_s: args.tolerance,
             },
-            AlignArg::Interp => Method::Interp,
+            Alignment::Interp => Method::Interp,
         },
         use_drift: tf_topic(args).is_some(),
         fill: args.fill,
@@ -310,7 +281,11 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
         args.bag.display()
     ));
     if let Some(p) = &args.poses_csv {
-        write_file_atomic(p, &poses_csv(&ex, &args.odom_topic, &args.tf_topic)?, args.force)?;
+        write_file_atomic(
+            p,
+            &poses_csv(&ex, &args.odom_topic, &args.tf_topic)?,
+            args.force,
+        )?;
         ctx.info(format!("wrote {}", p.display()));
     }
     let Some(out) = args.out.clone() else {
@@ -340,27 +315,22 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
             "the RSSI and odometry times do not overlap on the {used} clock; try --time {other}"
         ));
     }
-    let aligned = &table.alignment;
-    let summary = Summary {
-        bag: args.bag.display().to_string(),
-        storage: bag.storage(),
-        time_base: args.time,
-        align: args.align,
-        messages: ex.messages.clone(),
-        odom_poses: ex.odom.len(),
-        drift_transforms: ex.drift.len(),
-        rssi_messages: ex.rssi.len(),
-        rows: table.rows,
-        anchors: table.anchors.clone(),
-        drift_residuals: aligned.drift_residuals.clone(),
-        rssi_residuals: Some(aligned.rssi_residuals.clone()),
-        dtw_distances_s: aligned.dtw_distances.clone(),
-        definitions: ex.definitions.clone(),
-    };
+    let summary = SurveySummary::new(
+        args.bag.display().to_string(),
+        bag.storage(),
+        args.time,
+        args.align,
+        &ex,
+        &table,
+    );
     let anchors_path = sidecar(&out, ".anchors.json");
     let manifest_path = sidecar(&out, ".manifest.json");
     write_file_atomic(&out, &table.csv, args.force)?;
-    write_json_atomic(&anchors_path, &AnchorsDoc::new(&table.anchors, args.fill), args.force)?;
+    write_json_atomic(
+        &anchors_path,
+        &AnchorsDoc::new(&table.anchors, args.fill),
+        args.force,
+    )?;
     manifest.add_output(out.display().to_string());
     manifest.add_output(anchors_path.display().to_string());
     if let Some(p) = &args.poses_csv {
@@ -371,57 +341,6 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     manifest.finish();
     write_json_atomic(&manifest_path, &manifest, args.force)?;
     ctx.info(format!("wrote {}", out.display()));
-    ctx.print_summary(&summary, &render_table(&summary))?;
+    ctx.print_summary(&summary, &summary.render_table())?;
     Ok(Outcome::Success)
-}
-
-fn residual_line(s: &mut String, name: &str, r: &Residuals) {
-    let _ = writeln!(
-        s,
-        "  {name:<18} {:>7} {:>9} {:>10.4} {:>10.4} {:>10.4} {:>10.4} {:>10.4}",
-        r.matched, r.unmatched, r.mean_s, r.mean_abs_s, r.median_abs_s, r.p95_abs_s, r.max_abs_s
-    );
-}
-
-fn render_table(s: &Summary) -> String {
-    let mut t = String::new();
-    let _ = writeln!(
-        t,
-        "bag {} ({:?}), time base {:?}, alignment {:?}",
-        s.bag, s.storage, s.time_base, s.align
-    );
-    let _ = writeln!(
-        t,
-        "  {} odometry poses, {} map→odom transforms, {} RSSI messages → {} rows, {} anchors: {}",
-        s.odom_poses,
-        s.drift_transforms,
-        s.rssi_messages,
-        s.rows,
-        s.anchors.len(),
-        s.anchors.join(" ")
-    );
-    let _ = writeln!(
-        t,
-        "Alignment residuals (target time − matched time, seconds):"
-    );
-    let _ = writeln!(
-        t,
-        "  {:<18} {:>7} {:>9} {:>10} {:>10} {:>10} {:>10} {:>10}",
-        "stage", "matched", "unmatched", "mean", "mean|.|", "median|.|", "p95|.|", "max|.|"
-    );
-    if let Some(r) = &s.drift_residuals {
-        residual_line(&mut t, "odom ↔ map→odom", r);
-    }
-    if let Some(r) = &s.rssi_residuals {
-        residual_line(&mut t, "pose ↔ RSSI", r);
-    }
-    if !s.dtw_distances_s.is_empty() {
-        let d: Vec<String> = s
-            .dtw_distances_s
-            .iter()
-            .map(|d| format!("{d:.4}"))
-            .collect();
-        let _ = writeln!(t, "  DTW distances (s): {}", d.join(", "));
-    }
-    t
 }

@@ -202,7 +202,9 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
         None => Vec::new(),
     };
     let bar = crate::io::progress_bar(survey.anchors.len() as u64, "heatmaps", ctx.quiet);
-    let maps = rssi_map::rssi_maps(&loaded, &survey, &anchor_positions, &options, &|| bar.inc(1))?;
+    let maps = rssi_map::rssi_maps(&loaded, &survey, &anchor_positions, &options, &|| {
+        bar.inc(1)
+    })?;
     bar.finish_and_clear();
     let summary = &maps.summary;
     if summary.positions_outside_map > 0 {

@@ -15,11 +15,9 @@ use crate::localize::eval::EvalConfig;
 use crate::localize::gp::GpParams;
 use crate::localize::mlp::MlpParams;
 use crate::localize::svr::SvrParams;
-use crate::localize::training::{self, Chosen, Prediction, Selection};
+use crate::localize::training::{self, Selection};
 use crate::localize::tree::TreeParams;
-use crate::localize::{
-    DEFAULT_MISSING_RSSI, FeatureSet, Hyperparameters, Localizer, ModelKind, Protocol, ResultRow,
-};
+use crate::localize::{DEFAULT_MISSING_RSSI, Hyperparameters, Localizer, Protocol};
 
 pub const FILES: &[FileDoc] = &[
     FileDoc {
@@ -242,7 +240,6 @@ pub struct Args {
     pub gp_max_train: usize,
 }
 
-
 /// `train-localizer`'s nested subcommands (plain `train-localizer ...` trains).
 #[derive(Debug, Clone, clap::Subcommand)]
 pub enum Action {
@@ -386,39 +383,29 @@ fn train_settings(args: &Args) -> Result<TrainSettings<'_>> {
             hyper: hyperparameters(args)?,
         },
         selection: args.select.as_deref().map(Selection::parse).transpose()?,
-        time_scale: match args.time_unit.as_str() {
-            "ms" => 1e-3,
-            "us" => 1e-6,
-            "ns" => 1e-9,
-            _ => 1.0,
-        },
+        time_scale: training::seconds_per_unit(&args.time_unit),
     })
 }
 
 /// A reader error with the column it is about (position or anchor) named up front.
 fn table_error(path: &Path, e: FingerprintError) -> anyhow::Error {
     let what = match e.column() {
-        Some(c) => format!("cannot read the fingerprint {} (column {c:?})", path.display()),
+        Some(c) => format!(
+            "cannot read the fingerprint {} (column {c:?})",
+            path.display()
+        ),
         None => format!("cannot read the fingerprint {}", path.display()),
     };
     anyhow::Error::new(e).context(what)
 }
 
-fn read_input(path: &Path, spec: &ReadSpec<'_>) -> Result<(fingerprint::FingerprintTable, InputFile)> {
+fn read_input(
+    path: &Path,
+    spec: &ReadSpec<'_>,
+) -> Result<(fingerprint::FingerprintTable, InputFile)> {
     let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
     let table = fingerprint::read(path, &bytes, spec).map_err(|e| table_error(path, e))?;
     Ok((table, InputFile::from_bytes(path, &bytes)))
-}
-
-#[derive(Serialize)]
-struct Summary<'a> {
-    fingerprint: String,
-    rows: usize,
-    anchors: &'a [String],
-    sessions: &'a [String],
-    primary_protocol: Option<Protocol>,
-    chosen: &'a Chosen,
-    results: &'a [ResultRow],
 }
 
 pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
@@ -427,16 +414,11 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
         .build()
         .context("cannot start worker threads")?;
     pool.install(|| match (&args.action, &args.predict, &args.model) {
-        (Some(Action::Predict(p)), _, _) => {
-            let request = PredictRequest {
-                model: &p.model,
-                input: &p.input,
-                out: p.out.as_deref(),
-                force: p.force,
-                columns: &p.columns,
-            };
-            run_predict(&request, Manifest::start("train-localizer predict", p, None), ctx)
-        }
+        (Some(Action::Predict(p)), _, _) => run_predict(
+            &PredictRequest::from(p),
+            Manifest::start("train-localizer predict", p, None),
+            ctx,
+        ),
         (None, Some(input), Some(model)) => {
             let request = PredictRequest {
                 model,
@@ -524,15 +506,7 @@ fn run_train(args: &Args, ctx: &RunContext) -> Result<Outcome> {
             cols.join(", ")
         ));
     }
-    let summary = Summary {
-        fingerprint: path.display().to_string(),
-        rows: fp.len(),
-        anchors: &fp.anchors,
-        sessions: &ev.sessions,
-        primary_protocol: ev.primary_protocol(),
-        chosen: &trained.chosen,
-        results: &ev.rows,
-    };
+    let summary = training::TrainingSummary::new(path.display().to_string(), &fp, &trained);
     run.write("results.csv", &training::results_csv(&ev.rows))?;
     run.write_json("results.json", &summary)?;
     run.write("split.csv", &training::split_csv(&fp, ev))?;
@@ -567,21 +541,31 @@ struct PredictRequest<'a> {
     columns: &'a FingerprintColumns,
 }
 
-#[derive(Serialize)]
-struct PredictSummary<'a> {
-    model: ModelKind,
-    feature_set: FeatureSet,
-    rows: usize,
-    mean_distance_error: Option<f64>,
-    predictions: &'a [Prediction],
+impl<'a> From<&'a PredictArgs> for PredictRequest<'a> {
+    fn from(p: &'a PredictArgs) -> Self {
+        Self {
+            model: &p.model,
+            input: &p.input,
+            out: p.out.as_deref(),
+            force: p.force,
+            columns: &p.columns,
+        }
+    }
 }
 
-fn run_predict(req: &PredictRequest<'_>, mut manifest: Manifest, ctx: &RunContext) -> Result<Outcome> {
+fn run_predict(
+    req: &PredictRequest<'_>,
+    mut manifest: Manifest,
+    ctx: &RunContext,
+) -> Result<Outcome> {
     if let Some(o) = req.out
         && o.exists()
         && !req.force
     {
-        bail!("output {} already exists (use --force to overwrite it)", o.display());
+        bail!(
+            "output {} already exists (use --force to overwrite it)",
+            o.display()
+        );
     }
     let localizer = Localizer::load(req.model)?;
     manifest.add_input(&req.model.join("localizer.json"))?;
@@ -615,26 +599,8 @@ fn run_predict(req: &PredictRequest<'_>, mut manifest: Manifest, ctx: &RunContex
         write_json_atomic(&manifest_path, &manifest, true)?;
         ctx.info(format!("wrote {}", o.display()));
     }
-    let mut text = format!(
-        "{} ({}): {} rows localized",
-        localizer.meta.model.as_str(),
-        localizer.meta.feature_set.as_str(),
-        preds.len()
-    );
-    if let Some(m) = mde {
-        text.push_str(&format!(", mean distance error {m:.4} m"));
-    }
-    text.push('\n');
-    if req.out.is_none() {
-        text.push_str(&String::from_utf8_lossy(&csv));
-    }
-    let summary = PredictSummary {
-        model: localizer.meta.model,
-        feature_set: localizer.meta.feature_set,
-        rows: preds.len(),
-        mean_distance_error: mde,
-        predictions: &preds,
-    };
+    let summary = training::PredictionReport::new(&localizer, &preds);
+    let text = summary.render(req.out.is_none().then_some(csv.as_slice()));
     ctx.print_summary(&summary, &text)?;
     Ok(Outcome::Success)
 }

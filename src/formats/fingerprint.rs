@@ -214,9 +214,7 @@ impl FingerprintError {
     /// The column a cell error is about.
     pub fn column(&self) -> Option<&str> {
         match self {
-            Self::NotANumber { column, .. } | Self::MissingPosition { column, .. } => {
-                Some(column)
-            }
+            Self::NotANumber { column, .. } | Self::MissingPosition { column, .. } => Some(column),
             _ => None,
         }
     }
@@ -326,11 +324,7 @@ pub fn read(
     Ok(table)
 }
 
-fn layout(
-    path: &Path,
-    header: &[String],
-    spec: &ReadSpec<'_>,
-) -> Result<Layout, FingerprintError> {
+fn layout(path: &Path, header: &[String], spec: &ReadSpec<'_>) -> Result<Layout, FingerprintError> {
     let columns = || header.join(", ");
     let find = |given: Option<&str>, defaults: &[&str], flag: &'static str| {
         let names: Vec<String> = match given {
@@ -698,7 +692,8 @@ mod tests {
     fn writer_output_reads_back() {
         let anchors = vec!["1".to_string(), "a,b".to_string()];
         let mut w = FingerprintWriter::new(&anchors).unwrap();
-        w.row(1_500_000_001, 1.0, -2.25, &[-60.0, f64::NAN]).unwrap();
+        w.row(1_500_000_001, 1.0, -2.25, &[-60.0, f64::NAN])
+            .unwrap();
         let bytes = w.finish().unwrap();
         assert_eq!(
             String::from_utf8(bytes.clone()).unwrap(),
@@ -752,7 +747,10 @@ mod tests {
         );
         assert_eq!(err.column(), Some("a1"));
         let err = read_text("X_Pos,Y_Pos,a1\n,2,-50\n", &spec).unwrap_err();
-        assert!(matches!(err, FingerprintError::MissingPosition { line: 2, .. }));
+        assert!(matches!(
+            err,
+            FingerprintError::MissingPosition { line: 2, .. }
+        ));
         let err = read_text("X_Pos,Y_Pos\n1,2\n", &spec).unwrap_err();
         assert!(matches!(err, FingerprintError::NoRssiColumns { .. }));
     }

@@ -54,10 +54,7 @@ pub enum LocalizeError {
     #[error("expected {expected} RSSI values (one per anchor), got {got}")]
     WrongWidth { expected: usize, got: usize },
     #[error("{flag}: {message}")]
-    Setting {
-        flag: &'static str,
-        message: String,
-    },
+    Setting { flag: &'static str, message: String },
     #[error("no model produced a finite error")]
     NoFiniteError,
 }

@@ -278,7 +278,15 @@ pub fn rssi_maps(
     let mut blocks_csv = csv::Writer::from_writer(Vec::new());
     let csv_error = |e: csv::Error| PlotError::Encode(format!("blocks.csv: {e}"));
     blocks_csv
-        .write_record(["anchor", "block_col", "block_row", "x", "y", "samples", "mean_dbm"])
+        .write_record([
+            "anchor",
+            "block_col",
+            "block_row",
+            "x",
+            "y",
+            "samples",
+            "mean_dbm",
+        ])
         .map_err(csv_error)?;
     for (a, (name, m)) in survey.anchors.iter().zip(&means).enumerate() {
         let points: Vec<((f64, f64), bool)> = survey
@@ -421,7 +429,10 @@ mod tests {
 
     #[test]
     fn anchors_match_by_name_or_suffix() {
-        let p = vec![("3".to_string(), 1.0, 2.0), ("rssi_4".to_string(), 5.0, 6.0)];
+        let p = vec![
+            ("3".to_string(), 1.0, 2.0),
+            ("rssi_4".to_string(), 5.0, 6.0),
+        ];
         assert_eq!(anchor_position(&p, "rssi_3"), Some((1.0, 2.0)));
         assert_eq!(anchor_position(&p, "rssi_4"), Some((5.0, 6.0)));
         assert_eq!(anchor_position(&p, "rssi_5"), None);

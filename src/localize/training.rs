@@ -13,7 +13,7 @@ use serde::Serialize;
 
 use super::cdf::{Curve, Panel, error_cdf_png};
 use super::eval::{EvalConfig, Evaluation, Protocol, ResultRow, evaluate};
-use super::{FeatureSet, Fingerprint, Localizer, LocalizeError, Metrics, ModelKind};
+use super::{FeatureSet, Fingerprint, LocalizeError, Localizer, Metrics, ModelKind};
 use crate::formats::fingerprint::{FingerprintTable, Row};
 
 /// Parses `--models`: comma-separated names or aliases, or `all` (the paper's six).
@@ -241,6 +241,42 @@ pub fn train(
     })
 }
 
+/// Seconds per unit of a time column (`s`, `ms`, `us`, `ns`).
+pub fn seconds_per_unit(unit: &str) -> f64 {
+    match unit {
+        "ms" => 1e-3,
+        "us" => 1e-6,
+        "ns" => 1e-9,
+        _ => 1.0,
+    }
+}
+
+/// `results.json` and the `--json` summary of a training run.
+#[derive(Debug, Serialize)]
+pub struct TrainingSummary<'a> {
+    pub fingerprint: String,
+    pub rows: usize,
+    pub anchors: &'a [String],
+    pub sessions: &'a [String],
+    pub primary_protocol: Option<Protocol>,
+    pub chosen: &'a Chosen,
+    pub results: &'a [ResultRow],
+}
+
+impl<'a> TrainingSummary<'a> {
+    pub fn new(fingerprint: String, fp: &'a Fingerprint, run: &'a TrainingRun) -> Self {
+        Self {
+            fingerprint,
+            rows: fp.len(),
+            anchors: &fp.anchors,
+            sessions: &run.evaluation.sessions,
+            primary_protocol: run.evaluation.primary_protocol(),
+            chosen: &run.chosen,
+            results: &run.evaluation.rows,
+        }
+    }
+}
+
 fn csv_bytes(header: &[&str], rows: impl IntoIterator<Item = Vec<String>>) -> Vec<u8> {
     let mut w = csv::Writer::from_writer(Vec::new());
     // Writing to memory cannot fail; the records all have the header's width.
@@ -430,6 +466,46 @@ pub fn predict(
         .collect()
 }
 
+/// What `train-localizer predict` prints (the JSON summary, or a line and the CSV).
+#[derive(Debug, Serialize)]
+pub struct PredictionReport<'a> {
+    pub model: ModelKind,
+    pub feature_set: FeatureSet,
+    pub rows: usize,
+    pub mean_distance_error: Option<f64>,
+    pub predictions: &'a [Prediction],
+}
+
+impl<'a> PredictionReport<'a> {
+    pub fn new(localizer: &Localizer, predictions: &'a [Prediction]) -> Self {
+        Self {
+            model: localizer.meta.model,
+            feature_set: localizer.meta.feature_set,
+            rows: predictions.len(),
+            mean_distance_error: mean_error(predictions),
+            predictions,
+        }
+    }
+
+    /// One line of counts, then `csv` (the predictions, when they were not written to a file).
+    pub fn render(&self, csv: Option<&[u8]>) -> String {
+        let mut text = format!(
+            "{} ({}): {} rows localized",
+            self.model.as_str(),
+            self.feature_set.as_str(),
+            self.rows
+        );
+        if let Some(m) = self.mean_distance_error {
+            let _ = write!(text, ", mean distance error {m:.4} m");
+        }
+        text.push('\n');
+        if let Some(csv) = csv {
+            text.push_str(&String::from_utf8_lossy(csv));
+        }
+        text
+    }
+}
+
 /// Mean distance error of the rows that have a position.
 pub fn mean_error(predictions: &[Prediction]) -> Option<f64> {
     let errors: Vec<f64> = predictions.iter().filter_map(|p| p.error).collect();
@@ -494,10 +570,23 @@ mod tests {
             parse_models("rf,dt,rf").unwrap(),
             [ModelKind::RandomForest, ModelKind::DecisionTree]
         );
-        assert!(parse_models("nope").unwrap_err().to_string().contains("--models"));
-        assert!(parse_models(",").unwrap_err().to_string().contains("no model"));
+        assert!(
+            parse_models("nope")
+                .unwrap_err()
+                .to_string()
+                .contains("--models")
+        );
+        assert!(
+            parse_models(",")
+                .unwrap_err()
+                .to_string()
+                .contains("no model")
+        );
         assert_eq!(parse_feature_sets("both").unwrap(), FeatureSet::ALL);
-        assert_eq!(parse_feature_sets("new").unwrap(), [FeatureSet::WithNewFeatures]);
+        assert_eq!(
+            parse_feature_sets("new").unwrap(),
+            [FeatureSet::WithNewFeatures]
+        );
         let sel = Selection::parse("random-forest:new").unwrap();
         assert_eq!(sel.feature_set, Some(FeatureSet::WithNewFeatures));
         assert!(Selection::parse("x").is_err());
