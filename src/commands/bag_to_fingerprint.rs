@@ -249,6 +249,29 @@ fn check_streams(args: &Args, ex: &Extracted) -> Result<()> {
     Ok(())
 }
 
+/// With --poses-csv alone: what was decoded.
+fn print_decoded(
+    args: &Args,
+    storage: crate::bag::Storage,
+    ex: &Extracted,
+    ctx: &RunContext,
+) -> Result<Outcome> {
+    let summary = serde_json::json!({
+        "bag": args.bag.display().to_string(),
+        "storage": storage,
+        "messages": ex.messages,
+        "odom_poses": ex.odom.len(),
+        "drift_transforms": ex.drift.len(),
+    });
+    let table = format!(
+        "{} odometry poses, {} map→odom transforms decoded\n",
+        ex.odom.len(),
+        ex.drift.len()
+    );
+    ctx.print_summary(&summary, &table)?;
+    Ok(Outcome::Success)
+}
+
 pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     if let Some(out) = &args.out {
         for p in [
@@ -289,20 +312,7 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
         ctx.info(format!("wrote {}", p.display()));
     }
     let Some(out) = args.out.clone() else {
-        let summary = serde_json::json!({
-            "bag": args.bag.display().to_string(),
-            "storage": bag.storage(),
-            "messages": ex.messages,
-            "odom_poses": ex.odom.len(),
-            "drift_transforms": ex.drift.len(),
-        });
-        let table = format!(
-            "{} odometry poses, {} map→odom transforms decoded\n",
-            ex.odom.len(),
-            ex.drift.len()
-        );
-        ctx.print_summary(&summary, &table)?;
-        return Ok(Outcome::Success);
+        return print_decoded(&args, bag.storage(), &ex, ctx);
     };
     check_streams(&args, &ex)?;
     let table = fingerprint_table(&mut ex, &survey_settings(&args)?)?;

@@ -3,12 +3,10 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
-use serde::{Serialize, Serializer};
+use serde::Serialize;
 
 use super::{FileDoc, Outcome, RunContext};
-use crate::formats::fingerprint::{
-    self, ColumnDefaults, FingerprintColumns, Positions, ReadSpec, X_POS, Y_POS,
-};
+use crate::formats::fingerprint::{self, ColumnDefaults, FingerprintColumns, Positions, ReadSpec};
 use crate::io::RunOutput;
 use crate::localize::rssi_map::{self, MapOptions, Survey};
 use crate::map;
@@ -94,7 +92,7 @@ pub struct Args {
     pub block: usize,
 
     #[command(flatten)]
-    #[serde(flatten, serialize_with = "columns_as_before")]
+    #[serde(flatten, serialize_with = "FingerprintColumns::serialize_resolved")]
     pub columns: FingerprintColumns,
 
     /// Colour range LOW:HIGH in dBm (default: the block means of all anchors, to whole dB).
@@ -117,25 +115,6 @@ pub struct Args {
     /// Replace an existing --out folder.
     #[arg(long)]
     pub force: bool,
-}
-
-/// The manifest's `parameters` keep the shape they had before the column flags were shared:
-/// the position columns as resolved, `rssi_cols` a list.
-fn columns_as_before<S: Serializer>(c: &FingerprintColumns, s: S) -> Result<S::Ok, S::Error> {
-    #[derive(Serialize)]
-    struct Before<'a> {
-        x_col: &'a str,
-        y_col: &'a str,
-        rssi_cols: &'a [String],
-        missing_value: Option<f64>,
-    }
-    Before {
-        x_col: c.x_col.as_deref().unwrap_or(X_POS),
-        y_col: c.y_col.as_deref().unwrap_or(Y_POS),
-        rssi_cols: &c.rssi_cols,
-        missing_value: c.missing_value,
-    }
-    .serialize(s)
 }
 
 fn parse_range(text: &str) -> Result<(f64, f64)> {

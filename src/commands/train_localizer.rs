@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use serde::{Serialize, Serializer};
+use serde::Serialize;
 
 use super::{FileDoc, Outcome, RunContext};
 use crate::formats::fingerprint::{
@@ -135,7 +135,7 @@ pub struct Args {
     pub model: Option<PathBuf>,
 
     #[command(flatten)]
-    #[serde(flatten, serialize_with = "columns_as_before")]
+    #[serde(flatten, serialize_with = "FingerprintColumns::serialize_compact")]
     pub columns: FingerprintColumns,
 
     /// Session column for leave-one-session-out.
@@ -268,26 +268,6 @@ pub struct PredictArgs {
     #[command(flatten)]
     #[serde(flatten)]
     pub columns: FingerprintColumns,
-}
-
-/// The manifest's `parameters` keep the shape they had before the column flags were shared:
-/// `rssi_cols` one string, `missing_value` only when given.
-fn columns_as_before<S: Serializer>(c: &FingerprintColumns, s: S) -> Result<S::Ok, S::Error> {
-    #[derive(Serialize)]
-    struct Before<'a> {
-        x_col: &'a Option<String>,
-        y_col: &'a Option<String>,
-        rssi_cols: Option<String>,
-        #[serde(skip_serializing_if = "Option::is_none")]
-        missing_value: Option<f64>,
-    }
-    Before {
-        x_col: &c.x_col,
-        y_col: &c.y_col,
-        rssi_cols: (!c.rssi_cols.is_empty()).then(|| c.rssi_cols.join(",")),
-        missing_value: c.missing_value,
-    }
-    .serialize(s)
 }
 
 /// The hyper-parameter flags as the models take them.
@@ -435,6 +415,36 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     })
 }
 
+/// Says what was read, and warns about anchors no row heard; returns those anchors.
+fn describe_fingerprint(
+    ctx: &RunContext,
+    path: &Path,
+    fp: &crate::localize::Fingerprint,
+    missing_rssi: f64,
+) -> Vec<String> {
+    let sessions = fp.groups.as_ref().map_or(String::new(), |g| {
+        let distinct: std::collections::BTreeSet<&String> = g.iter().collect();
+        format!(", {} sessions", distinct.len())
+    });
+    ctx.info(format!(
+        "{}: {} rows, {} anchors ({}){sessions}",
+        path.display(),
+        fp.len(),
+        fp.anchors.len(),
+        fp.anchors.join(", "),
+    ));
+    let never = fp.never_heard();
+    if !never.is_empty() {
+        ctx.warn(format!(
+            "{}: anchors never heard (constant {} dBm after filling): {}",
+            path.display(),
+            missing_rssi,
+            never.join(", ")
+        ));
+    }
+    never
+}
+
 fn run_train(args: &Args, ctx: &RunContext) -> Result<Outcome> {
     let mut settings = train_settings(args)?;
     let path = settings.fingerprint;
@@ -457,26 +467,7 @@ fn run_train(args: &Args, ctx: &RunContext) -> Result<Outcome> {
     if fp.groups.is_some() {
         settings.eval.protocols.push(Protocol::LeaveOneSessionOut);
     }
-    let sessions = fp.groups.as_ref().map_or(String::new(), |g| {
-        let distinct: std::collections::BTreeSet<&String> = g.iter().collect();
-        format!(", {} sessions", distinct.len())
-    });
-    ctx.info(format!(
-        "{}: {} rows, {} anchors ({}){sessions}",
-        path.display(),
-        fp.len(),
-        fp.anchors.len(),
-        fp.anchors.join(", "),
-    ));
-    let never = fp.never_heard();
-    if !never.is_empty() {
-        ctx.warn(format!(
-            "{}: anchors never heard (constant {} dBm after filling): {}",
-            path.display(),
-            args.missing_rssi,
-            never.join(", ")
-        ));
-    }
+    let never = describe_fingerprint(ctx, path, &fp, args.missing_rssi);
     let bar = crate::io::progress_bar(0, "training", ctx.quiet);
     let trained = training::train(
         &fp,

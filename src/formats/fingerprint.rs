@@ -42,6 +42,50 @@ pub struct FingerprintColumns {
     pub missing_value: Option<f64>,
 }
 
+/// Each subcommand's manifest `parameters` keep the shape they had before the column flags
+/// were shared (so manifests compare equal across the change); use with
+/// `#[serde(flatten, serialize_with = ...)]`.
+impl FingerprintColumns {
+    /// heatmap's: the position columns as resolved against bag-to-fingerprint's names,
+    /// `rssi_cols` a list.
+    pub fn serialize_resolved<S: serde::Serializer>(c: &Self, s: S) -> Result<S::Ok, S::Error> {
+        #[derive(Serialize)]
+        struct Resolved<'a> {
+            x_col: &'a str,
+            y_col: &'a str,
+            rssi_cols: &'a [String],
+            missing_value: Option<f64>,
+        }
+        Resolved {
+            x_col: c.x_col.as_deref().unwrap_or(X_POS),
+            y_col: c.y_col.as_deref().unwrap_or(Y_POS),
+            rssi_cols: &c.rssi_cols,
+            missing_value: c.missing_value,
+        }
+        .serialize(s)
+    }
+
+    /// train-localizer's: `rssi_cols` one comma-separated string, `missing_value` only when
+    /// given.
+    pub fn serialize_compact<S: serde::Serializer>(c: &Self, s: S) -> Result<S::Ok, S::Error> {
+        #[derive(Serialize)]
+        struct Compact<'a> {
+            x_col: &'a Option<String>,
+            y_col: &'a Option<String>,
+            rssi_cols: Option<String>,
+            #[serde(skip_serializing_if = "Option::is_none")]
+            missing_value: Option<f64>,
+        }
+        Compact {
+            x_col: &c.x_col,
+            y_col: &c.y_col,
+            rssi_cols: (!c.rssi_cols.is_empty()).then(|| c.rssi_cols.join(",")),
+            missing_value: c.missing_value,
+        }
+        .serialize(s)
+    }
+}
+
 /// Column names a subcommand falls back on when a flag is not given.
 #[derive(Debug, Clone, Copy)]
 pub struct ColumnDefaults {
@@ -805,6 +849,30 @@ mod tests {
         let t = read_text("ts,X_Pos,Y_Pos,a\n5,1,2,3\n", &spec).unwrap();
         assert_eq!(t.rows[0].time, Some(5.0));
         assert_eq!(t.anchors, ["a"]);
+    }
+
+    #[test]
+    fn parameter_shapes_match_the_old_manifests() {
+        #[derive(Serialize)]
+        struct Heatmap {
+            #[serde(flatten, serialize_with = "FingerprintColumns::serialize_resolved")]
+            c: FingerprintColumns,
+        }
+        #[derive(Serialize)]
+        struct Train {
+            #[serde(flatten, serialize_with = "FingerprintColumns::serialize_compact")]
+            c: FingerprintColumns,
+        }
+        let c = columns(None, &["rssi_*", "b"]);
+        assert_eq!(
+            serde_json::to_value(Heatmap { c: c.clone() }).unwrap(),
+            serde_json::json!({"x_col": "X_Pos", "y_col": "Y_Pos",
+                "rssi_cols": ["rssi_*", "b"], "missing_value": null})
+        );
+        assert_eq!(
+            serde_json::to_value(Train { c }).unwrap(),
+            serde_json::json!({"x_col": null, "y_col": null, "rssi_cols": "rssi_*,b"})
+        );
     }
 
     #[test]
