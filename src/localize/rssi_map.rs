@@ -244,6 +244,59 @@ pub fn joint_range(means: &[BlockMeans]) -> (f64, f64) {
     }
 }
 
+/// `blocks.csv`: every block with samples, per anchor, centre in the map frame.
+struct BlocksCsv(csv::Writer<Vec<u8>>);
+
+fn blocks_csv_error(e: impl std::fmt::Display) -> PlotError {
+    PlotError::Encode(format!("blocks.csv: {e}"))
+}
+
+impl BlocksCsv {
+    fn new() -> Result<Self, PlotError> {
+        let mut w = csv::Writer::from_writer(Vec::new());
+        w.write_record([
+            "anchor",
+            "block_col",
+            "block_row",
+            "x",
+            "y",
+            "samples",
+            "mean_dbm",
+        ])
+        .map_err(blocks_csv_error)?;
+        Ok(Self(w))
+    }
+
+    /// Adds one anchor's blocks; returns how many.
+    fn add(
+        &mut self,
+        grid: &OccupancyGrid,
+        anchor: &str,
+        m: &BlockMeans,
+    ) -> Result<usize, PlotError> {
+        let blocks = m.blocks();
+        for b in &blocks {
+            let (x, y) = block_centre(grid, m.block, b.col, b.row);
+            self.0
+                .write_record([
+                    anchor.to_string(),
+                    b.col.to_string(),
+                    b.row.to_string(),
+                    x.to_string(),
+                    y.to_string(),
+                    b.samples.to_string(),
+                    b.mean_dbm.to_string(),
+                ])
+                .map_err(blocks_csv_error)?;
+        }
+        Ok(blocks.len())
+    }
+
+    fn finish(self) -> Result<Vec<u8>, PlotError> {
+        self.0.into_inner().map_err(blocks_csv_error)
+    }
+}
+
 /// Draws every anchor's map; `progress()` is called after each.
 pub fn rssi_maps(
     loaded: &LoadedMap,
@@ -275,19 +328,7 @@ pub fn rssi_maps(
     let mut taken = BTreeSet::new();
     let mut pngs = Vec::new();
     let mut anchors = Vec::new();
-    let mut blocks_csv = csv::Writer::from_writer(Vec::new());
-    let csv_error = |e: csv::Error| PlotError::Encode(format!("blocks.csv: {e}"));
-    blocks_csv
-        .write_record([
-            "anchor",
-            "block_col",
-            "block_row",
-            "x",
-            "y",
-            "samples",
-            "mean_dbm",
-        ])
-        .map_err(csv_error)?;
+    let mut blocks = BlocksCsv::new()?;
     for (a, (name, m)) in survey.anchors.iter().zip(&means).enumerate() {
         let points: Vec<((f64, f64), bool)> = survey
             .positions
@@ -312,21 +353,6 @@ pub fn rssi_maps(
         })?;
         let file = png_name(name, &mut taken);
         pngs.push((file.clone(), png));
-        let blocks = m.blocks();
-        for b in &blocks {
-            let (x, y) = block_centre(grid, m.block, b.col, b.row);
-            blocks_csv
-                .write_record([
-                    name.clone(),
-                    b.col.to_string(),
-                    b.row.to_string(),
-                    x.to_string(),
-                    y.to_string(),
-                    b.samples.to_string(),
-                    b.mean_dbm.to_string(),
-                ])
-                .map_err(csv_error)?;
-        }
         let r = m.range();
         anchors.push(AnchorSummary {
             anchor: name.clone(),
@@ -334,16 +360,14 @@ pub fn rssi_maps(
             samples_used: m.samples_used,
             samples_missing: m.samples_missing,
             samples_outside: m.samples_outside,
-            blocks: blocks.len(),
+            blocks: blocks.add(grid, name, m)?,
             min_block_dbm: r.map(|r| r.0),
             max_block_dbm: r.map(|r| r.1),
             anchor_position: position,
         });
         progress();
     }
-    let blocks_csv = blocks_csv
-        .into_inner()
-        .map_err(|e| PlotError::Encode(format!("blocks.csv: {e}")))?;
+    let blocks_csv = blocks.finish()?;
     Ok(RssiMaps {
         pngs,
         blocks_csv,
