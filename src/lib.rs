@@ -14,6 +14,7 @@ pub mod fl;
 pub mod formats;
 pub mod imu;
 pub mod io;
+pub mod learn;
 pub mod localize;
 pub mod map;
 pub mod pipeline;

@@ -7,10 +7,10 @@ use anyhow::{Context, Result, bail};
 use serde::Serialize;
 
 use super::{FileDoc, Outcome, RunContext};
+use crate::formats::yolo::{self as dataset, YoloLabel};
 use crate::io::{Manifest, OutputDir, progress_bar};
 use crate::vision::backend::{self, BackendChoice};
 use crate::vision::classify::{self, ClassifierKind, ClassifierReport};
-use crate::vision::dataset::{self, YoloLabel};
 use crate::vision::features::{FEATURE_NAMES, extract_features};
 use crate::vision::heads::{Head, NmsParams};
 use crate::vision::metrics::{self, DetBox, DetectionMetrics, GtBox};

@@ -16,7 +16,7 @@ pub mod gp;
 pub mod mlp;
 pub mod model;
 pub mod svr;
-pub mod tree;
+pub use crate::learn::tree;
 
 use serde::{Deserialize, Serialize};
 

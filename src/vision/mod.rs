@@ -3,7 +3,8 @@
 //! - [`efpds`]: the E-FPDS annotation format, its conversion to the Ultralytics YOLO layout
 //!   (resizing/letterboxing, clipping, Ultralytics' label checks) and the paper's split table
 //!   (Table `tab:fallen_count`).
-//! - [`dataset`]: reading a YOLO dataset (`data.yaml`, `labels/*.txt`).
+//! - [`crate::formats::yolo`]: the YOLO dataset (`data.yaml`, `labels/*.txt`) they read and
+//!   yolo-convert writes.
 //! - [`preprocess`]: Ultralytics' letterbox and FastestDet's plain resize.
 //! - [`heads`]: decoding the output tensors of YOLOv8/11/12, YOLOv10, YOLOv5 and FastestDet,
 //!   class-wise NMS.
@@ -17,9 +18,9 @@
 
 pub mod backend;
 pub mod classify;
-pub mod dataset;
 pub mod detector;
 pub mod efpds;
+pub mod evaluate;
 pub mod features;
 pub mod heads;
 pub mod metrics;

@@ -48,14 +48,17 @@ impl Default for TreeParams {
     }
 }
 
-/// A fitted tree in flat arrays. Node 0 is the root; a leaf has `feature == -1`.
-#[derive(Debug, Clone, Default, PartialEq)]
+/// A fitted tree in flat arrays. Node 0 is the root; a leaf has `feature == -1`. Serialized
+/// with bit-exact floats (a saved tree predicts exactly as the fitted one).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Tree {
     pub feature: Vec<i64>,
+    #[serde(with = "crate::learn::exact::vec")]
     pub threshold: Vec<f64>,
     pub left: Vec<i64>,
     pub right: Vec<i64>,
     /// `outputs` values per node, node-major.
+    #[serde(with = "crate::learn::exact::vec")]
     pub value: Vec<f64>,
     pub outputs: usize,
 }
@@ -125,8 +128,8 @@ impl Tree {
         self.feature.len()
     }
 
-    /// The leaf values for one row of features (slice of length `outputs`).
-    pub fn predict_row(&self, row: &[f64]) -> &[f64] {
+    /// The leaf that one row of features falls into (a node index).
+    pub fn leaf_of(&self, row: &[f64]) -> usize {
         let mut node = 0usize;
         while self.feature[node] >= 0 {
             let f = self.feature[node] as usize;
@@ -136,6 +139,12 @@ impl Tree {
                 self.right[node] as usize
             };
         }
+        node
+    }
+
+    /// The leaf values for one row of features (slice of length `outputs`).
+    pub fn predict_row(&self, row: &[f64]) -> &[f64] {
+        let node = self.leaf_of(row);
         &self.value[node * self.outputs..(node + 1) * self.outputs]
     }
 
@@ -534,7 +543,7 @@ impl<'a, const K: usize> Builder<'a, K> {
 /// bootstrap sample of the training set's size (as sample weights), predictions averaged.
 /// Features are sorted once for all trees; trees grow in parallel, tree `t` with its own
 /// generator seeded from (`seed`, `t`), so the result does not depend on the thread count.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Forest {
     pub trees: Vec<Tree>,
     pub outputs: usize,
