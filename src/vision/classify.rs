@@ -949,4 +949,27 @@ mod tests {
             Err(ClassifyError::OneClass(_))
         ));
     }
+
+    /// The saved SVM's margin is smartcore's `decision_function`, bit for bit.
+    #[test]
+    fn svm_margin_is_smartcores_decision_function() {
+        let (x, y) = easy_problem();
+        let c = SceneClassifier::fit(ClassifierKind::Svm, &x, &y, 9).unwrap();
+        let scaler = Standardiser::fit(&x);
+        let xt: Vec<Vec<f64>> = x.iter().map(|r| scaler.apply(r)).collect();
+        let labels: Vec<i32> = y.iter().map(|&v| if v == 1 { 1 } else { -1 }).collect();
+        let params = SVCParameters::default()
+            .with_c(1.0)
+            .with_kernel(Kernels::rbf().with_gamma(1.0 / 3.0))
+            .with_seed(Some(9));
+        let xm = matrix(&xt).unwrap();
+        let svc = SVC::fit(&xm, &labels, &params).unwrap();
+        let d = svc.decision_function(&xm).unwrap();
+        let Fitted::Svm { orientation, .. } = &c.fitted else {
+            unreachable!()
+        };
+        for (row, want) in x.iter().zip(d) {
+            assert_eq!(c.score(row).to_bits(), (want * orientation).to_bits());
+        }
+    }
 }

@@ -24,7 +24,9 @@ pub mod evaluate;
 pub mod features;
 pub mod heads;
 pub mod metrics;
+pub mod multistage;
 pub mod plots;
 pub mod preprocess;
+pub mod report;
 
 pub use detector::{Detection, Detector, DetectorOptions};
