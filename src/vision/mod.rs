@@ -18,6 +18,7 @@
 
 pub mod backend;
 pub mod classify;
+pub mod convert;
 pub mod detector;
 pub mod efpds;
 pub mod evaluate;
