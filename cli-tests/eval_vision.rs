@@ -570,4 +570,23 @@ fn multi_stage_trains_four_classifiers_on_fastestdet_features() {
     }
     let avg = std::fs::read_to_string(t.path("O/classifier_averages.csv")).unwrap();
     assert_eq!(avg.lines().count(), 5);
+    // Each classifier is saved fitted; loaded, it scores the test features as reported (up to
+    // the CSV's 6 decimals).
+    let test_rows: Vec<Vec<f64>> = feats
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').skip(2).map(|v| v.parse().unwrap()).collect())
+        .collect();
+    for c in m["classifiers"].as_array().unwrap() {
+        let kind = c["classifier"].as_str().unwrap();
+        let path = t.path(&format!("O/FastestDet/classifier_{kind}.json"));
+        let saved = falltool::vision::classify::SceneClassifier::load(&path).unwrap();
+        assert_eq!(saved.kind().as_str(), kind);
+        assert_eq!(saved.features(), 13);
+        if kind == "LogisticRegression" || kind == "SVM" {
+            for (row, want) in test_rows.iter().zip(c["scores"].as_array().unwrap()) {
+                approx(saved.score(row), want.as_f64().unwrap(), 1e-3);
+            }
+        }
+    }
 }

@@ -88,7 +88,7 @@ mod tests {
             -0.0,
             1e300 * 7.0,
             f64::INFINITY,
-            2.225_073_858_507_201_1e-308,
+            f64::from_bits(1),
         ];
         let h = Holder {
             a: std::f64::consts::PI,

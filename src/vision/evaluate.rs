@@ -42,7 +42,7 @@ pub enum EvalError {
         model: PathBuf,
         image: PathBuf,
         #[source]
-        error: DetectorError,
+        error: Box<DetectorError>,
     },
 }
 
@@ -227,7 +227,7 @@ impl<'a> Validator<'a> {
                         .map_err(|error| EvalError::Detect {
                             model: model.to_path_buf(),
                             image: im.path.clone(),
-                            error,
+                            error: Box::new(error),
                         })?;
                 timing.preprocess_s += t.preprocess_s;
                 timing.inference_s += t.inference_s;

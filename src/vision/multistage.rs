@@ -39,7 +39,7 @@ pub fn split_features(
         let dets = detector.detect(&img).map_err(|error| EvalError::Detect {
             model: detector.info().path.clone(),
             image: im.path.clone(),
-            error,
+            error: Box::new(error),
         })?;
         out.push(extract_features(&dets, im.width, im.height).to_vec());
         on_image();
