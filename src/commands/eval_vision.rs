@@ -7,8 +7,9 @@ use serde::Serialize;
 
 use super::{FileDoc, Outcome, RunContext};
 use crate::formats::yolo::{Dataset, SplitImage};
-use crate::io::{RunOutput, progress_bar};
+use crate::io::{OutputDir, RunOutput, progress_bar};
 use crate::vision::backend::{self, BackendChoice};
+use crate::vision::classify::SceneClassifier;
 use crate::vision::evaluate::{Validator, match_classes, unique_names};
 use crate::vision::features::FEATURE_NAMES;
 use crate::vision::heads::{Head, NmsParams};
@@ -416,19 +417,7 @@ fn run_multi_stage(
             test_fallen: y_test.iter().sum(),
             classifiers: reports,
         };
-        for (c, r) in classifiers.iter().zip(&model.classifiers) {
-            let kind = c.kind().as_str();
-            dir.write(
-                format!("{name}/classifier_{kind}.json"),
-                c.to_json().as_bytes(),
-            )?;
-            dir.write(
-                format!("{name}/confusion_{kind}.png"),
-                &model.confusion_png(r)?,
-            )?;
-        }
-        dir.write(format!("{name}/multi_stage_pr.png"), &model.pr_png()?)?;
-        dir.write(format!("{name}/multi_stage_roc.png"), &model.roc_png()?)?;
+        write_classifiers(dir, &model, &classifiers)?;
         models.push(model);
     }
     run.write(
@@ -448,4 +437,26 @@ fn run_multi_stage(
     ctx.info(format!("wrote {}", dir.display()));
     ctx.print_summary(&models, &multistage::table(&models))?;
     Ok(Outcome::Success)
+}
+
+/// `MODEL/classifier_KIND.json`, `MODEL/confusion_KIND.png` and the PR and ROC plots (under
+/// the manifest's `MODEL/` entry).
+fn write_classifiers(
+    dir: &OutputDir,
+    model: &MultiStageModel,
+    classifiers: &[SceneClassifier],
+) -> Result<()> {
+    let name = &model.model;
+    for (c, r) in classifiers.iter().zip(&model.classifiers) {
+        let kind = c.kind().as_str();
+        let json = c.to_json();
+        dir.write(format!("{name}/classifier_{kind}.json"), json.as_bytes())?;
+        dir.write(
+            format!("{name}/confusion_{kind}.png"),
+            &model.confusion_png(r)?,
+        )?;
+    }
+    dir.write(format!("{name}/multi_stage_pr.png"), &model.pr_png()?)?;
+    dir.write(format!("{name}/multi_stage_roc.png"), &model.roc_png()?)?;
+    Ok(())
 }

@@ -1,7 +1,9 @@
 //! CART regression trees with multi-output targets, and the ensembles built from them: the
 //! random forest and the gradient-boosted trees of the paper's Table (Section "Localization
 //! results"), reproducing scikit-learn's `DecisionTreeRegressor`, `RandomForestRegressor` and
-//! `GradientBoostingRegressor`.
+//! `GradientBoostingRegressor`. The multi-stage vision classifiers (§"Multi Stage Detection")
+//! grow the same trees on 0/1 labels ([`crate::vision::classify`]: random forest, and gradient
+//! boosting with Newton leaf values set through [`Tree::leaf_of`]).
 //!
 //! Why not smartcore's trees: its regression trees take one target, so a smartcore forest needs
 //! one forest per axis, while scikit-learn's `RandomForestRegressor` and `DecisionTreeRegressor`
