@@ -14,6 +14,11 @@
 //! - [`metrics`]: COCO AP (pycocotools' algorithm), Ultralytics-style AP, P/R, confusion matrix.
 //! - [`features`]: the paper's `extract_features` vector for the multi-stage classifier.
 //! - [`classify`]: the multi-stage classifiers and their metrics.
+//! - [`classify`]'s [`classify::SceneClassifier`]: the second stage fitted once, saved as JSON.
+//! - [`evaluate`]: the [`evaluate::Validator`] that runs a detector over a dataset split (the
+//!   evaluation loop of eval-vision), class matching; [`report`]: its tables and figures.
+//! - [`multistage`]: eval-vision --multi-stage's features, fitted classifiers and tables.
+//! - [`convert`]: yolo-convert's E-FPDS → YOLO conversion of a whole tree.
 //! - [`plots`]: the paper's PNG figures.
 
 pub mod backend;
