@@ -18,7 +18,7 @@ pub mod model;
 pub mod rssi_map;
 pub mod svr;
 pub mod training;
-pub mod tree;
+pub use crate::learn::tree;
 
 use serde::{Deserialize, Serialize};
 
