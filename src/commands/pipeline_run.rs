@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Context, Result, bail};
 use serde::Serialize;
 
 use super::{FileDoc, Outcome, RunContext};
@@ -15,13 +15,13 @@ use crate::localize::Localizer;
 use crate::map::planner::PlannerConfig;
 use crate::pipeline::report::{RunReport, latency_stats, table};
 use crate::pipeline::scenario::{Scenario, ScenarioReader, load_scenarios, unique_names};
-use crate::pipeline::second_stage::{SecondStage, parse_training_features};
+use crate::pipeline::second_stage;
 use crate::pipeline::session::{Session, replay_scenario};
 use crate::pipeline::stages::{Models, VisionClasses, VisionRule};
 use crate::pipeline::{DebounceConfig, Replay, ReplayConfig, ReplayParams};
 use crate::reliability::Policy;
 use crate::vision::backend::BackendChoice;
-use crate::vision::classify::ClassifierKind;
+use crate::vision::classify::{ClassifierKind, SceneClassifier};
 use crate::vision::{Detector, DetectorOptions};
 
 pub const FILES: &[FileDoc] = &[
@@ -67,12 +67,21 @@ pub const FILES: &[FileDoc] = &[
     FileDoc {
         path: "MODEL.onnx (--vision-model)",
         what: "An end-to-end fallen-person detector (YOLOv8/11 or any head eval-vision reads), \
-               or, with --stage2-features, a COCO detector for the multi-stage vision.",
+               or, with --stage2-features or --stage2-model, a COCO detector for the \
+               multi-stage vision.",
     },
     FileDoc {
         path: "FEATURES.csv (--stage2-features)",
         what: "eval-vision --multi-stage's OUT/MODEL/features_TRAIN.csv: image,label_fallen \
-               (1 fallen, 0 not), then the 13 scene features; both labels must occur.",
+               (1 fallen, 0 not), then the 13 scene features; both labels must occur. The \
+               --stage2-classifier is fitted on it once, at start-up, with --seed.",
+    },
+    FileDoc {
+        path: "classifier_KIND.json (--stage2-model)",
+        what: "A second-stage classifier eval-vision --multi-stage fitted and saved as \
+               OUT/MODEL/classifier_KIND.json (KIND RandomForest, LogisticRegression, \
+               GradientBoosting or SVM), used as saved: its kind is the file's, and it must \
+               take the 13 scene features.",
     },
     FileDoc {
         path: "OUT/events.jsonl",
@@ -190,6 +199,12 @@ pub struct Args {
     /// --multi-stage writes it as OUT/MODEL/features_TRAIN.csv).
     #[arg(long, value_name = "CSV")]
     pub stage2_features: Option<PathBuf>,
+
+    /// Multi-stage vision with a classifier eval-vision --multi-stage saved
+    /// (OUT/MODEL/classifier_KIND.json) instead of one trained on --stage2-features.
+    #[arg(long, value_name = "FILE", conflicts_with = "stage2_features")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stage2_model: Option<PathBuf>,
 
     /// The multi-stage classifier (trained on --stage2-features with --seed).
     #[arg(
@@ -386,28 +401,34 @@ fn load_detector(dir: &Path, manifest: &mut Manifest) -> Result<(FallDetector, P
     Ok((detector, preprocessing))
 }
 
-/// The multi-stage classifier, fitted once on `--stage2-features`.
-fn fit_second_stage(
+/// The multi-stage classifier: fitted once on `--stage2-features`, or `--stage2-model` as
+/// eval-vision saved it.
+fn load_second_stage(
     args: &Args,
     manifest: &mut Manifest,
     ctx: &RunContext,
-) -> Result<Option<SecondStage>> {
+) -> Result<Option<SceneClassifier>> {
+    if let Some(p) = &args.stage2_model {
+        let classifier = second_stage::load_saved(p)?;
+        manifest.add_input(p)?;
+        ctx.info(format!(
+            "multi-stage vision: {} loaded from {}",
+            classifier.kind().as_str(),
+            p.display()
+        ));
+        return Ok(Some(classifier));
+    }
     let Some(p) = &args.stage2_features else {
         return Ok(None);
     };
-    let text =
-        std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()))?;
-    let (x, y) = parse_training_features(&text).map_err(|e| anyhow!("{}: {e}", p.display()))?;
+    let (classifier, rows) = second_stage::fit_on_features(p, args.stage2_classifier, args.seed)?;
     manifest.add_input(p)?;
     ctx.info(format!(
-        "multi-stage vision: {} on {} feature rows of {}",
+        "multi-stage vision: {} on {rows} feature rows of {}",
         args.stage2_classifier.as_str(),
-        x.len(),
         p.display()
     ));
-    let stage = SecondStage::fit(args.stage2_classifier, &x, &y, args.seed)
-        .with_context(|| format!("cannot train the second stage on {}", p.display()))?;
-    Ok(Some(stage))
+    Ok(Some(classifier))
 }
 
 fn load_vision(args: &Args, multi_stage: bool, manifest: &mut Manifest) -> Result<Detector> {
@@ -424,7 +445,12 @@ fn load_vision(args: &Args, multi_stage: bool, manifest: &mut Manifest) -> Resul
         .with_context(|| format!("cannot load the vision model {}", model.display()))?;
     if multi_stage && !vision.names().iter().any(|n| n == "person") {
         bail!(
-            "--stage2-features: the vision model {} has no COCO \"person\" class",
+            "{}: the vision model {} has no COCO \"person\" class",
+            if args.stage2_model.is_some() {
+                "--stage2-model"
+            } else {
+                "--stage2-features"
+            },
             model.display()
         );
     }
@@ -483,7 +509,7 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
         out.manifest().add_input(&localizer_dir.join(f))?;
     }
     let localizer_load_s = t0.elapsed().as_secs_f64();
-    let second_stage = fit_second_stage(&args, out.manifest(), ctx)?;
+    let second_stage = load_second_stage(&args, out.manifest(), ctx)?;
     let mut vision = load_vision(&args, second_stage.is_some(), out.manifest())?;
     ctx.info(format!(
         "models: detector (windows of {} rows at {} Hz), localizer ({} anchors), vision {} on {}",

@@ -620,27 +620,16 @@ fn read_text_input(
     })
 }
 
-/// The images directly in `dir`, sorted by name (none when `dir` does not exist).
-// TODO(formats::images): use the shared image listing once it lands; this one, like
-// pipeline-run always did, lists png/jpg/jpeg/bmp only (no ppm/pgm).
+/// The images directly in `dir` (the shared [`crate::formats::images::list_images`]), or none
+/// when `dir` does not exist: a viewpoints folder may have only one of approach/ and arrival/.
 fn images_in(dir: &Path) -> Result<Vec<PathBuf>, ScenarioFolderError> {
     if !dir.is_dir() {
         return Ok(Vec::new());
     }
-    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map_err(|source| ScenarioFolderError::Read {
-            path: dir.to_path_buf(),
-            source,
-        })?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
-            p.extension().and_then(|e| e.to_str()).is_some_and(|e| {
-                ["png", "jpg", "jpeg", "bmp"].contains(&e.to_ascii_lowercase().as_str())
-            })
-        })
-        .collect();
-    v.sort();
-    Ok(v)
+    crate::formats::images::list_images(dir).map_err(|e| ScenarioFolderError::Read {
+        path: e.dir,
+        source: e.source,
+    })
 }
 
 impl<'a> ScenarioReader<'a> {

@@ -1,17 +1,17 @@
 //! The real models behind the replay's [`Stages`]: the fl-sim fall detector, the
 //! train-localizer model, the A* planner on the scenario's grid, and the vision stage (an
-//! end-to-end fallen-person detector, or a COCO detector followed by the [`SecondStage`]
-//! classifier on the scene features: the paper's two vision configurations).
+//! end-to-end fallen-person detector, or a COCO detector followed by the second-stage
+//! [`SceneClassifier`] on the scene features: the paper's two vision configurations).
 
 use std::collections::{BTreeMap, HashMap};
 use std::rc::Rc;
 
-use super::second_stage::SecondStage;
 use super::{FrameVerdict, JudgedFrame, Judgement, StageError, Stages};
 use crate::fl::FallDetector;
 use crate::localize::Localizer;
 use crate::map::OccupancyGrid;
 use crate::map::planner::{Plan, PlanError, PlannerConfig};
+use crate::vision::classify::SceneClassifier;
 use crate::vision::{Detection, Detector};
 
 /// Which detector classes mean what, for an end-to-end vision model.
@@ -32,16 +32,12 @@ pub enum VisionRule<'a> {
     /// The detector's own classes say fallen or not.
     EndToEnd(&'a VisionClasses),
     /// A COCO detector's boxes → scene features → the second-stage classifier.
-    MultiStage(&'a SecondStage),
+    MultiStage(&'a SceneClassifier),
 }
 
 impl VisionRule<'_> {
-    fn verdict(
-        &self,
-        detections: &[Detection],
-        img: &image::RgbImage,
-    ) -> Result<FrameVerdict, StageError> {
-        Ok(match self {
+    fn verdict(&self, detections: &[Detection], img: &image::RgbImage) -> FrameVerdict {
+        match self {
             VisionRule::MultiStage(stage) => {
                 if !detections.iter().any(|d| d.class_name == "person") {
                     FrameVerdict::NoPerson
@@ -51,11 +47,7 @@ impl VisionRule<'_> {
                         img.width(),
                         img.height(),
                     );
-                    let fallen = stage.is_fallen(&f).map_err(|e| StageError {
-                        stage: "vision",
-                        message: format!("second stage: {e}"),
-                    })?;
-                    if fallen {
+                    if stage.is_fallen(&f) {
                         FrameVerdict::Fallen
                     } else {
                         FrameVerdict::NotFallen
@@ -71,7 +63,7 @@ impl VisionRule<'_> {
                     FrameVerdict::NoPerson
                 }
             }
-        })
+        }
     }
 
     /// Whether a box of a judged frame is drawn as a fallen person: with the multi-stage
@@ -176,7 +168,7 @@ impl Stages for ModelStages<'_, '_> {
                 stage: "vision",
                 message: format!("{frame}: {e}"),
             })?;
-        let verdict = self.models.rule.verdict(&detections, &img)?;
+        let verdict = self.models.rule.verdict(&detections, &img);
         Ok(Judgement {
             verdict,
             detections,
@@ -207,7 +199,7 @@ mod tests {
         let img = image::RgbImage::new(64, 64);
         let verdict = |names: &[&str]| {
             let d: Vec<Detection> = names.iter().map(|n| detection(n)).collect();
-            rule.verdict(&d, &img).unwrap()
+            rule.verdict(&d, &img)
         };
         assert_eq!(verdict(&["Person", "FALL"]), FrameVerdict::Fallen);
         assert_eq!(verdict(&["person"]), FrameVerdict::NotFallen);
