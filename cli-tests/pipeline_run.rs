@@ -372,54 +372,64 @@ fn shared_paths_need_a_shared_folder() {
     assert!(!t.path("P").exists());
 }
 
-/// Multi-stage vision: FastestDet (COCO) boxes → scene features → a random forest trained by
-/// eval-vision --multi-stage on crops of the two sample images.
-#[test]
-fn multi_stage_vision_confirms_a_fall_with_a_coco_detector_and_a_classifier() {
-    let t = CliTest::new();
-    let fp1 = image::open(shared("data/images/fp1.png")).unwrap();
-    let fp2 = image::open(shared("data/images/fp2.png")).unwrap();
-    std::fs::create_dir_all(t.path("M/images/train")).unwrap();
-    for i in 0..8u32 {
-        for (name, img, class) in [("fp1", &fp1, 0), ("fp2", &fp2, 1)] {
-            img.crop_imm(i * 8, i * 4, 576, 432)
-                .save(t.path(&format!("M/images/train/{name}_{i}.png")))
-                .unwrap();
-            t.write(
-                &format!("M/labels/train/{name}_{i}.txt"),
-                &format!("{class} 0.5 0.6 0.6 0.3\n"),
-            );
+/// The multi-stage inputs: FastestDet, eval-vision --multi-stage's output folder `O` (fitted on
+/// crops of the two sample images), the demo's localizer, and the fall and sit-down scenarios in
+/// `SC`.
+struct MultiStage {
+    fastestdet: PathBuf,
+    localizer: PathBuf,
+}
+
+impl MultiStage {
+    fn new(t: &CliTest) -> Self {
+        let fp1 = image::open(shared("data/images/fp1.png")).unwrap();
+        let fp2 = image::open(shared("data/images/fp2.png")).unwrap();
+        std::fs::create_dir_all(t.path("M/images/train")).unwrap();
+        for i in 0..8u32 {
+            for (name, img, class) in [("fp1", &fp1, 0), ("fp2", &fp2, 1)] {
+                img.crop_imm(i * 8, i * 4, 576, 432)
+                    .save(t.path(&format!("M/images/train/{name}_{i}.png")))
+                    .unwrap();
+                t.write(
+                    &format!("M/labels/train/{name}_{i}.txt"),
+                    &format!("{class} 0.5 0.6 0.6 0.3\n"),
+                );
+            }
+        }
+        std::fs::create_dir_all(t.path("M/images/test")).unwrap();
+        fp1.save(t.path("M/images/test/fp1.png")).unwrap();
+        fp2.save(t.path("M/images/test/fp2.png")).unwrap();
+        t.write("M/labels/test/fp1.txt", "0 0.45 0.76 0.47 0.15\n");
+        t.write("M/labels/test/fp2.txt", "1 0.5 0.65 0.9 0.27\n");
+        t.write(
+            "M/data.yaml",
+            "path: .\ntrain: images/train\ntest: images/test\nnames:\n  0: fallen\n  1: not_fallen\n",
+        );
+        let fastestdet = shared("data/models/fastestdet/FastestDet.onnx");
+        t.cmd()
+            .args([
+                "eval-vision",
+                "--multi-stage",
+                "--data",
+                "M/data.yaml",
+                "--out",
+                "O",
+            ])
+            .args(["--backend", "tract", "-q", "--model"])
+            .arg(&fastestdet)
+            .assert()
+            .success();
+        let localizer = train_localizer(t);
+        copied_scenario(t, "fall-living-room", "SC/fall", |_| {});
+        copied_scenario(t, "sit-down-false-alarm", "SC/sit", |_| {});
+        Self {
+            fastestdet,
+            localizer,
         }
     }
-    std::fs::create_dir_all(t.path("M/images/test")).unwrap();
-    fp1.save(t.path("M/images/test/fp1.png")).unwrap();
-    fp2.save(t.path("M/images/test/fp2.png")).unwrap();
-    t.write("M/labels/test/fp1.txt", "0 0.45 0.76 0.47 0.15\n");
-    t.write("M/labels/test/fp2.txt", "1 0.5 0.65 0.9 0.27\n");
-    t.write(
-        "M/data.yaml",
-        "path: .\ntrain: images/train\ntest: images/test\nnames:\n  0: fallen\n  1: not_fallen\n",
-    );
-    let fastestdet = shared("data/models/fastestdet/FastestDet.onnx");
-    t.cmd()
-        .args([
-            "eval-vision",
-            "--multi-stage",
-            "--data",
-            "M/data.yaml",
-            "--out",
-            "O",
-        ])
-        .args(["--backend", "tract", "-q", "--model"])
-        .arg(&fastestdet)
-        .assert()
-        .success();
-    let features = t.path("O/FastestDet/features_train.csv");
-    assert!(features.is_file());
-    let localizer = train_localizer(&t);
-    copied_scenario(&t, "fall-living-room", "SC/fall", |_| {});
-    copied_scenario(&t, "sit-down-false-alarm", "SC/sit", |_| {});
-    let run = |features: &Path, out: &str| {
+
+    /// pipeline-run on `SC` with FastestDet and the second stage given by `stage2` (flags).
+    fn run(&self, t: &CliTest, stage2: &[&std::ffi::OsStr], out: &str) -> assert_cmd::Command {
         let mut cmd = t.cmd();
         cmd.arg("pipeline-run")
             .args(["--scenario", "SC", "--shared"])
@@ -427,13 +437,29 @@ fn multi_stage_vision_confirms_a_fall_with_a_coco_detector_and_a_classifier() {
             .arg("--detector")
             .arg(sample("pipeline/detector"))
             .arg("--localizer")
-            .arg(&localizer)
+            .arg(&self.localizer)
             .arg("--vision-model")
-            .arg(&fastestdet)
-            .arg("--stage2-features")
-            .arg(features)
+            .arg(&self.fastestdet)
+            .args(stage2)
             .args(["--backend", "tract", "--out", out, "--json", "-q"]);
         cmd
+    }
+}
+
+/// Multi-stage vision: FastestDet (COCO) boxes → scene features → a random forest trained on
+/// the features eval-vision --multi-stage wrote for crops of the two sample images.
+#[test]
+fn multi_stage_vision_confirms_a_fall_with_a_coco_detector_and_a_classifier() {
+    let t = CliTest::new();
+    let inputs = MultiStage::new(&t);
+    let features = t.path("O/FastestDet/features_train.csv");
+    assert!(features.is_file());
+    let run = |features: &Path, out: &str| {
+        inputs.run(
+            &t,
+            &["--stage2-features".as_ref(), features.as_os_str()],
+            out,
+        )
     };
     let out = run(&features, "P").assert().success().get_output().clone();
     let j = stdout_json(&out);
@@ -470,4 +496,96 @@ fn multi_stage_vision_confirms_a_fall_with_a_coco_detector_and_a_classifier() {
         .code(2)
         .stderr(predicate::str::contains("one_class.csv").and(predicate::str::contains("both")));
     assert!(!t.path("Q").exists());
+}
+
+/// --stage2-model uses the classifier eval-vision saved as it is: the same frame verdicts as
+/// fitting the same kind with the same seed on eval-vision's training features.
+#[test]
+fn a_saved_second_stage_judges_frames_as_one_fitted_on_the_features() {
+    let t = CliTest::new();
+    let inputs = MultiStage::new(&t);
+    let features = t.path("O/FastestDet/features_train.csv");
+    let verdicts = |out: &std::process::Output| -> Vec<(Value, Value)> {
+        let j = stdout_json(out);
+        ["fall", "sit"]
+            .iter()
+            .flat_map(|name| {
+                let sc = scenario(&j["scenarios"], name).clone();
+                sc["triggers"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|tr| (tr["verdicts"].clone(), tr["decision"].clone()))
+                    .collect::<Vec<_>>()
+            })
+            .collect()
+    };
+    for (flag, kind) in [("random-forest", "RandomForest"), ("svm", "SVM")] {
+        let model = t.path(&format!("O/FastestDet/classifier_{kind}.json"));
+        let (fit_out, load_out) = (format!("F-{kind}"), format!("L-{kind}"));
+        let fitted = inputs
+            .run(
+                &t,
+                &[
+                    "--stage2-features".as_ref(),
+                    features.as_os_str(),
+                    "--stage2-classifier".as_ref(),
+                    flag.as_ref(),
+                    "--seed".as_ref(),
+                    "42".as_ref(),
+                ],
+                &fit_out,
+            )
+            .assert()
+            .success()
+            .get_output()
+            .clone();
+        let loaded = inputs
+            .run(
+                &t,
+                &["--stage2-model".as_ref(), model.as_os_str()],
+                &load_out,
+            )
+            .assert()
+            .success()
+            .get_output()
+            .clone();
+        let (a, b) = (verdicts(&fitted), verdicts(&loaded));
+        assert!(!a.is_empty());
+        assert_eq!(a, b, "{kind}");
+        let m = read_json(&t.path(&format!("{load_out}/manifest.json")));
+        assert_eq!(m["parameters"]["stage2_model"], model.display().to_string());
+        assert!(
+            m["inputs"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .any(|i| i.to_string().contains(&format!("classifier_{kind}.json"))),
+            "{}",
+            m["inputs"]
+        );
+    }
+    // The two sources exclude each other, and a bad model file is named.
+    let model = t.path("O/FastestDet/classifier_SVM.json");
+    inputs
+        .run(
+            &t,
+            &[
+                "--stage2-model".as_ref(),
+                model.as_os_str(),
+                "--stage2-features".as_ref(),
+                features.as_os_str(),
+            ],
+            "X",
+        )
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("cannot be used with"));
+    let bad = t.write("classifier_bad.json", "{\"format\": \"x\"}\n");
+    inputs
+        .run(&t, &["--stage2-model".as_ref(), bad.as_os_str()], "Y")
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("classifier_bad.json"));
+    assert!(!t.path("X").exists() && !t.path("Y").exists());
 }

@@ -882,6 +882,21 @@ mod tests {
     }
 
     #[test]
+    fn viewpoint_folders_list_images_and_may_be_missing() {
+        let dir = tempfile::tempdir().unwrap();
+        assert!(images_in(&dir.path().join("approach")).unwrap().is_empty());
+        for name in ["b.png", "a.PPM", "c.txt"] {
+            std::fs::write(dir.path().join(name), b"").unwrap();
+        }
+        let names: Vec<_> = images_in(dir.path())
+            .unwrap()
+            .iter()
+            .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names, ["a.PPM", "b.png"]);
+    }
+
+    #[test]
     fn segment_ranges_clip() {
         assert_eq!(segment_range(1000, 200.0, Some(1.0), Some(2.0)), (200, 400));
         assert_eq!(segment_range(100, 200.0, None, Some(5.0)), (0, 100));
