@@ -654,7 +654,7 @@ _falltool() {
             return 0
             ;;
         falltool__subcmd__pipeline__subcmd__run)
-            opts="-q -h -V --scenario --out --force --detector --localizer --vision-model --backend --shared --stage2-features --stage2-classifier --seed --conf --fallen-classes --person-classes --k --n --threshold --refractory-s --rssi-window-s --inflation-radius-m --allow-unknown --vision-fps --arrival-watch-s --confirm-frames --policy --match-before-s --match-after-s --min-recall --max-false-alarms-per-hour --json --quiet --help --version"
+            opts="-q -h -V --scenario --out --force --detector --localizer --vision-model --backend --shared --stage2-features --stage2-model --stage2-classifier --seed --conf --fallen-classes --person-classes --k --n --threshold --refractory-s --rssi-window-s --inflation-radius-m --allow-unknown --vision-fps --arrival-watch-s --confirm-frames --policy --match-before-s --match-after-s --min-recall --max-false-alarms-per-hour --json --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -689,6 +689,10 @@ _falltool() {
                     return 0
                     ;;
                 --stage2-features)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --stage2-model)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;

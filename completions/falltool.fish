@@ -255,6 +255,7 @@ ort\t'ONNX Runtime (error if its library cannot be found or loaded)'
 tract\t'tract (pure Rust)'"
 complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l shared -d 'Where `shared:` paths in scenarios point (default: $FALLTOOL_SHARED)' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l stage2-features -d 'Multi-stage vision (the paper\'s second configuration): --vision-model is then a COCO detector, and each frame\'s person/chair/bed/couch boxes become eval-vision\'s 13 scene features, classified by --stage2-classifier trained on this file (eval-vision --multi-stage writes it as OUT/MODEL/features_TRAIN.csv)' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l stage2-model -d 'Multi-stage vision with a classifier eval-vision --multi-stage saved (OUT/MODEL/classifier_KIND.json) instead of one trained on --stage2-features' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l stage2-classifier -d 'The multi-stage classifier (trained on --stage2-features with --seed)' -r -f -a "random-forest\t''
 logistic-regression\t''
 gradient-boosting\t''
