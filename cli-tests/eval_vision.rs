@@ -1,6 +1,9 @@
 //! `falltool eval-vision` with tiny ONNX graphs of every head (made by
 //! `scripts/make-vision-test-models.py`, outputs known) and with the real models.
 
+// Tests that need the tract engine run only in a build with it (CI: --all-features).
+#![cfg_attr(not(feature = "tract"), allow(dead_code, unused_imports))]
+
 use std::path::{Path, PathBuf};
 
 use crate::common::{
@@ -56,6 +59,7 @@ fn assert_box(actual: &[f64], expected: [f64; 4]) {
 }
 
 #[test]
+#[cfg(feature = "tract")]
 fn every_ultralytics_head_decodes_to_the_known_boxes() {
     let t = CliTest::new();
     tiny_dataset(&t);
@@ -145,6 +149,7 @@ fn every_ultralytics_head_decodes_to_the_known_boxes() {
 }
 
 #[test]
+#[cfg(feature = "tract")]
 fn a_raised_confidence_changes_precision_recall_but_not_ap() {
     let t = CliTest::new();
     tiny_dataset(&t);
@@ -181,6 +186,7 @@ fn a_raised_confidence_changes_precision_recall_but_not_ap() {
 }
 
 #[test]
+#[cfg(feature = "tract")]
 fn fastestdet_head_needs_names_and_stretches_instead_of_letterboxing() {
     let t = CliTest::new();
     tiny_dataset(&t);
@@ -241,6 +247,7 @@ fn fastestdet_head_needs_names_and_stretches_instead_of_letterboxing() {
 }
 
 #[test]
+#[cfg(feature = "tract")]
 fn bad_inputs_are_clear_errors_naming_the_file() {
     let t = CliTest::new();
     tiny_dataset(&t);
@@ -341,6 +348,7 @@ fn bad_inputs_are_clear_errors_naming_the_file() {
 }
 
 #[test]
+#[cfg(feature = "tract")]
 fn ort_and_tract_agree_on_the_tiny_models() {
     let Some(lib) = require_onnxruntime() else {
         return;
@@ -447,6 +455,7 @@ fn real_fall_model_on_the_sample_images() {
 }
 
 #[test]
+#[cfg(feature = "tract")]
 fn real_fastestdet_finds_people_in_its_sample_photo() {
     let t = CliTest::new();
     let dir = shared("data/models/fastestdet");
@@ -480,6 +489,7 @@ fn real_fastestdet_finds_people_in_its_sample_photo() {
 }
 
 #[test]
+#[cfg(feature = "tract")]
 fn multi_stage_trains_four_classifiers_on_fastestdet_features() {
     let t = CliTest::new();
     let fp1 = image::open(shared("data/images/fp1.png")).unwrap();

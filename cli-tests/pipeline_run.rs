@@ -1,6 +1,9 @@
 //! pipeline-run: the shipped sample scenarios (real SisFall trials, calib2021 RSSI and map, the
 //! YOLOv8 fall model) replayed end to end, and bad scenarios rejected.
 
+// Tests that need the tract engine run only in a build with it (CI: --all-features).
+#![cfg_attr(not(feature = "tract"), allow(dead_code, unused_imports))]
+
 use std::path::{Path, PathBuf};
 
 use predicates::prelude::*;
@@ -375,6 +378,7 @@ fn shared_paths_need_a_shared_folder() {
 /// Multi-stage vision: FastestDet (COCO) boxes → scene features → a random forest trained by
 /// eval-vision --multi-stage on crops of the two sample images.
 #[test]
+#[cfg(feature = "tract")]
 fn multi_stage_vision_confirms_a_fall_with_a_coco_detector_and_a_classifier() {
     let t = CliTest::new();
     let fp1 = image::open(shared("data/images/fp1.png")).unwrap();
