@@ -38,7 +38,10 @@ fn settings(t: &CliTest) -> insta::Settings {
         r#""(\w*(seconds|_s|_ms|per_second|throughput)\w*)": -?[0-9.eE+-]+"#,
         r#""$1": "[MEASURED]""#,
     );
-    s.add_filter(r#""(started_at|finished_at)": "[^"]*""#, r#""$1": "[TIME]""#);
+    s.add_filter(
+        r#""(started_at|finished_at)": "[^"]*""#,
+        r#""$1": "[TIME]""#,
+    );
     s.set_snapshot_path("snapshots");
     s.set_prepend_module_to_snapshot(false);
     s
@@ -48,7 +51,10 @@ fn escape(text: &str) -> String {
     text.chars()
         .flat_map(|c| {
             let special = "\\.+*?()|[]{}^$#&-~".contains(c);
-            special.then_some('\\').into_iter().chain(std::iter::once(c))
+            special
+                .then_some('\\')
+                .into_iter()
+                .chain(std::iter::once(c))
         })
         .collect()
 }
@@ -95,12 +101,36 @@ fn main_error_messages() {
     t.write("fp.csv", "x,y,rssi_1\n0,0,-50\n1,n/a,-60\n");
     t.write("not-onnx.onnx", "this is not a model");
     let subset = shared("data/sisfall/subset").display().to_string();
+    let map = repo()
+        .join("sample-data/calib2021-map/map.yaml")
+        .display()
+        .to_string();
+    let detector = repo()
+        .join("sample-data/pipeline/detector")
+        .display()
+        .to_string();
     let cases: Vec<Vec<&str>> = vec![
         vec!["sisfall-prep", "--input", "no-such-dir", "--out", "out"],
-        vec!["sisfall-prep", "--input", &subset, "--out", "out", "--window", "0"],
+        vec![
+            "sisfall-prep",
+            "--input",
+            &subset,
+            "--out",
+            "out",
+            "--window",
+            "0",
+        ],
         vec!["fl-sim", "--data", "no-such-prep", "--out", "out"],
         vec!["bag-to-fingerprint", "--bag", "no-such-bag", "--out", "out"],
-        vec!["heatmap", "--fingerprint", "empty.csv", "--out", "out"],
+        vec![
+            "heatmap",
+            "--fingerprint",
+            "empty.csv",
+            "--map",
+            &map,
+            "--out",
+            "out",
+        ],
         vec!["train-localizer", "--fingerprint", "fp.csv", "--out", "out"],
         vec!["yolo-convert", "--input", "no-such-dataset", "--out", "out"],
         vec![
@@ -112,7 +142,19 @@ fn main_error_messages() {
             "--out",
             "out",
         ],
-        vec!["pipeline-run", "--scenario", "no-such-scenarios", "--out", "out"],
+        vec![
+            "pipeline-run",
+            "--scenario",
+            "no-such-scenarios",
+            "--detector",
+            &detector,
+            "--localizer",
+            "no-such-localizer",
+            "--vision-model",
+            "not-onnx.onnx",
+            "--out",
+            "out",
+        ],
         vec!["combine-reliability", "--stage", "detector:sensitivity=1.5"],
     ];
     let text: Vec<String> = cases.iter().map(|args| error_of(&t, args)).collect();
@@ -233,7 +275,9 @@ fn fl_sim_quick_json() {
     assert!(prep.status.success(), "{}", stderr(&prep));
     let fl = t
         .cmd()
-        .args(["-q", "--json", "fl-sim", "--data", "prep", "--out", "fl", "--quick"])
+        .args([
+            "-q", "--json", "fl-sim", "--data", "prep", "--out", "fl", "--quick",
+        ])
         .output()
         .unwrap();
     assert!(fl.status.success(), "{}", stderr(&fl));
