@@ -1,6 +1,9 @@
 //! pipeline-run: the shipped sample scenarios (real SisFall trials, calib2021 RSSI and map, the
 //! YOLOv8 fall model) replayed end to end, and bad scenarios rejected.
 
+// Tests that need the tract engine run only in a build with it (CI: --all-features).
+#![cfg_attr(not(feature = "tract"), allow(dead_code, unused_imports))]
+
 use std::path::{Path, PathBuf};
 
 use predicates::prelude::*;
@@ -449,6 +452,7 @@ impl MultiStage {
 /// Multi-stage vision: FastestDet (COCO) boxes → scene features → a random forest trained on
 /// the features eval-vision --multi-stage wrote for crops of the two sample images.
 #[test]
+#[cfg(feature = "tract")]
 fn multi_stage_vision_confirms_a_fall_with_a_coco_detector_and_a_classifier() {
     let t = CliTest::new();
     let inputs = MultiStage::new(&t);
@@ -501,6 +505,7 @@ fn multi_stage_vision_confirms_a_fall_with_a_coco_detector_and_a_classifier() {
 /// --stage2-model uses the classifier eval-vision saved as it is: the same frame verdicts as
 /// fitting the same kind with the same seed on eval-vision's training features.
 #[test]
+#[cfg(feature = "tract")]
 fn a_saved_second_stage_judges_frames_as_one_fitted_on_the_features() {
     let t = CliTest::new();
     let inputs = MultiStage::new(&t);
