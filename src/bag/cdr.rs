@@ -58,7 +58,14 @@ struct Reader<'a> {
     pos: usize,
     little: bool,
     max_align: usize,
+    /// How many messages deep the decoder is now (see [`MAX_NESTING_DEPTH`]).
+    depth: usize,
 }
+
+/// The deepest nesting of messages inside messages that is decoded. ROS 2's own types nest
+/// fewer than ten deep; a type that contains itself (directly or through others) would
+/// otherwise recurse until the stack overflows, since an empty-bodied field costs no bytes.
+pub const MAX_NESTING_DEPTH: usize = 64;
 
 impl<'a> Reader<'a> {
     fn err(&self, why: impl Into<String>) -> BagError {
@@ -188,6 +195,7 @@ impl Decoder {
             pos: 0,
             little,
             max_align,
+            depth: 0,
         };
         let v = self.message(&mut r, self.root())?;
         // A few bytes of padding may follow; more means the definition does not fit the data.
@@ -202,6 +210,20 @@ impl Decoder {
     }
 
     fn message(&self, r: &mut Reader<'_>, def: &MessageDef) -> Result<Value, BagError> {
+        if r.depth >= MAX_NESTING_DEPTH {
+            return Err(r.err(format!(
+                "messages nest more than {MAX_NESTING_DEPTH} deep at {}: the type contains \
+                 itself",
+                def.name
+            )));
+        }
+        r.depth += 1;
+        let v = self.message_body(r, def);
+        r.depth -= 1;
+        v
+    }
+
+    fn message_body(&self, r: &mut Reader<'_>, def: &MessageDef) -> Result<Value, BagError> {
         if def.fields.is_empty() {
             r.take(1)?;
             return Ok(Value::Struct(Vec::new()));
@@ -427,6 +449,29 @@ mod tests {
 
     fn decoder(t: &str) -> Decoder {
         Decoder::new(builtin_registry(), t).unwrap()
+    }
+
+    #[test]
+    fn self_referencing_type_is_refused_not_a_stack_overflow() {
+        // A bag's own definition may name its type inside itself; with no bytes consumed per
+        // level the decoder would recurse until the stack overflows.
+        let text = "float64 x\n\
+                    Loop next\n";
+        let (reg, _) = crate::bag::msgdef::resolve("test_msgs/msg/Loop", Some(text)).unwrap();
+        let d = Decoder::new(reg, "test_msgs/msg/Loop").unwrap();
+        let mut data = vec![0u8, 1, 0, 0];
+        data.extend(std::iter::repeat_n(0u8, 8 * 200));
+        let e = d.decode(&data).unwrap_err().to_string();
+        assert!(e.contains("nest more than 64 deep"), "{e}");
+        let e2 = Decoder::new(
+            crate::bag::msgdef::resolve("test_msgs/msg/Empty", Some("Empty e\n")).unwrap().0,
+            "test_msgs/msg/Empty",
+        )
+        .unwrap()
+        .decode(&[0, 1, 0, 0])
+        .unwrap_err()
+        .to_string();
+        assert!(e2.contains("contains itself"), "{e2}");
     }
 
     #[test]
