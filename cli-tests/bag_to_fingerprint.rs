@@ -323,3 +323,167 @@ fn rosbag2_test_bags_open_in_both_storages() {
             .stderr(predicate::str::contains("/topic").or(predicate::str::contains("/test_topic")));
     }
 }
+
+/// The nav2 bag rewritten without chunks: its messages are then covered only by the data
+/// section CRC.
+fn unchunked_nav2() -> Vec<u8> {
+    let bytes = std::fs::read(nav2_mcap()).unwrap();
+    let mut out = std::io::Cursor::new(Vec::new());
+    {
+        let mut w = mcap::WriteOptions::new()
+            .use_chunks(false)
+            .create(&mut out)
+            .unwrap();
+        for m in mcap::MessageStream::new(&bytes).unwrap() {
+            w.write(&m.unwrap()).unwrap();
+        }
+        w.finish().unwrap();
+    }
+    out.into_inner()
+}
+
+/// Top-level records of an MCAP file: (offset, opcode, body length).
+fn mcap_records(bytes: &[u8]) -> Vec<(usize, u8, usize)> {
+    let mut out = Vec::new();
+    let mut pos = 8;
+    while pos + 9 <= bytes.len() {
+        let len = u64::from_le_bytes(bytes[pos + 1..pos + 9].try_into().unwrap()) as usize;
+        out.push((pos, bytes[pos], len));
+        pos += 9 + len;
+    }
+    out
+}
+
+fn poses(t: &CliTest, bag: &Path, out: &str) -> std::process::Output {
+    t.cmd()
+        .args(["bag-to-fingerprint", "--bag"])
+        .arg(bag)
+        .args(["--poses-csv", out])
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn a_recording_cut_short_is_read_front_to_back_with_a_warning() {
+    let t = CliTest::new();
+    let full = poses(&t, &nav2_mcap(), "full.csv");
+    assert!(full.status.success());
+    let (header, full_rows) = read_csv(&t.path("full.csv"));
+    let bytes = std::fs::read(nav2_mcap()).unwrap();
+    // Cut inside the first chunk (a recorder that lost power) and at a record boundary after
+    // it (no data end, summary or end magic).
+    let records = mcap_records(&bytes);
+    let (chunk_at, _, chunk_len) = *records.iter().find(|r| r.1 == 0x06).unwrap();
+    let after_chunk = chunk_at + 9 + chunk_len;
+    for (name, cut) in [
+        ("mid_chunk.mcap", chunk_at + chunk_len / 2),
+        ("boundary.mcap", after_chunk),
+    ] {
+        std::fs::write(t.path(name), &bytes[..cut]).unwrap();
+        let out = poses(&t, &t.path(name), "cut.csv");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{name}: {stderr}");
+        assert!(stderr.contains("warning: "), "{stderr}");
+        assert!(
+            stderr.contains(name) && stderr.contains("cut short"),
+            "{stderr}"
+        );
+        assert!(stderr.contains("bytes are unreadable"), "{stderr}");
+        let (h, rows) = read_csv(&t.path("cut.csv"));
+        assert_eq!(h, header);
+        // The bag has one chunk: a cut inside it loses poses, one after it none.
+        assert!(!rows.is_empty() && rows.len() <= full_rows.len(), "{name}");
+        assert_eq!(rows.len() < full_rows.len(), name == "mid_chunk.mcap");
+        // Every pose read is the full bag's, in order.
+        assert_eq!(rows[..], full_rows[..rows.len()], "{name}");
+        std::fs::remove_file(t.path("cut.csv")).unwrap();
+    }
+}
+
+#[test]
+fn a_flipped_byte_in_an_unchunked_message_fails_the_data_section_crc() {
+    let t = CliTest::new();
+    let mut bytes = unchunked_nav2();
+    std::fs::write(t.path("clean.mcap"), &bytes).unwrap();
+    assert!(
+        poses(&t, &t.path("clean.mcap"), "clean.csv")
+            .status
+            .success()
+    );
+    let (at, _, len) = *mcap_records(&bytes).iter().find(|r| r.1 == 0x05).unwrap();
+    bytes[at + 9 + len - 3] ^= 0x40;
+    std::fs::write(t.path("flipped.mcap"), &bytes).unwrap();
+    let out = poses(&t, &t.path("flipped.mcap"), "flipped.csv");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("flipped.mcap"), "{stderr}");
+    assert!(stderr.contains("Data section CRC failed"), "{stderr}");
+    assert!(stderr.contains("bytes 8.."), "{stderr}");
+    assert!(!t.path("flipped.csv").exists());
+}
+
+#[test]
+fn a_record_length_past_the_end_names_the_record_and_allocates_nothing() {
+    let t = CliTest::new();
+    let mut bytes = std::fs::read(nav2_mcap()).unwrap();
+    let (at, _, _) = *mcap_records(&bytes).iter().find(|r| r.1 == 0x06).unwrap();
+    // Length ~1.9 GB: the reader must not try to buffer it.
+    bytes[at + 1 + 3] = 0x71;
+    std::fs::write(t.path("long.mcap"), &bytes).unwrap();
+    let out = poses(&t, &t.path("long.mcap"), "p.csv");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("long.mcap"), "{stderr}");
+    assert!(
+        stderr.contains(&format!("chunk 0 (record 1) at byte {at}")),
+        "{stderr}"
+    );
+    assert!(stderr.contains("runs past the end of the file"), "{stderr}");
+}
+
+#[test]
+fn a_relative_folder_without_metadata_yaml_is_found() {
+    let t = CliTest::new();
+    std::fs::create_dir(t.path("no_yaml")).unwrap();
+    std::fs::copy(nav2_mcap(), t.path("no_yaml/no_yaml_0.mcap")).unwrap();
+    t.cmd()
+        .args([
+            "bag-to-fingerprint",
+            "--bag",
+            "no_yaml",
+            "--poses-csv",
+            "p.csv",
+        ])
+        .assert()
+        .success();
+    assert!(t.path("p.csv").exists());
+}
+
+#[test]
+fn a_garbage_message_definitions_row_is_named() {
+    let t = CliTest::new();
+    let src = ble_bag("sqlite3");
+    let db = std::fs::read_dir(&src)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.extension().is_some_and(|e| e == "db3"))
+        .unwrap();
+    std::fs::copy(&db, t.path("bag.db3")).unwrap();
+    {
+        let c = rusqlite::Connection::open(t.path("bag.db3")).unwrap();
+        c.execute_batch(
+            "CREATE TABLE IF NOT EXISTS message_definitions(id INTEGER PRIMARY KEY, \
+             topic_type TEXT, encoding TEXT, encoded_message_definition TEXT, \
+             type_description_hash TEXT); \
+             INSERT INTO message_definitions(topic_type, encoding, \
+             encoded_message_definition, type_description_hash) \
+             VALUES ('x/msg/Y', 'ros2msg', x'00ff00ff', '');",
+        )
+        .unwrap();
+    }
+    let out = poses(&t, &t.path("bag.db3"), "p.csv");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("bag.db3"), "{stderr}");
+    assert!(stderr.contains("message_definitions row "), "{stderr}");
+}

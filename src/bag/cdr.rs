@@ -464,7 +464,9 @@ mod tests {
         let e = d.decode(&data).unwrap_err().to_string();
         assert!(e.contains("nest more than 64 deep"), "{e}");
         let e2 = Decoder::new(
-            crate::bag::msgdef::resolve("test_msgs/msg/Empty", Some("Empty e\n")).unwrap().0,
+            crate::bag::msgdef::resolve("test_msgs/msg/Empty", Some("Empty e\n"))
+                .unwrap()
+                .0,
             "test_msgs/msg/Empty",
         )
         .unwrap()

@@ -1,25 +1,42 @@
-//! MCAP storage through the `mcap` crate, streaming.
+//! MCAP storage through the `mcap` crate's sans-io readers, streaming.
+//!
+//! Topics come from the summary section when it lists them with their schemas; otherwise
+//! (no summary, a summary that repeats channels but not schemas, a damaged summary) from one
+//! pass over the data section. Messages are always read front to back, as
+//! `mcap::MessageStream` and `mcap recover` do. A file that does not end in the MCAP magic is
+//! a recording that was cut short (power loss, a crashed recorder): every complete message is
+//! kept and a warning says how many bytes at the end were unreadable. In a file that does end
+//! in the magic, any damage is an error naming the file and the record at fault.
 
-use std::io::{BufReader, Read, Seek};
+use std::io::{BufReader, Read, Seek, SeekFrom};
 use std::path::Path;
 
 use mcap::sans_io::LinearReaderOptions;
-use mcap::sans_io::summary_reader::{SummaryReadEvent, SummaryReader};
+use mcap::sans_io::message_reader::{MessageReadEvent, MessageReader};
+use mcap::sans_io::summary_reader::{SummaryReadEvent, SummaryReader, SummaryReaderOptions};
 
-use super::{BagError, RawMessage, Topic};
+use super::{BagError, MCAP_MAGIC, RawMessage, Topic};
 
-fn mcap_err(path: &Path, e: impl std::fmt::Display) -> BagError {
+fn mcap_err(path: &Path, why: impl std::fmt::Display) -> BagError {
     BagError::Mcap {
         path: path.to_path_buf(),
-        why: e.to_string(),
+        why: why.to_string(),
+    }
+}
+
+fn io_err(path: &Path) -> impl Fn(std::io::Error) -> BagError + '_ {
+    move |source| BagError::Io {
+        path: path.to_path_buf(),
+        source,
     }
 }
 
 fn open(path: &Path) -> Result<std::fs::File, BagError> {
-    std::fs::File::open(path).map_err(|source| BagError::Io {
-        path: path.to_path_buf(),
-        source,
-    })
+    std::fs::File::open(path).map_err(io_err(path))
+}
+
+fn file_size(path: &Path) -> Result<u64, BagError> {
+    Ok(std::fs::metadata(path).map_err(io_err(path))?.len())
 }
 
 fn topic_of(channel: &mcap::Channel<'_>) -> Topic {
@@ -38,69 +55,269 @@ fn topic_of(channel: &mcap::Channel<'_>) -> Topic {
     }
 }
 
-/// Topics from the summary section (read by seeking to the footer), or, for a file written
-/// without a summary, from one pass over the data.
-pub fn topics(path: &Path) -> Result<Vec<Topic>, BagError> {
+/// The most one record, or one chunk once decompressed, may claim: a record cannot be longer
+/// than the file, and a chunk's decompressed size is allowed a generous compression ratio, so
+/// a flipped length byte fails before a large allocation instead of after it.
+fn record_length_limit(file_size: u64) -> usize {
+    let limit = file_size.saturating_mul(64).max(64 << 20).min(1 << 31);
+    usize::try_from(limit).unwrap_or(usize::MAX)
+}
+
+fn options(file_size: u64) -> LinearReaderOptions {
+    // A chunk's CRC is checked before any of its messages is handed out, so a damaged chunk
+    // never yields wrong values. Unchunked messages are covered only by the data section CRC,
+    // checked at the data end record: a mismatch there fails the whole read.
+    LinearReaderOptions::default()
+        .with_prevalidate_chunk_crcs(true)
+        .with_validate_chunk_crcs(true)
+        .with_validate_data_section_crc(true)
+        .with_record_length_limit(record_length_limit(file_size))
+}
+
+/// The summary, when the file has a readable one.
+fn read_summary(path: &Path, size: u64) -> Result<Option<mcap::Summary>, BagError> {
     let mut file = open(path)?;
-    let size = file
-        .metadata()
-        .map_err(|source| BagError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?
-        .len();
     let mut reader = SummaryReader::new_with_options(
-        mcap::sans_io::summary_reader::SummaryReaderOptions::default().with_file_size(size),
+        SummaryReaderOptions::default()
+            .with_file_size(size)
+            .with_record_length_limit(record_length_limit(size)),
     );
     while let Some(event) = reader.next_event() {
-        let event = event.map_err(|e| {
-            mcap_err(
-                path,
-                format!("cannot read the summary ({e}); the file is truncated or damaged"),
-            )
-        })?;
-        match event {
+        match event.map_err(|e| mcap_err(path, e))? {
             SummaryReadEvent::ReadRequest(need) => {
-                let n = file
-                    .read(reader.insert(need))
-                    .map_err(|source| BagError::Io {
-                        path: path.to_path_buf(),
-                        source,
-                    })?;
+                let n = file.read(reader.insert(need)).map_err(io_err(path))?;
                 reader.notify_read(n);
             }
             SummaryReadEvent::SeekRequest(to) => {
-                let pos = file.seek(to).map_err(|source| BagError::Io {
-                    path: path.to_path_buf(),
-                    source,
-                })?;
+                let pos = file.seek(to).map_err(io_err(path))?;
                 reader.notify_seeked(pos);
             }
         }
     }
-    if let Some(summary) = reader.finish()
+    Ok(reader.finish())
+}
+
+/// Topics from the summary section, or, where it cannot give them, from one pass over the data.
+pub fn topics(path: &Path) -> Result<Vec<Topic>, BagError> {
+    let size = file_size(path)?;
+    // A summary may repeat channels without their schemas (they are in the data section
+    // only), which the summary reader refuses; the data pass then links them.
+    if let Ok(Some(summary)) = read_summary(path, size)
         && !summary.channels.is_empty()
     {
         return Ok(summary.channels.values().map(|c| topic_of(c)).collect());
     }
     let mut found = std::collections::BTreeMap::new();
-    let stream = mcap::io::MessageReader::new_with_options(BufReader::new(open(path)?), options());
-    for m in stream {
-        let m = m.map_err(|e| mcap_err(path, e))?;
+    scan(path, size, &mut |m| {
         found
             .entry(m.channel.id)
             .or_insert_with(|| topic_of(&m.channel));
-    }
+        Ok::<(), BagError>(())
+    })?;
     Ok(found.into_values().collect())
 }
 
-fn options() -> LinearReaderOptions {
-    // A chunk's CRC is checked before any of its messages is handed out, so a damaged chunk
-    // never yields wrong values; memory is bounded by the largest chunk.
-    LinearReaderOptions::default()
-        .with_prevalidate_chunk_crcs(true)
-        .with_validate_chunk_crcs(true)
-        .with_record_length_limit(1 << 31)
+/// A top-level record of the file, found by walking record headers.
+#[derive(Debug, Clone, PartialEq, Eq)]
+struct RecordPlace {
+    /// 0-based index among the top-level records.
+    index: u64,
+    /// 0-based index among the chunks, for a chunk.
+    chunk: Option<u64>,
+    opcode: Option<u8>,
+    offset: u64,
+    /// The length the record claims (body only).
+    len: Option<u64>,
+    /// Whether the whole record lies inside the file.
+    complete: bool,
+}
+
+fn opcode_name(op: u8) -> &'static str {
+    match op {
+        0x01 => "header",
+        0x02 => "footer",
+        0x03 => "schema",
+        0x04 => "channel",
+        0x05 => "message",
+        0x06 => "chunk",
+        0x07 => "message index",
+        0x08 => "chunk index",
+        0x09 => "attachment",
+        0x0A => "attachment index",
+        0x0B => "statistics",
+        0x0C => "metadata",
+        0x0D => "metadata index",
+        0x0E => "summary offset",
+        0x0F => "data end",
+        _ => "unknown",
+    }
+}
+
+impl std::fmt::Display for RecordPlace {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let Some(op) = self.opcode else {
+            return write!(
+                f,
+                "an incomplete record header at byte {} (record {})",
+                self.offset, self.index
+            );
+        };
+        match self.chunk {
+            Some(k) => write!(f, "chunk {k} (record {}", self.index)?,
+            None => write!(
+                f,
+                "{} record {} (opcode 0x{op:02x}",
+                opcode_name(op),
+                self.index
+            )?,
+        }
+        write!(f, ") at byte {}", self.offset)?;
+        if let Some(len) = self.len {
+            write!(f, ", {len} bytes long")?;
+        }
+        Ok(())
+    }
+}
+
+/// The top-level record that holds byte `pos - 1` (the last byte the reader was given), or
+/// the first record that runs past the end of the file.
+fn locate(path: &Path, size: u64, pos: u64) -> Result<RecordPlace, BagError> {
+    let mut file = BufReader::with_capacity(64, open(path)?);
+    let mut offset = MCAP_MAGIC.len() as u64;
+    let mut index = 0;
+    let mut chunks = 0;
+    loop {
+        let mut head = [0u8; 9];
+        if offset + 9 > size {
+            return Ok(RecordPlace {
+                index,
+                chunk: None,
+                opcode: None,
+                offset,
+                len: None,
+                complete: false,
+            });
+        }
+        file.seek(SeekFrom::Start(offset)).map_err(io_err(path))?;
+        file.read_exact(&mut head).map_err(io_err(path))?;
+        let len = u64::from_le_bytes(head[1..].try_into().expect("8 bytes"));
+        let end = (offset + 9).checked_add(len);
+        let complete = end.is_some_and(|e| e <= size);
+        let chunk = (head[0] == 0x06).then_some(chunks);
+        if !complete || end.is_some_and(|e| pos <= e) {
+            return Ok(RecordPlace {
+                index,
+                chunk,
+                opcode: Some(head[0]),
+                offset,
+                len: Some(len),
+                complete,
+            });
+        }
+        chunks += u64::from(head[0] == 0x06);
+        index += 1;
+        offset = end.expect("complete");
+    }
+}
+
+fn ends_with_magic(path: &Path, size: u64) -> Result<bool, BagError> {
+    let n = MCAP_MAGIC.len() as u64;
+    if size < 2 * n {
+        return Ok(false);
+    }
+    let mut file = open(path)?;
+    file.seek(SeekFrom::Start(size - n)).map_err(io_err(path))?;
+    let mut tail = [0u8; 8];
+    file.read_exact(&mut tail).map_err(io_err(path))?;
+    Ok(tail == MCAP_MAGIC)
+}
+
+/// What a read of a cut-short recording could not use.
+#[derive(Debug, Clone, PartialEq, Eq)]
+struct Truncation {
+    at: RecordPlace,
+    unreadable_bytes: u64,
+    messages_kept: u64,
+}
+
+/// Why the reader stopped, in words, with the record at fault.
+fn explain(e: &mcap::McapError, at: &RecordPlace, size: u64) -> String {
+    use mcap::McapError as M;
+    match e {
+        M::UnexpectedEof | M::RecordTooLarge { .. } | M::ChunkTooLarge(_) if !at.complete => {
+            format!(
+                "{at} runs past the end of the file ({size} bytes): the file is truncated or \
+                 the record length is damaged"
+            )
+        }
+        M::BadDataCrc { .. } => format!(
+            "{e}: the data section, bytes 8..{} (up to its data end record), is damaged",
+            at.offset
+        ),
+        M::BadChunkCrc { .. } => format!("{e} in {at}: the chunk is damaged"),
+        other => format!("{other} in {at}"),
+    }
+}
+
+/// Reads every message front to back into `on`. Returns what was cut off the end of a
+/// recording that does not end in the MCAP magic; any other damage is an error.
+fn scan<E: From<BagError>>(
+    path: &Path,
+    size: u64,
+    on: &mut impl FnMut(&mcap::Message<'static>) -> Result<(), E>,
+) -> Result<Option<Truncation>, E> {
+    let cut_short = !ends_with_magic(path, size)?;
+    let mut file = BufReader::with_capacity(1 << 16, open(path)?);
+    let mut reader = MessageReader::new_with_options(options(size));
+    let mut fed: u64 = 0;
+    let mut kept: u64 = 0;
+    // Bytes handed to the reader when the last message came out: a chunk whose CRC is not
+    // recorded streams its messages, so a cut-short chunk still yields those before the cut.
+    let mut fed_at_last_message: u64 = 0;
+    while let Some(event) = reader.next_event() {
+        match event {
+            Ok(MessageReadEvent::ReadRequest(need)) => {
+                // Never ask for more than the file still holds: a damaged length then costs
+                // no allocation, only an early end.
+                let room = need.min(usize::try_from(size - fed).unwrap_or(usize::MAX));
+                let n = if room == 0 {
+                    0
+                } else {
+                    file.read(reader.insert(room)).map_err(io_err(path))?
+                };
+                reader.notify_read(n);
+                fed += n as u64;
+            }
+            Ok(MessageReadEvent::Message(m)) => {
+                on(&m)?;
+                kept += 1;
+                fed_at_last_message = fed;
+            }
+            Err(e) => {
+                let at = locate(path, size, fed)?;
+                let ran_out = matches!(
+                    e,
+                    mcap::McapError::UnexpectedEof
+                        | mcap::McapError::RecordTooLarge { .. }
+                        | mcap::McapError::ChunkTooLarge(_)
+                ) && (!at.complete || fed >= size);
+                if cut_short && ran_out {
+                    let unreadable_bytes = if at.complete {
+                        0
+                    } else {
+                        size - at.offset.max(fed_at_last_message.min(size))
+                    };
+                    return Ok(Some(Truncation {
+                        at,
+                        unreadable_bytes,
+                        messages_kept: kept,
+                    }));
+                }
+                return Err(mcap_err(path, explain(&e, &at, size)).into());
+            }
+        }
+    }
+    Ok(None)
 }
 
 pub fn messages<E: From<BagError>>(
@@ -108,28 +325,48 @@ pub fn messages<E: From<BagError>>(
     topics: &[&str],
     visit: &mut impl FnMut(RawMessage<'_>) -> Result<(), E>,
 ) -> Result<(), E> {
-    let stream = mcap::io::MessageReader::new_with_options(
-        BufReader::with_capacity(1 << 16, open(path)?),
-        options(),
-    );
-    for m in stream {
-        let m = m.map_err(|e| {
-            let why = match e {
-                mcap::McapError::UnexpectedEof => {
-                    "the file ends unexpectedly (truncated MCAP)".to_string()
-                }
-                other => other.to_string(),
-            };
-            mcap_err(path, why)
-        })?;
+    let size = file_size(path)?;
+    let cut = scan(path, size, &mut |m| {
         if !topics.contains(&m.channel.topic.as_str()) {
-            continue;
+            return Ok(());
         }
         visit(RawMessage {
             topic: &m.channel.topic,
             log_time_ns: m.log_time as i64,
             data: &m.data,
-        })?;
+        })
+    })?;
+    if let Some(t) = cut {
+        // The library has no other channel to the user; this matches the commands' warnings.
+        eprintln!("warning: {}", truncation_warning(path, &t));
     }
     Ok(())
+}
+
+fn truncation_warning(path: &Path, t: &Truncation) -> String {
+    let place = if t.at.complete {
+        "it ends after its last complete record, with no summary or end magic".to_string()
+    } else {
+        format!("it ends inside {}", t.at)
+    };
+    format!(
+        "{}: the recording was cut short ({place}); read its {} complete messages, the \
+         last {} bytes are unreadable",
+        path.display(),
+        t.messages_kept,
+        t.unreadable_bytes
+    )
+}
+
+/// Every message of the file as (topic, log time), in file order, and what a cut-short
+/// recording lost; for checking the reader against record listings such as the MCAP
+/// conformance suite's.
+pub fn listing(path: &Path) -> Result<(Vec<(String, u64)>, Option<u64>), BagError> {
+    let size = file_size(path)?;
+    let mut out = Vec::new();
+    let cut = scan(path, size, &mut |m| {
+        out.push((m.channel.topic.clone(), m.log_time));
+        Ok::<(), BagError>(())
+    })?;
+    Ok((out, cut.map(|t| t.unreadable_bytes)))
 }

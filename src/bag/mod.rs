@@ -141,11 +141,17 @@ impl Bag {
             } else {
                 None
             };
-            let mut rel: Vec<PathBuf> = metadata
+            // Paths relative to the folder, from the metadata; or, without a list, the
+            // folder's own entries, which `read_dir` already gives joined to the folder.
+            let listed: Vec<PathBuf> = metadata
                 .as_ref()
                 .map(|m| m.relative_file_paths.iter().map(PathBuf::from).collect())
                 .unwrap_or_default();
-            if rel.is_empty() {
+            let mut paths: Vec<PathBuf> = listed
+                .into_iter()
+                .map(|r| if r.is_absolute() { r } else { path.join(r) })
+                .collect();
+            if paths.is_empty() {
                 // No list: every storage file in the folder, in name order.
                 let entries = std::fs::read_dir(path).map_err(|source| BagError::Io {
                     path: path.to_path_buf(),
@@ -159,11 +165,10 @@ impl Bag {
                     })
                     .collect();
                 names.sort();
-                rel = names;
+                paths = names;
             }
             let mut files = Vec::new();
-            for r in rel {
-                let p = if r.is_absolute() { r } else { path.join(r) };
+            for p in paths {
                 let storage = sniff(&p)?;
                 files.push((p, storage));
             }
@@ -249,4 +254,11 @@ impl Bag {
     pub fn storage(&self) -> Storage {
         self.files[0].1
     }
+}
+
+/// Every message of one MCAP file as (topic, log time ns) in file order, and, for a recording
+/// cut short, how many bytes at its end were unreadable. For checking the container reader
+/// against record listings (the MCAP conformance suite); it decodes nothing.
+pub fn mcap_message_listing(path: &Path) -> Result<(Vec<(String, u64)>, Option<u64>), BagError> {
+    mcap_storage::listing(path)
 }

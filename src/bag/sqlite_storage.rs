@@ -69,22 +69,22 @@ pub fn topics(path: &Path) -> Result<Vec<Topic>, BagError> {
     if has_defs {
         let mut s = conn
             .prepare(
-                "SELECT topic_type, encoding, encoded_message_definition FROM message_definitions",
+                "SELECT rowid, topic_type, encoding, encoded_message_definition \
+                 FROM message_definitions ORDER BY rowid",
             )
             .map_err(|e| sql_err(path, e))?;
-        let rows = s
-            .query_map([], |r| {
-                Ok((
-                    r.get::<_, String>(0)?,
-                    r.get::<_, String>(1)?,
-                    r.get::<_, String>(2)?,
-                ))
-            })
-            .map_err(|e| sql_err(path, e))?;
-        for row in rows {
-            let (ty, enc, text) = row.map_err(|e| sql_err(path, e))?;
+        let mut rows = s.query([]).map_err(|e| sql_err(path, e))?;
+        while let Some(row) = rows.next().map_err(|e| sql_err(path, e))? {
+            let rowid: i64 = row.get(0).map_err(|e| sql_err(path, e))?;
+            let text = |k: usize| {
+                row.get::<_, String>(k).map_err(|e| BagError::Sqlite {
+                    path: path.to_path_buf(),
+                    why: format!("message_definitions row {rowid}: {e}"),
+                })
+            };
+            let (ty, enc, definition) = (text(1)?, text(2)?, text(3)?);
             if enc == "ros2msg" {
-                definitions.insert(ty, text);
+                definitions.insert(ty, definition);
             }
         }
     }
@@ -145,18 +145,23 @@ pub fn messages<E: From<BagError>>(
     // no sort: memory stays bounded.
     let mut s = conn
         .prepare(&format!(
-            "SELECT topic_id, timestamp, data FROM messages WHERE topic_id IN ({list}) \
+            "SELECT id, topic_id, timestamp, data FROM messages WHERE topic_id IN ({list}) \
              ORDER BY id"
         ))
         .map_err(|e| sql_err(path, e))?;
     let mut rows = s.query([]).map_err(|e| sql_err(path, e))?;
     while let Some(row) = rows.next().map_err(|e| sql_err(path, e))? {
-        let id: i64 = row.get(0).map_err(|e| sql_err(path, e))?;
-        let ts: i64 = row.get(1).map_err(|e| sql_err(path, e))?;
+        let rowid: i64 = row.get(0).map_err(|e| sql_err(path, e))?;
+        let at_row = |e: rusqlite::Error| BagError::Sqlite {
+            path: path.to_path_buf(),
+            why: format!("messages row {rowid}: {e}"),
+        };
+        let id: i64 = row.get(1).map_err(at_row)?;
+        let ts: i64 = row.get(2).map_err(at_row)?;
         let data = row
-            .get_ref(2)
+            .get_ref(3)
             .and_then(|v| v.as_blob().map_err(Into::into))
-            .map_err(|e| sql_err(path, e))?;
+            .map_err(at_row)?;
         let topic = &ids[&id];
         visit(RawMessage {
             topic,
