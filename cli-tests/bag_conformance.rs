@@ -95,7 +95,7 @@ fn every_conformance_file_opens_and_lists_its_messages() {
         }
         let expected = expected_messages(&f.with_extension("json"));
         let (listing, cut) = match mcap_message_listing(f) {
-            Ok(l) => l,
+            Ok(l) => (l.messages, l.unreadable_tail_bytes),
             Err(e) => {
                 failures.push(format!("{name}: messages cannot be read: {e}"));
                 continue;

@@ -423,11 +423,12 @@ fn a_flipped_byte_in_an_unchunked_message_fails_the_data_section_crc() {
 }
 
 #[test]
-fn a_record_length_past_the_end_names_the_record_and_allocates_nothing() {
+fn a_record_length_past_the_end_fails_early_naming_the_record() {
     let t = CliTest::new();
     let mut bytes = std::fs::read(nav2_mcap()).unwrap();
     let (at, _, _) = *mcap_records(&bytes).iter().find(|r| r.1 == 0x06).unwrap();
-    // Length ~1.9 GB: the reader must not try to buffer it.
+    // Length ~1.9 GB: the reader must not try to buffer it (it used to allocate it all, then
+    // fail; reads are now clamped to what the file still holds).
     bytes[at + 1 + 3] = 0x71;
     std::fs::write(t.path("long.mcap"), &bytes).unwrap();
     let out = poses(&t, &t.path("long.mcap"), "p.csv");

@@ -15,7 +15,7 @@ use mcap::sans_io::LinearReaderOptions;
 use mcap::sans_io::message_reader::{MessageReadEvent, MessageReader};
 use mcap::sans_io::summary_reader::{SummaryReadEvent, SummaryReader, SummaryReaderOptions};
 
-use super::{BagError, MCAP_MAGIC, RawMessage, Topic};
+use super::{BagError, MCAP_MAGIC, McapListing, RawMessage, Topic};
 
 fn mcap_err(path: &Path, why: impl std::fmt::Display) -> BagError {
     BagError::Mcap {
@@ -59,7 +59,7 @@ fn topic_of(channel: &mcap::Channel<'_>) -> Topic {
 /// than the file, and a chunk's decompressed size is allowed a generous compression ratio, so
 /// a flipped length byte fails before a large allocation instead of after it.
 fn record_length_limit(file_size: u64) -> usize {
-    let limit = file_size.saturating_mul(64).max(64 << 20).min(1 << 31);
+    let limit = file_size.saturating_mul(64).clamp(64 << 20, 1 << 31);
     usize::try_from(limit).unwrap_or(usize::MAX)
 }
 
@@ -173,7 +173,7 @@ impl std::fmt::Display for RecordPlace {
         }
         write!(f, ") at byte {}", self.offset)?;
         if let Some(len) = self.len {
-            write!(f, ", {len} bytes long")?;
+            write!(f, " ({len} bytes)")?;
         }
         Ok(())
     }
@@ -305,7 +305,7 @@ fn scan<E: From<BagError>>(
                     let unreadable_bytes = if at.complete {
                         0
                     } else {
-                        size - at.offset.max(fed_at_last_message.min(size))
+                        size.saturating_sub(at.offset.max(fed_at_last_message))
                     };
                     return Ok(Some(Truncation {
                         at,
@@ -358,15 +358,147 @@ fn truncation_warning(path: &Path, t: &Truncation) -> String {
     )
 }
 
-/// Every message of the file as (topic, log time), in file order, and what a cut-short
-/// recording lost; for checking the reader against record listings such as the MCAP
-/// conformance suite's.
-pub fn listing(path: &Path) -> Result<(Vec<(String, u64)>, Option<u64>), BagError> {
+/// Every message of the file as (topic, log time), in file order; see [`McapListing`].
+pub fn listing(path: &Path) -> Result<McapListing, BagError> {
     let size = file_size(path)?;
-    let mut out = Vec::new();
+    let mut messages = Vec::new();
     let cut = scan(path, size, &mut |m| {
-        out.push((m.channel.topic.clone(), m.log_time));
+        messages.push((m.channel.topic.clone(), m.log_time));
         Ok::<(), BagError>(())
     })?;
-    Ok((out, cut.map(|t| t.unreadable_bytes)))
+    Ok(McapListing {
+        messages,
+        unreadable_tail_bytes: cut.map(|t| t.unreadable_bytes),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A small MCAP file: two topics, `n` messages each, written with `opts`.
+    fn write_mcap(opts: mcap::WriteOptions, n: u64) -> Vec<u8> {
+        let mut out = std::io::Cursor::new(Vec::new());
+        {
+            let mut w = opts.create(&mut out).unwrap();
+            let schema = w
+                .add_schema("std_msgs/msg/String", "ros2msg", b"string data")
+                .unwrap();
+            let meta = Default::default();
+            let a = w.add_channel(schema, "/a", "cdr", &meta).unwrap();
+            let b = w.add_channel(schema, "/b", "cdr", &meta).unwrap();
+            for k in 0..n {
+                for (ch, topic) in [(a, 0u64), (b, 1)] {
+                    let header = mcap::records::MessageHeader {
+                        channel_id: ch,
+                        sequence: k as u32,
+                        log_time: 10 * k + topic,
+                        publish_time: 10 * k + topic,
+                    };
+                    w.write_to_known_channel(&header, &[0, 1, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0])
+                        .unwrap();
+                }
+            }
+            w.finish().unwrap();
+        }
+        out.into_inner()
+    }
+
+    struct TempFile(std::path::PathBuf);
+
+    impl TempFile {
+        fn new(name: &str, bytes: &[u8]) -> Self {
+            let p = std::env::temp_dir()
+                .join(format!("falltool-mcap-{}-{name}.mcap", std::process::id()));
+            std::fs::write(&p, bytes).unwrap();
+            Self(p)
+        }
+    }
+
+    impl Drop for TempFile {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_file(&self.0);
+        }
+    }
+
+    fn expected(n: u64) -> Vec<(String, u64)> {
+        (0..n)
+            .flat_map(|k| [("/a".to_string(), 10 * k), ("/b".to_string(), 10 * k + 1)])
+            .collect()
+    }
+
+    #[test]
+    fn channels_repeated_in_the_summary_without_schemas_are_linked_from_the_data() {
+        let bytes = write_mcap(
+            mcap::WriteOptions::new()
+                .repeat_channels(true)
+                .repeat_schemas(false),
+            3,
+        );
+        let f = TempFile::new("rch", &bytes);
+        let topics = topics(&f.0).unwrap();
+        let names: Vec<_> = topics.iter().map(|t| t.name.as_str()).collect();
+        assert_eq!(names, ["/a", "/b"]);
+        assert_eq!(topics[0].type_name, "std_msgs/msg/String");
+        assert_eq!(topics[0].definition.as_deref(), Some("string data"));
+    }
+
+    #[test]
+    fn every_cut_of_a_recording_yields_a_prefix_of_its_messages() {
+        for chunked in [false, true] {
+            let bytes = write_mcap(mcap::WriteOptions::new().use_chunks(chunked), 4);
+            let whole = TempFile::new("whole", &bytes);
+            let all = listing(&whole.0).unwrap();
+            assert_eq!(all.messages, expected(4));
+            assert_eq!(all.unreadable_tail_bytes, None);
+            for cut in 0..bytes.len() - 1 {
+                let f = TempFile::new("cut", &bytes[..cut]);
+                let l = listing(&f.0).unwrap_or_else(|e| panic!("cut at {cut}: {e}"));
+                assert_eq!(
+                    l.messages[..],
+                    all.messages[..l.messages.len()],
+                    "cut at {cut}"
+                );
+                let lost = l.unreadable_tail_bytes.expect("a cut file is cut short");
+                assert!(lost <= cut as u64, "cut at {cut}: {lost} bytes lost");
+            }
+        }
+    }
+
+    #[test]
+    fn a_flipped_byte_in_an_unchunked_message_fails_the_data_section_crc() {
+        let mut bytes = write_mcap(mcap::WriteOptions::new().use_chunks(false), 2);
+        let first_message = locate_opcode(&bytes, 0x05);
+        bytes[first_message + 9 + 20] ^= 0x10;
+        let f = TempFile::new("crc", &bytes);
+        let e = listing(&f.0).unwrap_err().to_string();
+        assert!(e.contains("Data section CRC failed"), "{e}");
+        assert!(e.contains(&f.0.display().to_string()), "{e}");
+    }
+
+    #[test]
+    fn a_damaged_length_in_a_complete_file_names_the_record() {
+        let mut bytes = write_mcap(mcap::WriteOptions::new(), 2);
+        let chunk = locate_opcode(&bytes, 0x06);
+        bytes[chunk + 1 + 5] = 0x40;
+        let f = TempFile::new("len", &bytes);
+        let e = listing(&f.0).unwrap_err().to_string();
+        assert!(
+            e.contains(&format!("chunk 0 (record 3) at byte {chunk}"))
+                || e.contains(&format!("at byte {chunk}")),
+            "{e}"
+        );
+        assert!(e.contains("runs past the end of the file"), "{e}");
+        assert!(record_length_limit(1000) == 64 << 20);
+        assert!(record_length_limit(u64::MAX) == 1 << 31);
+    }
+
+    fn locate_opcode(bytes: &[u8], opcode: u8) -> usize {
+        let mut pos = 8;
+        while bytes[pos] != opcode {
+            let len = u64::from_le_bytes(bytes[pos + 1..pos + 9].try_into().unwrap());
+            pos += 9 + len as usize;
+        }
+        pos
+    }
 }

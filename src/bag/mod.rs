@@ -256,9 +256,17 @@ impl Bag {
     }
 }
 
-/// Every message of one MCAP file as (topic, log time ns) in file order, and, for a recording
-/// cut short, how many bytes at its end were unreadable. For checking the container reader
-/// against record listings (the MCAP conformance suite); it decodes nothing.
-pub fn mcap_message_listing(path: &Path) -> Result<(Vec<(String, u64)>, Option<u64>), BagError> {
+/// The messages of one MCAP file, for checking the container reader against record listings
+/// (the MCAP conformance suite); nothing is decoded.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct McapListing {
+    /// (topic, log time ns) of every message, in file order.
+    pub messages: Vec<(String, u64)>,
+    /// For a recording cut short, how many bytes at its end were unreadable.
+    pub unreadable_tail_bytes: Option<u64>,
+}
+
+/// Lists every message of one MCAP file, read front to back as [`Bag::for_each_message`] does.
+pub fn mcap_message_listing(path: &Path) -> Result<McapListing, BagError> {
     mcap_storage::listing(path)
 }
