@@ -493,6 +493,43 @@ mod tests {
         assert!(record_length_limit(u64::MAX) == 1 << 31);
     }
 
+    #[test]
+    fn a_chunk_never_closed_keeps_the_messages_before_it() {
+        // What the mcap writer leaves when the recorder dies inside a chunk: the chunk's
+        // placeholder length (all ones) is never patched and the file simply ends.
+        let bytes = write_mcap(
+            mcap::WriteOptions::new()
+                .compression(None)
+                .chunk_size(Some(64)),
+            6,
+        );
+        let mut chunks = Vec::new();
+        let mut pos = 8;
+        while pos + 9 <= bytes.len() {
+            let len = u64::from_le_bytes(bytes[pos + 1..pos + 9].try_into().unwrap());
+            if bytes[pos] == 0x06 {
+                chunks.push(pos);
+            }
+            pos += 9 + len as usize;
+        }
+        assert!(chunks.len() >= 2, "{chunks:?}");
+        let last = *chunks.last().unwrap();
+        let mut cut = bytes[..last + 60].to_vec();
+        cut[last + 1..last + 9].copy_from_slice(&[0xff; 8]);
+        let f = TempFile::new("unclosed", &cut);
+        let whole = TempFile::new("unclosed-whole", &bytes);
+        let before = {
+            let l = listing(&whole.0).unwrap().messages;
+            let t = TempFile::new("unclosed-prefix", &bytes[..last]);
+            let p = listing(&t.0).unwrap().messages;
+            assert_eq!(p[..], l[..p.len()]);
+            p
+        };
+        let l = listing(&f.0).unwrap();
+        assert_eq!(l.messages, before);
+        assert_eq!(l.unreadable_tail_bytes, Some(60));
+    }
+
     fn locate_opcode(bytes: &[u8], opcode: u8) -> usize {
         let mut pos = 8;
         while bytes[pos] != opcode {

@@ -3,7 +3,10 @@
 //! dynamic CDR decoder that turn those bytes into values.
 //!
 //! MCAP goes through the `mcap` crate's streaming reader (chunked, zstd or lz4, chunk CRCs
-//! checked before a chunk's messages are used); sqlite3 through rusqlite, row by row.
+//! checked before a chunk's messages are used, the data section CRC at its end; a recording
+//! cut short is read up to its last complete message, with a warning); sqlite3 through
+//! rusqlite, row by row. Container errors name the file and the record (MCAP: record and
+//! chunk index and byte offset; sqlite3: table and row).
 
 pub mod cdr;
 pub mod extract;
