@@ -3,7 +3,10 @@
 //! dynamic CDR decoder that turn those bytes into values.
 //!
 //! MCAP goes through the `mcap` crate's streaming reader (chunked, zstd or lz4, chunk CRCs
-//! checked before a chunk's messages are used); sqlite3 through rusqlite, row by row.
+//! checked before a chunk's messages are used, the data section CRC at its end; a recording
+//! cut short is read up to its last complete message, with a warning); sqlite3 through
+//! rusqlite, row by row. Container errors name the file and the record (MCAP: record and
+//! chunk index and byte offset; sqlite3: table and row).
 
 pub mod cdr;
 pub mod extract;
@@ -141,11 +144,17 @@ impl Bag {
             } else {
                 None
             };
-            let mut rel: Vec<PathBuf> = metadata
+            // Paths relative to the folder, from the metadata; or, without a list, the
+            // folder's own entries, which `read_dir` already gives joined to the folder.
+            let listed: Vec<PathBuf> = metadata
                 .as_ref()
                 .map(|m| m.relative_file_paths.iter().map(PathBuf::from).collect())
                 .unwrap_or_default();
-            if rel.is_empty() {
+            let mut paths: Vec<PathBuf> = listed
+                .into_iter()
+                .map(|r| if r.is_absolute() { r } else { path.join(r) })
+                .collect();
+            if paths.is_empty() {
                 // No list: every storage file in the folder, in name order.
                 let entries = std::fs::read_dir(path).map_err(|source| BagError::Io {
                     path: path.to_path_buf(),
@@ -159,11 +168,10 @@ impl Bag {
                     })
                     .collect();
                 names.sort();
-                rel = names;
+                paths = names;
             }
             let mut files = Vec::new();
-            for r in rel {
-                let p = if r.is_absolute() { r } else { path.join(r) };
+            for p in paths {
                 let storage = sniff(&p)?;
                 files.push((p, storage));
             }
@@ -249,4 +257,19 @@ impl Bag {
     pub fn storage(&self) -> Storage {
         self.files[0].1
     }
+}
+
+/// The messages of one MCAP file, for checking the container reader against record listings
+/// (the MCAP conformance suite); nothing is decoded.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct McapListing {
+    /// (topic, log time ns) of every message, in file order.
+    pub messages: Vec<(String, u64)>,
+    /// For a recording cut short, how many bytes at its end were unreadable.
+    pub unreadable_tail_bytes: Option<u64>,
+}
+
+/// Lists every message of one MCAP file, read front to back as [`Bag::for_each_message`] does.
+pub fn mcap_message_listing(path: &Path) -> Result<McapListing, BagError> {
+    mcap_storage::listing(path)
 }
