@@ -235,7 +235,8 @@ fn first_chunk_crc_offset(bytes: &[u8]) -> usize {
 fn corrupt_bags_exit_2_with_a_clear_message() {
     let t = CliTest::new();
     let bytes = std::fs::read(nav2_mcap()).unwrap();
-    std::fs::write(t.path("truncated.mcap"), &bytes[..bytes.len() / 2]).unwrap();
+    // A recording cut short is no longer an error: it is read front to back with a warning
+    // (issue 17; a_recording_cut_short_is_read_front_to_back_with_a_warning).
     let mut bad_crc = bytes.clone();
     let at = first_chunk_crc_offset(&bad_crc);
     bad_crc[at] ^= 0xff;
@@ -246,8 +247,7 @@ fn corrupt_bags_exit_2_with_a_clear_message() {
             .unwrap();
     }
     std::fs::write(t.path("text.db3"), "not a database at all, just text\n").unwrap();
-    let cases: [(&str, &[&str], &str); 7] = [
-        ("truncated.mcap", &[], "truncated"),
+    let cases: [(&str, &[&str], &str); 6] = [
         ("badcrc.mcap", &[], "Chunk CRC failed"),
         (
             "other.db3",
