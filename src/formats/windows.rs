@@ -3,22 +3,26 @@
 //! `window × 6` f32). Both sides go through this module, so one set of rules decides what a
 //! valid file is, and every error names the file and the column or row at fault.
 
+use std::io::Cursor;
 use std::path::{Path, PathBuf};
 
-use polars::io::parquet::write::{ParquetCompression, StatisticsOptions, get_encodings};
-use polars::prelude::{
-    ArrayChunked, Column, CompatLevel, DataFrame, DataType, Float32Chunked, IntoColumn, IntoSeries,
-    ParquetReader, ParquetWriter, SchemaExt, SerReader,
-};
+use polars_arrow::array::{Array, FixedSizeListArray, PrimitiveArray, Utf8ViewArray};
+use polars_arrow::datatypes::{ArrowDataType, ArrowSchema, Field};
+use polars_buffer::Buffer;
+use polars_compute::cast::{CastOptionsImpl, cast};
 use polars_parquet::parquet::CowBuffer;
 use polars_parquet::parquet::page::{DataPage, DataPageHeader, DataPageHeaderV1};
 use polars_parquet::parquet::schema::Repetition;
 use polars_parquet::parquet::schema::types::PrimitiveType as ParquetPrimitiveType;
 use polars_parquet::parquet::statistics::PrimitiveStatistics;
-use polars_parquet::read::ParquetError;
+use polars_parquet::read::{
+    BasicDecompressor, FileMetadata, PageReader, ParquetError, column_iter_to_arrays, infer_schema,
+    read_metadata,
+};
 use polars_parquet::write::{
-    CompressedPage, Compressor, Descriptor, Encoding, Page, ParquetPhysicalType, ParquetType,
-    Version, WriteOptions, array_to_columns,
+    CompressedPage, CompressionOptions, Compressor, Descriptor, DynIter, DynStreamingIterator,
+    Encoding, FileWriter, Page, ParquetPhysicalType, ParquetType, StatisticsOptions, Version,
+    WriteOptions, array_to_columns, fallible_streaming_iterator, get_dtype_encoding,
 };
 use rayon::prelude::*;
 
@@ -112,8 +116,6 @@ pub enum WindowsError {
         path: PathBuf,
         source: std::io::Error,
     },
-    #[error("cannot assemble the windows table")]
-    Assemble(#[source] polars::error::PolarsError),
     #[error("cannot write {}", path.display())]
     Write { path: PathBuf, source: BoxError },
 }
@@ -219,36 +221,74 @@ pub fn write(
             value: columns.label[row].into(),
         });
     }
-    let window_col = {
-        let flat = Float32Chunked::from_vec("window".into(), values);
-        let chunks = flat.rechunk().chunks().clone();
-        ArrayChunked::from_aligned_values("window".into(), &DataType::Float32, width, chunks, rows)
-            .into_series()
-    };
     let split: Vec<&str> = columns.split.iter().map(|s| s.as_str()).collect();
-    let df = DataFrame::new(
-        rows,
-        vec![
-            Column::new("subject".into(), columns.subject),
-            Column::new("age_group".into(), columns.age_group),
-            Column::new("activity".into(), columns.activity),
-            Column::new("description".into(), columns.description),
-            Column::new("trial".into(), columns.trial),
-            Column::new("start_row".into(), columns.start_row),
-            Column::new("label".into(), columns.label),
-            Column::new("split".into(), split),
-            window_col.into_column(),
-        ],
-    )
-    .map_err(WindowsError::Assemble)?;
+    let table = Table::new(vec![
+        ("subject", strings(&columns.subject)),
+        ("age_group", strings(&columns.age_group)),
+        ("activity", strings(&columns.activity)),
+        ("description", strings(&columns.description)),
+        ("trial", strings(&columns.trial)),
+        (
+            "start_row",
+            PrimitiveArray::from_vec(columns.start_row).boxed(),
+        ),
+        ("label", PrimitiveArray::from_vec(columns.label).boxed()),
+        ("split", strings(&split)),
+        ("window", f32_lists(values, width, rows)),
+    ]);
     let file = std::fs::File::create(path).map_err(|source| WindowsError::Create {
         path: path.to_path_buf(),
         source,
     })?;
-    write_parquet(&df, std::io::BufWriter::new(file)).map_err(|source| WindowsError::Write {
+    write_parquet(&table, std::io::BufWriter::new(file)).map_err(|source| WindowsError::Write {
         path: path.to_path_buf(),
         source,
     })
+}
+
+/// Columns of equal length under the Arrow schema polars gives a DataFrame of them (every
+/// field nullable), so the file's embedded Arrow schema is the one polars wrote.
+struct Table {
+    schema: ArrowSchema,
+    columns: Vec<Box<dyn Array>>,
+    rows: usize,
+}
+
+impl Table {
+    fn new(columns: Vec<(&str, Box<dyn Array>)>) -> Self {
+        let rows = columns.first().map_or(0, |(_, c)| c.len());
+        debug_assert!(columns.iter().all(|(_, c)| c.len() == rows));
+        let schema = columns
+            .iter()
+            .map(|(name, c)| {
+                let field = Field::new((*name).into(), c.dtype().clone(), true);
+                (field.name.clone(), field)
+            })
+            .collect();
+        let columns = columns.into_iter().map(|(_, c)| c).collect();
+        Self {
+            schema,
+            columns,
+            rows,
+        }
+    }
+}
+
+/// A string column as polars stores it (Arrow string views).
+fn strings(values: &[&str]) -> Box<dyn Array> {
+    Utf8ViewArray::from_slice_values(values).boxed()
+}
+
+/// `rows` lists of `width` f32 (polars' `Array(Float32, width)`: items named "item", nullable).
+fn f32_lists(values: Vec<f32>, width: usize, rows: usize) -> Box<dyn Array> {
+    let item = Field::new("item".into(), ArrowDataType::Float32, true);
+    FixedSizeListArray::new(
+        ArrowDataType::FixedSizeList(Box::new(item), width),
+        rows,
+        PrimitiveArray::from_vec(values).boxed(),
+        None,
+    )
+    .boxed()
 }
 
 /// A windows.parquet file read back.
@@ -263,24 +303,30 @@ pub struct WindowsFile {
 /// which the file must match.
 pub fn read(path: &Path, declared: Option<usize>) -> Result<WindowsFile, WindowsError> {
     let p = || path.to_path_buf();
-    let file =
-        std::fs::File::open(path).map_err(|source| WindowsError::Open { path: p(), source })?;
-    let df = ParquetReader::new(file)
-        .finish()
-        .map_err(|e| WindowsError::NotParquet {
-            path: p(),
-            message: e.to_string(),
-        })?;
-    let col = |name: &str| {
-        df.column(name).map_err(|_| WindowsError::MissingColumn {
+    let bytes = std::fs::read(path).map_err(|source| WindowsError::Open { path: p(), source })?;
+    let file = ParquetFile::open(Buffer::from(bytes)).map_err(|e| WindowsError::NotParquet {
+        path: p(),
+        message: e.to_string(),
+    })?;
+    let col = |name: &str| -> Result<(ArrowDataType, Vec<Box<dyn Array>>), WindowsError> {
+        let field = file
+            .schema
+            .get(name)
+            .ok_or_else(|| WindowsError::MissingColumn {
+                path: p(),
+                column: name.to_string(),
+            })?;
+        let chunks = file.column(field).map_err(|e| WindowsError::Column {
             path: p(),
             column: name.to_string(),
-        })
+            message: e.to_string(),
+        })?;
+        Ok((field.dtype.clone(), chunks))
     };
-    let wrong_type = |name: &str, c: &Column, expected| WindowsError::ColumnType {
+    let wrong_type = |name: &str, dtype: &ArrowDataType, expected| WindowsError::ColumnType {
         path: p(),
         column: name.to_string(),
-        found: c.dtype().to_string(),
+        found: format!("{dtype:?}"),
         expected,
     };
     let null = |name: &str, row| WindowsError::Null {
@@ -288,28 +334,40 @@ pub fn read(path: &Path, declared: Option<usize>) -> Result<WindowsFile, Windows
         column: name.to_string(),
         row,
     };
+    // Each column as polars' reader gave it: strings of any Arrow string type, integers cast
+    // from any type polars casts (overflow or a failed parse reads as null).
     let strings = |name: &str| -> Result<Vec<String>, WindowsError> {
-        let c = col(name)?;
-        let s = c.str().map_err(|_| wrong_type(name, c, "strings"))?;
-        s.iter()
-            .enumerate()
-            .map(|(i, v)| v.map(str::to_string).ok_or_else(|| null(name, i)))
-            .collect()
+        let (dtype, chunks) = col(name)?;
+        if !matches!(
+            dtype,
+            ArrowDataType::Utf8 | ArrowDataType::LargeUtf8 | ArrowDataType::Utf8View
+        ) {
+            return Err(wrong_type(name, &dtype, "strings"));
+        }
+        let mut out = Vec::new();
+        for chunk in &chunks {
+            let views = cast(chunk.as_ref(), &ArrowDataType::Utf8View, Default::default())
+                .map_err(|_| wrong_type(name, &dtype, "strings"))?;
+            let views = downcast::<Utf8ViewArray>(&*views);
+            for v in views.iter() {
+                let row = out.len();
+                out.push(v.ok_or_else(|| null(name, row))?.to_string());
+            }
+        }
+        Ok(out)
     };
     let ints = |name: &str| -> Result<Vec<i64>, WindowsError> {
-        let c = col(name)?;
-        let cast = c
-            .cast(&DataType::Int64)
-            .map_err(|_| wrong_type(name, c, "integers"))?;
-        let ca = cast.i64().map_err(|e| WindowsError::Column {
-            path: p(),
-            column: name.to_string(),
-            message: e.to_string(),
-        })?;
-        ca.iter()
-            .enumerate()
-            .map(|(i, v)| v.ok_or_else(|| null(name, i)))
-            .collect()
+        let (dtype, chunks) = col(name)?;
+        let mut out = Vec::new();
+        for chunk in &chunks {
+            let cast = cast(chunk.as_ref(), &ArrowDataType::Int64, Default::default())
+                .map_err(|_| wrong_type(name, &dtype, "integers"))?;
+            for v in downcast::<PrimitiveArray<i64>>(&*cast).iter() {
+                let row = out.len();
+                out.push(*v.ok_or_else(|| null(name, row))?);
+            }
+        }
+        Ok(out)
     };
     let subject = strings("subject")?;
     let age_group = strings("age_group")?;
@@ -319,11 +377,10 @@ pub fn read(path: &Path, declared: Option<usize>) -> Result<WindowsFile, Windows
     let split = strings("split")?;
     let start_row = ints("start_row")?;
     let label = ints("label")?;
-    let wcol = col("window")?;
-    let arr = wcol
-        .array()
-        .map_err(|_| wrong_type("window", wcol, "FixedSizeList<f32>"))?;
-    let width = arr.width();
+    let (wtype, wchunks) = col("window")?;
+    let ArrowDataType::FixedSizeList(_, width) = wtype else {
+        return Err(wrong_type("window", &wtype, "FixedSizeList<f32>"));
+    };
     let window = rules::window_rows(width).ok_or(WindowsError::WindowWidth { path: p(), width })?;
     if let Some(declared) = declared
         && declared != window
@@ -334,29 +391,47 @@ pub fn read(path: &Path, declared: Option<usize>) -> Result<WindowsFile, Windows
             declared,
         });
     }
-    if arr.null_count() > 0 {
+    if wchunks.iter().any(|c| c.null_count() > 0) {
         return Err(WindowsError::NullWindows { path: p() });
     }
-    let inner = arr
-        .get_inner()
-        .cast(&DataType::Float32)
+    let mut values: Vec<f32> = Vec::with_capacity(subject.len() * width);
+    for chunk in &wchunks {
+        let lists = downcast::<FixedSizeListArray>(&**chunk);
+        let floats = cast(
+            lists.values().as_ref(),
+            &ArrowDataType::Float32,
+            CastOptionsImpl::default(),
+        )
         .map_err(|_| WindowsError::NotFloats { path: p() })?;
-    let values: Vec<f32> = inner
-        .f32()
-        .map_err(|e| WindowsError::Column {
+        for v in downcast::<PrimitiveArray<f32>>(&*floats).iter() {
+            let row = values.len() / width;
+            values.push(
+                v.copied()
+                    .filter(|x| x.is_finite())
+                    .ok_or(WindowsError::NonFinite { path: p(), row })?,
+            );
+        }
+    }
+    if let Some((column, got)) = [
+        ("age_group", age_group.len()),
+        ("activity", activity.len()),
+        ("description", description.len()),
+        ("trial", trial.len()),
+        ("start_row", start_row.len()),
+        ("label", label.len()),
+        ("split", split.len()),
+        ("window", values.len() / width),
+    ]
+    .into_iter()
+    .find(|&(_, got)| got != subject.len())
+    {
+        return Err(WindowsError::Ragged {
             path: p(),
-            column: "window".into(),
-            message: e.to_string(),
-        })?
-        .iter()
-        .enumerate()
-        .map(|(k, v)| {
-            v.filter(|x| x.is_finite()).ok_or(WindowsError::NonFinite {
-                path: p(),
-                row: k / width,
-            })
-        })
-        .collect::<Result<_, _>>()?;
+            column,
+            got,
+            rows: subject.len(),
+        });
+    }
     let mut meta = Vec::with_capacity(subject.len());
     for i in 0..subject.len() {
         let split = Split::parse(&split[i]).ok_or_else(|| WindowsError::BadSplit {
@@ -403,50 +478,107 @@ const ROW_GROUP_ROWS: usize = 16 * 1024;
 /// windows.parquet's compression: LZ4 (the Parquet `LZ4_RAW` codec, read by pyarrow, pandas,
 /// polars, DuckDB and Spark). The overlapping windows repeat each sample 4 times 720 bytes
 /// apart, which LZ4 finds as well as zstd does, several times faster.
-const PARQUET_COMPRESSION: ParquetCompression = ParquetCompression::Lz4Raw;
+const PARQUET_COMPRESSION: CompressionOptions = CompressionOptions::Lz4Raw;
 
-/// Writes `df` as Parquet with polars' encoder, one row group of [`ROW_GROUP_ROWS`] per rayon
-/// task (polars' own `ParquetWriter::finish` encodes and compresses the pages of a file on one
-/// thread); the row groups are then written in order. The pages of the `window` column are
-/// built by [`fixed_size_list_pages`]; the schema is polars', so readers see the same
-/// FixedSizeList column.
-fn write_parquet(df: &DataFrame, sink: impl std::io::Write) -> Result<(), BoxError> {
-    let compression = PARQUET_COMPRESSION;
-    let statistics = StatisticsOptions::default();
-    let mut writer = ParquetWriter::new(sink)
-        .with_compression(compression)
-        .with_statistics(statistics)
-        .batched(df.schema())?;
+/// A Parquet file in memory: its footer, and the Arrow schema polars infers from it.
+struct ParquetFile {
+    bytes: Buffer<u8>,
+    metadata: FileMetadata,
+    schema: ArrowSchema,
+}
+
+impl ParquetFile {
+    fn open(bytes: Buffer<u8>) -> Result<Self, BoxError> {
+        let metadata = read_metadata(&mut Cursor::new(bytes.clone()))?;
+        let schema = infer_schema(&metadata)?;
+        Ok(Self {
+            bytes,
+            metadata,
+            schema,
+        })
+    }
+
+    /// One column, decoded, one Arrow array per row group (row groups in parallel).
+    fn column(&self, field: &Field) -> Result<Vec<Box<dyn Array>>, BoxError> {
+        self.metadata
+            .row_groups
+            .par_iter()
+            .map(|group| -> Result<Vec<Box<dyn Array>>, BoxError> {
+                let chunks: Vec<_> = group
+                    .columns_under_root_iter(&field.name)
+                    .ok_or("column missing from a row group")?
+                    .collect();
+                let (decompressors, types) = chunks
+                    .iter()
+                    .map(|meta| {
+                        let range = meta.byte_range();
+                        let bytes = self
+                            .bytes
+                            .clone()
+                            .sliced(range.start as usize..range.end as usize);
+                        let pages = PageReader::new(Cursor::new(bytes), meta, vec![], usize::MAX);
+                        (
+                            BasicDecompressor::new(pages, vec![]),
+                            &meta.descriptor().descriptor.primitive_type,
+                        )
+                    })
+                    .unzip();
+                Ok(column_iter_to_arrays(decompressors, types, field.clone(), None)?.0)
+            })
+            .collect::<Result<Vec<_>, _>>()
+            .map(|groups| groups.into_iter().flatten().collect())
+    }
+}
+
+/// `array` as the concrete type its cast produced.
+fn downcast<T: 'static>(array: &dyn Array) -> &T {
+    array
+        .as_any()
+        .downcast_ref()
+        .expect("a cast yields the array type of its target")
+}
+
+/// Writes `table` as Parquet with polars' encoder, one row group of [`ROW_GROUP_ROWS`] per
+/// rayon task (polars' own `ParquetWriter::finish` encodes and compresses the pages of a file on
+/// one thread); the row groups are then written in order. The pages of the `window` column are
+/// built by [`fixed_size_list_pages`]. Options, schema and footer are those of polars'
+/// `ParquetWriter` with LZ4, so the bytes are the ones polars wrote.
+fn write_parquet(table: &Table, sink: impl std::io::Write) -> Result<(), BoxError> {
     let options = WriteOptions {
-        statistics,
+        statistics: StatisticsOptions::default(),
         version: Version::V1,
-        compression: compression.into(),
+        compression: PARQUET_COMPRESSION,
         data_page_size: None,
     };
-    let encodings = get_encodings(&df.schema().to_arrow(CompatLevel::newest()));
+    let mut writer = FileWriter::try_new(sink, table.schema.clone(), options)?;
+    let encodings: Vec<Vec<Encoding>> = table
+        .schema
+        .iter_values()
+        .map(|f| get_dtype_encoding(&f.dtype))
+        .collect();
     let fields = writer.parquet_schema().fields().to_vec();
-    let windows = window_column(df, &fields);
-    let groups: Vec<(usize, usize)> = (0..df.height())
+    let windows = window_column(table, &fields);
+    let groups: Vec<(usize, usize)> = (0..table.rows)
         .step_by(ROW_GROUP_ROWS)
-        .map(|start| (start, ROW_GROUP_ROWS.min(df.height() - start)))
+        .map(|start| (start, ROW_GROUP_ROWS.min(table.rows - start)))
         .collect();
     let encoded = groups
         .par_iter()
         .map(
             |&(start, len)| -> Result<(usize, Vec<Vec<CompressedPage>>), BoxError> {
-                let chunk = df.slice(start as i64, len);
                 let mut columns = Vec::with_capacity(fields.len());
-                for batch in chunk.iter_chunks(CompatLevel::newest(), false) {
-                    for (i, ((array, parquet_type), encoding)) in batch
-                        .columns()
-                        .iter()
-                        .zip(&fields)
-                        .zip(encodings.iter())
-                        .enumerate()
-                    {
-                        let pages: Vec<Result<Page, ParquetError>> = match &windows {
-                            Some(w) if w.index == i => w.pages(start, len)?,
-                            _ => array_to_columns(array, parquet_type.clone(), options, encoding)?
+                for (i, ((array, parquet_type), encoding)) in table
+                    .columns
+                    .iter()
+                    .zip(&fields)
+                    .zip(&encodings)
+                    .enumerate()
+                {
+                    let pages: Vec<Result<Page, ParquetError>> = match &windows {
+                        Some(w) if w.index == i => w.pages(start, len),
+                        _ => {
+                            let chunk = array.sliced(start, len);
+                            array_to_columns(&chunk, parquet_type.clone(), options, encoding)?
                                 .into_iter()
                                 .flatten()
                                 .map(|page| {
@@ -454,52 +586,59 @@ fn write_parquet(df: &DataFrame, sink: impl std::io::Write) -> Result<(), BoxErr
                                         ParquetError::FeatureNotSupported(e.to_string())
                                     })
                                 })
-                                .collect(),
-                        };
-                        columns.push(
-                            Compressor::new_from_vec(
-                                pages.into_iter(),
-                                options.compression,
-                                Vec::new(),
-                            )
-                            .collect::<Result<Vec<_>, _>>()?,
-                        );
-                    }
+                                .collect()
+                        }
+                    };
+                    columns.push(
+                        Compressor::new_from_vec(
+                            pages.into_iter(),
+                            options.compression,
+                            Vec::new(),
+                        )
+                        .collect::<Result<Vec<_>, _>>()?,
+                    );
                 }
                 Ok((len, columns))
             },
         )
         .collect::<Result<Vec<_>, BoxError>>()?;
     for (rows, columns) in &encoded {
-        writer.write_row_group(*rows as u64, columns)?;
+        let group = DynIter::new(columns.iter().map(|pages| {
+            Ok(DynStreamingIterator::new(
+                fallible_streaming_iterator::convert(pages.iter().map(Ok)),
+            ))
+        }));
+        writer.write(*rows as u64, group)?;
     }
-    writer.finish()?;
+    // No key-value metadata given: the footer carries the Arrow schema, as polars' does.
+    writer.end(None)?;
     Ok(())
 }
 
-/// The `window` column when it is a FixedSizeList of f32 in one chunk under the Parquet schema
+/// The `window` column when it is a FixedSizeList of f32 without nulls under the Parquet schema
 /// polars gives it (a list group over one float leaf: one repetition level).
 struct WindowColumn {
     index: usize,
     width: usize,
-    /// The list's values (all windows, row-major), sharing the DataFrame's buffer.
-    values: polars::prelude::Series,
+    /// The list's values (all windows, row-major), sharing the table's buffer.
+    values: Buffer<f32>,
     leaf: ParquetPrimitiveType,
     max_def_level: i16,
 }
 
-fn window_column(df: &DataFrame, fields: &[ParquetType]) -> Option<WindowColumn> {
-    let index = df.get_column_index("window")?;
-    let column = df.column("window").ok()?;
-    let width = match column.dtype() {
-        DataType::Array(inner, width) if **inner == DataType::Float32 => *width,
-        _ => return None,
-    };
-    let values = column.array().ok()?.get_inner();
-    values.f32().ok()?.cont_slice().ok()?;
+fn window_column(table: &Table, fields: &[ParquetType]) -> Option<WindowColumn> {
+    let index = table.schema.index_of("window")?;
+    let column = table.columns[index]
+        .as_any()
+        .downcast_ref::<FixedSizeListArray>()?;
+    let values = column
+        .values()
+        .as_any()
+        .downcast_ref::<PrimitiveArray<f32>>()?;
     if column.null_count() != 0 || values.null_count() != 0 {
         return None;
     }
+    let width = column.size();
     // Levels along the path from the column to its leaf.
     let (mut def, mut rep, mut node) = (0i16, 0i16, fields.get(index)?);
     let leaf = loop {
@@ -514,10 +653,10 @@ fn window_column(df: &DataFrame, fields: &[ParquetType]) -> Option<WindowColumn>
             ParquetType::GroupType { .. } => return None,
         }
     };
-    (rep == 1 && leaf.physical_type == ParquetPhysicalType::Float).then_some(WindowColumn {
+    (rep == 1 && leaf.physical_type == ParquetPhysicalType::Float).then(|| WindowColumn {
         index,
         width,
-        values,
+        values: values.values().clone(),
         leaf,
         max_def_level: def,
     })
@@ -525,19 +664,9 @@ fn window_column(df: &DataFrame, fields: &[ParquetType]) -> Option<WindowColumn>
 
 impl WindowColumn {
     /// The data pages of rows `start..start + rows`.
-    fn pages(
-        &self,
-        start: usize,
-        rows: usize,
-    ) -> Result<Vec<Result<Page, ParquetError>>, BoxError> {
-        let values = self.values.f32()?.cont_slice()?;
-        let values = &values[start * self.width..(start + rows) * self.width];
-        Ok(fixed_size_list_pages(
-            values,
-            self.width,
-            &self.leaf,
-            self.max_def_level,
-        ))
+    fn pages(&self, start: usize, rows: usize) -> Vec<Result<Page, ParquetError>> {
+        let values = &self.values[start * self.width..(start + rows) * self.width];
+        fixed_size_list_pages(values, self.width, &self.leaf, self.max_def_level)
     }
 }
 
@@ -634,36 +763,41 @@ fn fixed_size_list_pages(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use polars::prelude::{NamedFrom, Series};
+    use polars::prelude::{
+        DataFrame, DataType, ParquetCompression, ParquetReader, ParquetWriter, SerReader,
+    };
 
-    fn windows_frame(rows: usize, width: usize) -> DataFrame {
-        let values: Vec<f32> = (0..rows * width)
+    fn window_values(rows: usize, width: usize) -> Vec<f32> {
+        (0..rows * width)
             .map(|i| ((i * 7919) % 1000) as f32 / 500.0 - 1.0)
-            .collect();
-        let flat = Float32Chunked::from_vec("window".into(), values);
-        let window = ArrayChunked::from_aligned_values(
-            "window".into(),
-            &DataType::Float32,
-            width,
-            flat.chunks().clone(),
-            rows,
-        )
-        .into_series();
+            .collect()
+    }
+
+    fn windows_table(rows: usize, width: usize) -> Table {
         let subject: Vec<String> = (0..rows).map(|i| format!("SA{:02}", i % 23 + 1)).collect();
+        let subject: Vec<&str> = subject.iter().map(String::as_str).collect();
         let start: Vec<u32> = (0..rows as u32).map(|i| i * 10).collect();
-        DataFrame::new(
-            rows,
-            vec![
-                Series::new("subject".into(), subject).into_column(),
-                Series::new("start_row".into(), start).into_column(),
-                window.into_column(),
-            ],
-        )
-        .unwrap()
+        Table::new(vec![
+            ("subject", strings(&subject)),
+            ("start_row", PrimitiveArray::from_vec(start).boxed()),
+            ("window", f32_lists(window_values(rows, width), width, rows)),
+        ])
+    }
+
+    fn polars_read(bytes: Vec<u8>) -> DataFrame {
+        ParquetReader::new(std::io::Cursor::new(bytes))
+            .finish()
+            .unwrap()
+    }
+
+    fn window_of(df: &DataFrame) -> Vec<f32> {
+        let arr = df.column("window").unwrap().array().unwrap();
+        let inner = arr.get_inner();
+        inner.f32().unwrap().into_no_null_iter().collect()
     }
 
     /// Several row groups, a partial last one, and windows of one value or of many pages:
-    /// polars reads back exactly the frame written.
+    /// polars reads back exactly the table written, with its types.
     #[test]
     fn parallel_parquet_round_trips_through_polars() {
         for (rows, width) in [
@@ -672,51 +806,87 @@ mod tests {
             (700, 2400),
             (1, 240),
         ] {
-            let df = windows_frame(rows, width);
             let mut bytes = Vec::new();
-            write_parquet(&df, &mut bytes).unwrap();
-            let back = ParquetReader::new(std::io::Cursor::new(bytes))
-                .finish()
-                .unwrap();
+            write_parquet(&windows_table(rows, width), &mut bytes).unwrap();
+            let back = polars_read(bytes);
             assert_eq!(back.height(), rows);
-            assert!(back.equals(&df), "{rows} rows of {width}");
             assert_eq!(
                 back.column("window").unwrap().dtype(),
-                df.column("window").unwrap().dtype()
+                &DataType::Array(Box::new(DataType::Float32), width)
+            );
+            assert_eq!(back.column("start_row").unwrap().dtype(), &DataType::UInt32);
+            assert_eq!(
+                window_of(&back),
+                window_values(rows, width),
+                "{rows} × {width}"
+            );
+            let subjects = back.column("subject").unwrap();
+            assert_eq!(
+                subjects.str().unwrap().get(rows - 1).unwrap(),
+                format!("SA{:02}", (rows - 1) % 23 + 1)
             );
         }
     }
 
-    /// A window column with nulls is left to polars' own encoder.
+    /// Schema, options and footer are polars': without the `window` column (whose pages
+    /// [`fixed_size_list_pages`] lays out its own way), one row group is byte for byte what
+    /// polars' own `ParquetWriter` with LZ4 writes.
     #[test]
-    fn window_column_with_nulls_takes_polars_encoder() {
-        let df = windows_frame(10, 4);
-        let mut masked = df
+    fn same_bytes_as_polars_writer_for_plain_columns() {
+        let rows = 1000;
+        let mut table = windows_table(rows, 6);
+        let window = table.schema.index_of("window").unwrap();
+        table.columns.remove(window);
+        table.schema.shift_remove_index(window);
+        let mut ours = Vec::new();
+        write_parquet(&table, &mut ours).unwrap();
+        let mut df = polars_read(ours.clone());
+        assert_eq!(df.height(), rows);
+        let mut theirs = Vec::new();
+        ParquetWriter::new(&mut theirs)
+            .with_compression(ParquetCompression::Lz4Raw)
+            .finish(&mut df)
+            .unwrap();
+        assert!(ours == theirs);
+    }
+
+    /// A window column with nulls is left to polars' generic encoder.
+    #[test]
+    fn window_column_with_nulls_takes_the_generic_encoder() {
+        let (rows, width) = (10, 4);
+        let item = Field::new("item".into(), ArrowDataType::Float32, true);
+        let validity: polars_arrow::bitmap::Bitmap = (0..rows).map(|i| i % 3 != 0).collect();
+        let lists = FixedSizeListArray::new(
+            ArrowDataType::FixedSizeList(Box::new(item), width),
+            rows,
+            PrimitiveArray::from_vec(window_values(rows, width)).boxed(),
+            Some(validity),
+        );
+        let table = Table::new(vec![("window", lists.boxed())]);
+        let mut writer = FileWriter::try_new(
+            Vec::new(),
+            table.schema.clone(),
+            WriteOptions {
+                statistics: StatisticsOptions::default(),
+                version: Version::V1,
+                compression: PARQUET_COMPRESSION,
+                data_page_size: None,
+            },
+        )
+        .unwrap();
+        let fields = writer.parquet_schema().fields().to_vec();
+        assert!(window_column(&table, &fields).is_none());
+        let mut bytes = Vec::new();
+        write_parquet(&table, &mut bytes).unwrap();
+        let back = polars_read(bytes);
+        let nulls: Vec<bool> = back
             .column("window")
             .unwrap()
-            .as_materialized_series()
-            .clone();
-        let mask: polars::prelude::BooleanChunked = (0..10).map(|i| Some(i % 3 != 0)).collect();
-        masked = masked
-            .zip_with(
-                &mask,
-                &Series::full_null("window".into(), 10, masked.dtype()),
-            )
-            .unwrap();
-        let df = DataFrame::new(10, vec![masked.into_column()]).unwrap();
-        let fields = ParquetWriter::new(Vec::new())
-            .batched(df.schema())
-            .unwrap()
-            .parquet_schema()
-            .fields()
-            .to_vec();
-        assert!(window_column(&df, &fields).is_none());
-        let mut bytes = Vec::new();
-        write_parquet(&df, &mut bytes).unwrap();
-        let back = ParquetReader::new(std::io::Cursor::new(bytes))
-            .finish()
-            .unwrap();
-        assert!(back.equals_missing(&df));
+            .is_null()
+            .iter()
+            .map(|n| n == Some(true))
+            .collect();
+        assert_eq!(nulls, (0..rows).map(|i| i % 3 == 0).collect::<Vec<_>>());
     }
 
     fn columns(rows: usize) -> WindowColumns<'static> {
@@ -783,9 +953,8 @@ mod tests {
     fn reader_names_the_file_and_the_column() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("windows.parquet");
-        let df = windows_frame(3, 12);
         let mut bytes = Vec::new();
-        write_parquet(&df, &mut bytes).unwrap();
+        write_parquet(&windows_table(3, 12), &mut bytes).unwrap();
         std::fs::write(&path, &bytes).unwrap();
         let err = read(&path, None).unwrap_err().to_string();
         assert!(
