@@ -863,7 +863,7 @@ mod tests {
             Some(validity),
         );
         let table = Table::new(vec![("window", lists.boxed())]);
-        let mut writer = FileWriter::try_new(
+        let writer = FileWriter::try_new(
             Vec::new(),
             table.schema.clone(),
             WriteOptions {
