@@ -22,7 +22,7 @@ const SUBCOMMANDS: [&str; 9] = [
 ];
 
 /// The test's own filters plus the reference data and repository paths, and every measured
-/// time (a `*_seconds`, `*_s` or `*_ms` field, a `… s` cell, a throughput).
+/// time (a `*_seconds` or `latency_ms` field, a throughput).
 fn settings(t: &CliTest) -> insta::Settings {
     let mut s = t.insta_settings();
     let canon = |p: &Path| p.canonicalize().unwrap_or_else(|_| p.to_path_buf());
@@ -35,7 +35,7 @@ fn settings(t: &CliTest) -> insta::Settings {
         s.add_filter(&escape(text.trim_end_matches('/')), name);
     }
     s.add_filter(
-        r#""(\w*(seconds|_s|_ms|per_second|throughput)\w*)": -?[0-9.eE+-]+"#,
+        r#""(\w*(seconds|latency_ms|per_second|throughput)\w*)": -?[0-9.eE+-]+"#,
         r#""$1": "[MEASURED]""#,
     );
     s.add_filter(
