@@ -32,7 +32,7 @@ demo: build $(OUT)/bag-localizer/manifest.json $(OUT)/heatmap/manifest.json \
 	@echo "demo outputs in sample-data/$(OUT)/"
 
 build:
-	@echo "building falltool (release); a first build on a 2-core machine takes about 20 minutes"
+	@echo "building falltool (release); a first build on a 2-core machine takes about 12 minutes"
 	cd .. && cargo build --release --locked
 
 $(OUT)/fingerprint.csv: ble-bag/calib4_mcap/*
