@@ -51,15 +51,17 @@ impl FeatureTable {
 
     /// The CSV text (header, then one row per image; `\n` line ends).
     pub fn to_csv(&self) -> String {
-        let mut w = csv::WriterBuilder::new().from_writer(Vec::new());
-        // Writing to a Vec cannot fail.
-        w.write_record(Self::header()).expect("in-memory CSV");
-        for ((image, label), row) in self.images.iter().zip(&self.labels).zip(&self.rows) {
-            let mut cells = vec![image.clone(), label.to_string()];
-            cells.extend(row.iter().map(|v| format!("{v:.6}")));
-            w.write_record(&cells).expect("in-memory CSV");
-        }
-        String::from_utf8(w.into_inner().expect("in-memory CSV")).expect("UTF-8 cells")
+        let rows =
+            self.images
+                .iter()
+                .zip(&self.labels)
+                .zip(&self.rows)
+                .map(|((image, label), row)| {
+                    let mut cells = vec![image.clone(), label.to_string()];
+                    cells.extend(row.iter().map(|v| format!("{v:.6}")));
+                    cells
+                });
+        super::csv_text(std::iter::once(Self::header()).chain(rows))
     }
 
     /// Reads a features CSV; errors name the file, the line and the field.

@@ -278,13 +278,8 @@ impl<'a> TrainingSummary<'a> {
 }
 
 fn csv_bytes(header: &[&str], rows: impl IntoIterator<Item = Vec<String>>) -> Vec<u8> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    // Writing to memory cannot fail; the records all have the header's width.
-    w.write_record(header).expect("in-memory CSV");
-    for r in rows {
-        w.write_record(&r).expect("in-memory CSV");
-    }
-    w.into_inner().expect("in-memory CSV")
+    let header: Vec<String> = header.iter().map(|h| h.to_string()).collect();
+    crate::formats::csv_bytes(std::iter::once(header).chain(rows))
 }
 
 /// `results.csv`: one row per model × feature set × protocol, errors to 6 decimals.

@@ -13,7 +13,7 @@ use super::classify::{ClassifierKind, ClassifierReport, ClassifyError, SceneClas
 use super::evaluate::EvalError;
 use super::features::extract_features;
 use super::plots::{self, PlotError};
-use super::report::csv_text;
+use crate::formats::csv_text;
 use crate::formats::features::FeatureTable;
 use crate::formats::yolo::SplitImage;
 

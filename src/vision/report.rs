@@ -2,6 +2,7 @@
 //! and its comparison plots): the per-model report, `comparison.csv`, the text table and the
 //! PNGs, built from [`super::evaluate`]'s results.
 
+use crate::formats::csv_text;
 use std::fmt::Write;
 use std::path::Path;
 
@@ -287,16 +288,6 @@ impl Report {
         );
         s
     }
-}
-
-/// Rows of already formatted cells as CSV text (`\n` line ends, quoted only where needed).
-pub fn csv_text(rows: &[Vec<String>]) -> String {
-    let mut w = csv::WriterBuilder::new().from_writer(Vec::new());
-    for row in rows {
-        // Writing to a Vec cannot fail.
-        w.write_record(row).expect("in-memory CSV");
-    }
-    String::from_utf8(w.into_inner().expect("in-memory CSV")).expect("UTF-8 cells")
 }
 
 #[cfg(test)]
