@@ -8,8 +8,9 @@ use serde::Serialize;
 
 use super::{FileDoc, Outcome, RunContext};
 use crate::fl::PrepFolder;
+use crate::fl::metrics::Prf;
 use crate::fl::model;
-use crate::fl::sim::{self, Event, MetricsDoc, Mode, Plan, SimConfig};
+use crate::fl::sim::{self, AutoencoderWindows, Event, MetricsDoc, Mode, Network, Plan, SimConfig};
 use crate::fl::train::{FlConfig, TrainConfig};
 use crate::io::{RunOutput, progress_bar};
 
@@ -55,6 +56,7 @@ Examples:
   falltool fl-sim --data prep/ --out fl-run/                 # the paper's FL protocol, 50 rounds
   falltool fl-sim --data prep/ --out cl-run/ --mode cl       # the CL baseline, 50 epochs
   falltool fl-sim --data prep/ --out smoke/ --quick          # seconds-long smoke run
+  falltool fl-sim --data authors-prep/ --out theirs/ --preset authors   # their effective model
   falltool fl-sim --data prep/ --out fl-half/ --client-fraction 0.5 --dropout-rate 0.1";
 
 /// Train the paper's semi-supervised fall detector (LSTM autoencoder, federated or central,
@@ -67,6 +69,14 @@ Examples:
 /// averages the clients' weights by their window counts (FedAvg). The classifier (flattened
 /// 40 × 32 latents → dense 512 ReLU → dropout → dense 128 ReLU → dropout → dense 2) is trained
 /// on the labelled set L with the encoder frozen, and evaluated on D = D_train ∪ D_test.
+/// A set of network and training settings.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Preset {
+    /// What the authors' code effectively trains (see --preset).
+    Authors,
+}
+
 #[derive(Debug, Clone, clap::Args, Serialize)]
 #[command(after_help = AFTER_HELP)]
 pub struct Args {
@@ -81,6 +91,35 @@ pub struct Args {
     /// fl: federated autoencoder (FedAvg); cl: centralised baseline.
     #[arg(long, value_enum, default_value_t = Mode::Fl)]
     pub mode: Mode,
+
+    /// authors: what the authors' code effectively trains — no L2 (their GradientTape loops
+    /// minimise the MSE alone, so the declared l2(0.01) never reaches the gradient), classifier
+    /// 256-64, LSTM 64-32-64, batch 256, Adam 1e-4, the autoencoder on ADL windows. Use it on
+    /// `sisfall-prep --preset authors` output. Flags given explicitly override it.
+    #[arg(long, value_enum)]
+    pub preset: Option<Preset>,
+
+    /// L2 coefficient on the LSTM input kernels, added to the loss [default: 0.01; authors: 0].
+    #[arg(long, value_name = "COEF")]
+    pub l2: Option<f64>,
+
+    /// Units of the outer LSTM layers (encoder and decoder) [default: 64].
+    #[arg(long, value_name = "N")]
+    pub lstm_units: Option<usize>,
+
+    /// Units of the latent LSTM layer [default: 32].
+    #[arg(long, value_name = "N")]
+    pub latent_units: Option<usize>,
+
+    /// Hidden dense layers of the classifier, comma-separated [default: 512,128; authors:
+    /// 256,64].
+    #[arg(long, value_name = "N,N", value_delimiter = ',')]
+    pub classifier_units: Option<Vec<usize>>,
+
+    /// Which D_train windows train the autoencoder: adl, or all (falls included)
+    /// [default: adl].
+    #[arg(long, value_enum)]
+    pub autoencoder_windows: Option<AutoencoderWindows>,
 
     /// FL rounds.
     #[arg(long, default_value_t = 50)]
@@ -102,9 +141,9 @@ pub struct Args {
     #[arg(long, default_value_t = 0.0)]
     pub dropout_rate: f64,
 
-    /// Autoencoder minibatch size.
-    #[arg(long, default_value_t = 256)]
-    pub batch_size: usize,
+    /// Autoencoder minibatch size [default: 256].
+    #[arg(long)]
+    pub batch_size: Option<usize>,
 
     /// Autoencoder Adam learning rate.
     #[arg(long, default_value_t = 1e-4)]
@@ -157,15 +196,54 @@ impl Args {
         if !(0.0..1.0).contains(&self.dropout_rate) {
             bail!("--dropout-rate {} must be in [0, 1)", self.dropout_rate);
         }
-        if self.batch_size == 0 || self.classifier_batch_size == 0 || self.threads == 0 {
-            bail!("--batch-size, --classifier-batch-size and --threads must be positive");
+        let defaults = match self.preset {
+            Some(Preset::Authors) => Network::authors(),
+            None => Network::falltool(),
+        };
+        self.l2.get_or_insert(defaults.l2);
+        self.lstm_units.get_or_insert(defaults.lstm_units);
+        self.latent_units.get_or_insert(defaults.latent_units);
+        self.classifier_units
+            .get_or_insert(defaults.classifier_units);
+        self.batch_size.get_or_insert(256);
+        self.autoencoder_windows
+            .get_or_insert(AutoencoderWindows::Adl);
+        let l2 = self.l2.unwrap_or_default();
+        if !(l2.is_finite() && l2 >= 0.0) {
+            bail!("--l2 {l2} must be a finite number ≥ 0");
+        }
+        let units = [self.lstm_units, self.latent_units, self.batch_size];
+        if units.contains(&Some(0)) || self.classifier_batch_size == 0 || self.threads == 0 {
+            bail!(
+                "--lstm-units, --latent-units, --batch-size, --classifier-batch-size and --threads \
+                 must be positive"
+            );
+        }
+        if self
+            .classifier_units
+            .as_ref()
+            .is_some_and(|u| u.contains(&0))
+        {
+            bail!("--classifier-units must all be positive");
         }
         Ok(self)
+    }
+
+    /// The networks the resolved flags ask for.
+    fn network(&self) -> Network {
+        let d = Network::falltool();
+        Network {
+            lstm_units: self.lstm_units.unwrap_or(d.lstm_units),
+            latent_units: self.latent_units.unwrap_or(d.latent_units),
+            l2: self.l2.unwrap_or(d.l2),
+            classifier_units: self.classifier_units.clone().unwrap_or(d.classifier_units),
+        }
     }
 
     fn sim_config(&self) -> SimConfig {
         SimConfig {
             mode: self.mode,
+            network: self.network(),
             rounds: self.rounds,
             epochs: self.epochs,
             fl: FlConfig {
@@ -175,7 +253,7 @@ impl Args {
                 dropout_rate: self.dropout_rate,
             },
             train: TrainConfig {
-                batch_size: self.batch_size,
+                batch_size: self.batch_size.unwrap_or(256),
                 learning_rate: self.learning_rate,
                 classifier_batch_size: self.classifier_batch_size,
                 classifier_learning_rate: self.classifier_learning_rate,
@@ -246,7 +324,15 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     }
     let prep = PrepFolder::read(&args.data)?;
     let set = &prep.set;
-    let plan = Plan::new(set, &prep.d_train_subjects);
+    let training = args.autoencoder_windows.unwrap_or(AutoencoderWindows::Adl);
+    let plan = Plan::new(set, &prep.d_train_subjects, training);
+    if args.preset == Some(Preset::Authors) && prep.split.as_deref() != Some("authors") {
+        ctx.warn(format!(
+            "--preset authors on data split {:?}: the authors' protocol also needs their split \
+             (sisfall-prep --preset authors)",
+            prep.split.as_deref().unwrap_or("unknown")
+        ));
+    }
     for s in &plan.excluded {
         ctx.warn(format!(
             "client {s} has no ADL training windows in D_train and is excluded"
@@ -277,7 +363,7 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     let result = sim::simulate(set, &plan, &prep.durations, &cfg, progress(ctx, args.mode))?;
 
     let doc = &result.metrics;
-    let config = sim::model_config(set, &prep, args.mode, args.seed);
+    let config = sim::model_config(set, &prep, &cfg, args.seed);
     run.write_json("metrics.json", doc)?;
     run.write("rounds.csv", sim::rounds_csv(&doc.rounds).as_bytes())?;
     run.write_json("model/config.json", &config)?;
@@ -300,32 +386,56 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
 }
 
 fn summary_table(doc: &MetricsDoc, mode: &str) -> String {
+    use std::fmt::Write;
     let w = &doc.d.window;
     let p = &doc.paper_percent;
-    let mut table = String::new();
-    table.push_str(&format!(
-        "fl-sim ({}), evaluated on D ({} windows):\n",
-        mode, w.windows
-    ));
-    table.push_str(&format!(
-        "  {:<10} {:>12} {:>11} {:>9}\n",
-        "metric", "fall-class %", "weighted %", "paper %"
-    ));
-    for (name, ours, weighted, paper) in [
-        ("accuracy", w.accuracy, w.accuracy, p.accuracy),
-        ("precision", w.precision, w.weighted.precision, p.precision),
-        ("recall", w.recall, w.weighted.recall, p.recall),
-        ("f1", w.f1, w.weighted.f1, p.f1),
+    let mut t = String::new();
+    let _ = writeln!(
+        t,
+        "fl-sim ({mode}), evaluated on D ({} windows); the paper's precision/recall/F1 are \
+         ADL-positive binary:",
+        w.windows
+    );
+    let _ = writeln!(
+        t,
+        "  {:<10} {:>7} {:>7} {:>7} {:>8} {:>8}",
+        "metric %", "fall+", "ADL+", "macro", "weighted", "paper"
+    );
+    let _ = writeln!(
+        t,
+        "  {:<10} {:>7.2} {:>7.2} {:>7.2} {:>8.2} {:>8.2}",
+        "accuracy",
+        w.accuracy * 100.0,
+        w.accuracy * 100.0,
+        w.accuracy * 100.0,
+        w.accuracy * 100.0,
+        p.accuracy
+    );
+    for (name, pick, paper) in [
+        (
+            "precision",
+            (|x: &Prf| x.precision) as fn(&Prf) -> f64,
+            p.precision,
+        ),
+        ("recall", |x: &Prf| x.recall, p.recall),
+        ("f1", |x: &Prf| x.f1, p.f1),
     ] {
-        table.push_str(&format!(
-            "  {name:<10} {:>12.2} {:>11.2} {paper:>9.2}\n",
-            ours * 100.0,
-            weighted * 100.0
-        ));
+        let _ = writeln!(
+            t,
+            "  {name:<10} {:>7.2} {:>7.2} {:>7.2} {:>8.2} {paper:>8.2}",
+            pick(&w.fall_positive) * 100.0,
+            pick(&w.adl_positive) * 100.0,
+            pick(&w.macro_avg) * 100.0,
+            pick(&w.weighted) * 100.0,
+        );
     }
-    table.push_str(&format!(
-        "  confusion [[tn, fp], [fn, tp]] = {:?}\n  fall trials detected {}/{}; {:.2} false alarms per hour of ADL\n",
-        w.confusion, doc.d.events.fall_trials_detected, doc.d.events.fall_trials, doc.d.events.false_alarms_per_hour
-    ));
-    table
+    let _ = writeln!(
+        t,
+        "  confusion [[tn, fp], [fn, tp]] = {:?}\n  fall trials detected {}/{}; {:.2} false alarms per hour of ADL",
+        w.confusion,
+        doc.d.events.fall_trials_detected,
+        doc.d.events.fall_trials,
+        doc.d.events.false_alarms_per_hour
+    );
+    t
 }

@@ -8,8 +8,9 @@ use serde::Serialize;
 
 use super::{FileDoc, Outcome, RunContext};
 use crate::formats::windows;
-use crate::imu::dataset::{self, Dataset, LabelCounts, Leakage, SplitSettings};
+use crate::imu::dataset::{self, LabelCounts, Leakage, SplitSettings};
 use crate::imu::source::{self, Trial};
+use crate::imu::split::ScalerFit;
 use crate::imu::{
     self, ACTIVITIES, Accel, CHANNEL_NAMES, CHANNELS, Ewm, FallWindows, Preprocessing, Resampling,
     SISFALL_RATE_HZ, Smoother, SplitMode, folder,
@@ -36,6 +37,13 @@ pub const FILES: &[FileDoc] = &[
                --no-scale). LZ4-compressed (Parquet LZ4_RAW), row groups of 16384 windows.",
     },
     FileDoc {
+        path: "OUT/fall_trials.parquet",
+        what: "Every window of every fall trial (the fall-window rule keeps only some in \
+               windows.parquet), same schema and scaling, label 1, the trial's split: with the \
+               ADL windows of windows.parquet, the whole stream a deployed detector sees, for \
+               fl-sim's streaming evaluation. Not written for --split windows.",
+    },
+    FileDoc {
         path: "OUT/scaler.json",
         what: "The MinMaxScaler: per-channel data_min, data_max, scale, min, feature_range \
                [-1, 1], the splits it was fitted on (labeled and d_train), whether it was \
@@ -44,7 +52,9 @@ pub const FILES: &[FileDoc] = &[
     FileDoc {
         path: "OUT/trials.csv",
         what: "One row per trial: subject, age_group, activity, trial, split, raw_rows, \
-               resampled_rows, duration_s, n_windows, kept_windows.",
+               resampled_rows, duration_s, n_windows, kept_windows, impact_s (fall trials: \
+               seconds to the peak acceleration magnitude of the resampled, smoothed series; \
+               empty for ADLs).",
     },
     FileDoc {
         path: "OUT/manifest.json",
@@ -66,6 +76,8 @@ Examples:
 pub enum Preset {
     /// The authors' published settings (see --preset).
     Paper,
+    /// The paper's settings with the authors' code's split and scaler (see --preset).
+    Authors,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
@@ -120,11 +132,13 @@ pub struct Args {
     /// paper: the authors' published settings — ADXL345 + gyro, 20 Hz by linear interpolation
     /// on a 50 ms grid (40 rows × 50 ms = the paper's 2 s windows; the paper's text says 50 Hz,
     /// their code does 20 Hz), EWM span 5 adjust=false, no Savitzky–Golay, window 40 step 10,
-    /// momentum fall windows, subject split. Cannot be combined with the processing flags.
+    /// momentum fall windows, subject split. authors: the same processing with the authors'
+    /// code's split (--split authors) and scaler (--scaler-fit d), the protocol their table
+    /// came from. Cannot be combined with the processing flags.
     #[arg(long, value_enum, conflicts_with_all = [
         "accel", "rate", "resample", "smooth", "ewm_span", "ewm_alpha", "ewm_adjust",
         "savgol_window", "savgol_order", "window", "step", "fall_windows", "momentum_threshold",
-        "split",
+        "split", "scaler_fit",
     ])]
     pub preset: Option<Preset>,
 
@@ -191,10 +205,17 @@ pub struct Args {
     #[arg(long, default_value_t = 0.7, value_name = "F")]
     pub momentum_threshold: f64,
 
-    /// How to split: subjects (the paper's subject-independent protocol) or windows (random
-    /// window-level split; leaky, for measuring the leak).
+    /// How to split: subjects (the paper's subject-independent protocol), windows (random
+    /// window-level split; leaky, for measuring the leak) or authors (the authors' code: their
+    /// 16 labelled users by scikit-learn's train_test_split, D_test 15 % of each D user's ADL
+    /// windows).
     #[arg(long, value_enum, default_value = "subjects")]
     pub split: SplitMode,
+
+    /// Which windows the min-max scaler is fitted on: training (L ∪ D_train) or d (the users'
+    /// data D, as the authors' code does).
+    #[arg(long, value_enum, default_value = "training")]
+    pub scaler_fit: ScalerFit,
 
     /// Fraction of subjects (or windows) forming the cloud's labelled set L.
     #[arg(long, default_value_t = 0.3, value_name = "F")]
@@ -222,7 +243,7 @@ pub struct Args {
 impl Args {
     /// The preprocessing chain the flags (or the preset) ask for.
     pub fn preprocessing(&self) -> Result<Preprocessing> {
-        if self.preset == Some(Preset::Paper) {
+        if self.preset.is_some() {
             return Ok(Preprocessing::paper());
         }
         if !(self.rate > 0.0 && self.rate.is_finite()) {
@@ -297,14 +318,17 @@ impl Args {
                 bail!("{flag} {v} is not a fraction in [0, 1]");
             }
         }
+        let (mode, scaler_fit) = match self.preset {
+            Some(Preset::Paper) => (SplitMode::Subjects, ScalerFit::Training),
+            Some(Preset::Authors) => (SplitMode::Authors, ScalerFit::D),
+            None => (self.split, self.scaler_fit),
+        };
         Ok(SplitSettings {
-            mode: match self.preset {
-                Some(Preset::Paper) => SplitMode::Subjects,
-                None => self.split,
-            },
+            mode,
             labeled_fraction: self.labeled_fraction,
             test_fraction: self.test_fraction,
             seed: self.seed,
+            scaler_fit,
         })
     }
 }
@@ -438,7 +462,11 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
         ctx.warn("no training windows: the scaler is the identity on [-1, 1]");
     }
     let n_kept = d.windows();
-    let fitted_on = Dataset::fitted_on();
+    let fitted_on = d.fitted_on.clone();
+    if let Some((columns, values)) = dataset::fall_trial_windows(trials, &p, &d, &split, scale) {
+        let path = run.path_for("fall_trials.parquet");
+        windows::write(&path, columns, p.window * CHANNELS, values)?;
+    }
     let path = run.path_for("windows.parquet");
     windows::write(&path, d.columns, p.window * CHANNELS, d.values)?;
     let scaler_doc = folder::scaler_json(&d.scaler, &fitted_on, split.mode, scale);
@@ -454,6 +482,14 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
         "time-major: window[t * 6 + c], c = acc x y z [g], gyro x y z [deg/s]",
     );
     run.detail("split", split.mode);
+    if split.mode == SplitMode::Authors {
+        run.detail(
+            "split_note",
+            "the authors' split: L = the 40 % part of scikit-learn's train_test_split of the user \
+             numbers (random_state 42); D_test = 15 % of each D user's ADL windows, so D_test \
+             shares trials with D_train as in the authors' code (see leakage)",
+        );
+    }
     if split.mode == SplitMode::Windows {
         run.detail(
             "split_warning",

@@ -77,6 +77,8 @@ pub struct PrepFolder {
     pub durations: Durations,
     /// D_train subjects by trials.csv (some may have no window).
     pub d_train_subjects: BTreeSet<String>,
+    /// The split mode sisfall-prep recorded (`subjects`, `windows`, `authors`), if any.
+    pub split: Option<String>,
 }
 
 /// Why a sisfall-prep folder cannot be used.
@@ -131,7 +133,12 @@ impl PrepFolder {
         let (scaling, scaler) = folder::read_scaler(&scaler_p)?;
         let windows = windows::read(&windows_p, declared_window(&prep_manifest))?;
         let (durations, d_train_subjects) = folder::read_trials(&trials_p)?;
+        let split = prep_manifest
+            .pointer("/details/split")
+            .and_then(|v| v.as_str())
+            .map(String::from);
         Ok(Self {
+            split,
             set: windows.set,
             descriptions: windows.described,
             scaling,

@@ -10,32 +10,48 @@ pub use crate::classification::{
     Prf, accuracy, confusion, macro_average, per_class, weighted_average,
 };
 
-/// Window-level metrics with fall (1) as the positive class.
+/// Which convention the paper's precision, recall and F1 follow: binary metrics with ADL as
+/// the positive class. Weighted recall always equals accuracy, and the paper's recall
+/// (99.47 %) differs from its accuracy (99.19 %); solving the binary equations for its
+/// figures puts the positive class at ~96.5 % of the windows, which is ADL.
+pub const PAPER_CONVENTION: &str = "adl_positive";
+
+/// Window-level metrics, every convention at once (scikit-learn's
+/// `precision_recall_fscore_support` semantics, `zero_division=0`).
 #[derive(Debug, Clone, Serialize)]
 pub struct WindowMetrics {
     pub windows: usize,
     pub accuracy: f64,
+    /// Fall-positive binary precision (`pos_label=1`), as `fall_positive.precision`.
     pub precision: f64,
+    /// Fall-positive binary recall: the share of fall windows caught.
     pub recall: f64,
     pub f1: f64,
     /// `[[tn, fp], [fn, tp]]` (rows true ADL / fall, columns predicted).
     pub confusion: Vec<Vec<u64>>,
-    /// scikit-learn's `average="weighted"` over ADL and fall (the paper does not say which
-    /// average its table uses; its precision and recall above its accuracy fit this one).
+    /// Binary with fall (1) positive: `average="binary", pos_label=1`.
+    pub fall_positive: Prf,
+    /// Binary with ADL (0) positive: `average="binary", pos_label=0` — the paper's convention
+    /// ([`PAPER_CONVENTION`]).
+    pub adl_positive: Prf,
+    /// `average="weighted"` over ADL and fall (its recall always equals accuracy).
     pub weighted: Prf,
-    /// scikit-learn's `average="macro"`.
+    /// `average="macro"`.
     pub macro_avg: Prf,
 }
 
 pub fn window_metrics(y_true: &[u8], y_pred: &[u8]) -> WindowMetrics {
     let m = confusion(y_true, y_pred, 2);
-    let fall = per_class(&m)[1];
+    let classes = per_class(&m);
+    let (adl, fall) = (classes[0], classes[1]);
     WindowMetrics {
         windows: y_true.len(),
         accuracy: accuracy(&m),
         precision: fall.precision,
         recall: fall.recall,
         f1: fall.f1,
+        fall_positive: fall,
+        adl_positive: adl,
         weighted: weighted_average(&m),
         macro_avg: macro_average(&m),
         confusion: m,
@@ -165,6 +181,42 @@ mod tests {
         close(c2.precision, &f["binary_pos2"]["precision"]);
         close(c2.recall, &f["binary_pos2"]["recall"]);
         close(c2.f1, &f["binary_pos2"]["f1"]);
+    }
+
+    #[test]
+    fn binary_metrics_match_scikit_learn_both_ways() {
+        // scripts/make_binary_metrics_fixture.py: precision_recall_fscore_support with
+        // pos_label=0 and 1 and average='weighted' / 'macro' on an imbalanced binary example.
+        let p = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/cli-tests/fixtures/binary_metrics.json"
+        );
+        let f: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+        for case in f["cases"].as_array().unwrap() {
+            let (t, p) = (labels(&case["y_true"]), labels(&case["y_pred"]));
+            let m = window_metrics(&t, &p);
+            let close = |a: f64, b: &serde_json::Value, what: &str| {
+                assert!(
+                    (a - b.as_f64().unwrap()).abs() < 1e-12,
+                    "{what}: {a} vs {b}"
+                )
+            };
+            close(m.accuracy, &case["accuracy"], "accuracy");
+            for (name, prf) in [
+                ("pos_label_0", m.adl_positive),
+                ("pos_label_1", m.fall_positive),
+                ("weighted", m.weighted),
+                ("macro", m.macro_avg),
+            ] {
+                close(prf.precision, &case[name]["precision"], name);
+                close(prf.recall, &case[name]["recall"], name);
+                close(prf.f1, &case[name]["f1"], name);
+            }
+            assert_eq!(m.recall, m.fall_positive.recall);
+            // Weighted recall is accuracy, whatever the data: not a metric of its own.
+            close(m.weighted.recall, &case["accuracy"], "weighted recall");
+        }
     }
 
     #[test]

@@ -51,10 +51,70 @@ impl Mode {
     }
 }
 
+/// The sizes and penalty of the networks (the rest of [`Architecture`] is fixed by the data
+/// and the paper).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Network {
+    /// Units of the outer LSTM layers (encoder's first, decoder's).
+    pub lstm_units: usize,
+    /// Units of the latent LSTM layer.
+    pub latent_units: usize,
+    /// L2 coefficient on the LSTM input kernels, added to the reconstruction loss.
+    pub l2: f64,
+    /// Hidden dense layers of the classifier.
+    pub classifier_units: Vec<usize>,
+}
+
+impl Network {
+    /// falltool's subject-independent default: Keras' declared model (LSTM 64-32-64 with
+    /// `l2(0.01)` on the kernels, applied), classifier 512-128.
+    pub fn falltool() -> Self {
+        let a = Architecture::paper(0, 0);
+        Self {
+            lstm_units: a.encoder_units[0],
+            latent_units: a.latent_units(),
+            l2: a.l2,
+            classifier_units: a.classifier_units,
+        }
+    }
+
+    /// What the authors' code effectively trains: the Flower App's LSTM 64-32-64, whose
+    /// declared `l2(0.01)` never reaches the gradient (a `GradientTape` loop on the MSE alone),
+    /// and the paper-era classifier 256-64.
+    pub fn authors() -> Self {
+        Self {
+            l2: 0.0,
+            classifier_units: vec![256, 64],
+            ..Self::falltool()
+        }
+    }
+
+    pub fn architecture(&self, window: usize, channels: usize) -> Architecture {
+        Architecture {
+            encoder_units: vec![self.lstm_units, self.latent_units],
+            decoder_units: vec![self.lstm_units],
+            l2: self.l2,
+            classifier_units: self.classifier_units.clone(),
+            ..Architecture::paper(window, channels)
+        }
+    }
+}
+
+/// Which D_train windows train the autoencoder.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum AutoencoderWindows {
+    /// The ADL windows (the paper; the authors' Flower App and paper-era CL).
+    Adl,
+    /// Every window, falls included (the authors' CL at HEAD).
+    All,
+}
+
 /// Everything one run needs besides the data.
 #[derive(Debug, Clone)]
 pub struct SimConfig {
     pub mode: Mode,
+    pub network: Network,
     /// FL rounds.
     pub rounds: usize,
     /// CL epochs.
@@ -96,7 +156,11 @@ pub struct MetricsDoc {
     pub windows: BTreeMap<String, usize>,
     pub clients: Vec<ClientInfo>,
     pub excluded_clients: Vec<String>,
+    pub network: Network,
     pub paper_percent: PaperFigures,
+    /// Which of the window metrics the paper's precision, recall and F1 are
+    /// (`adl_positive`: binary, ADL the positive class).
+    pub paper_convention: &'static str,
     /// The paper's evaluation set D = D_train ∪ D_test (users whose labels were never used).
     pub d: Evaluation,
     pub d_test: Evaluation,
@@ -124,7 +188,15 @@ pub struct Plan {
 
 impl Plan {
     /// `d_train_subjects` adds subjects that have no window at all (from trials.csv).
-    pub fn new(set: &WindowSet, d_train_subjects: &BTreeSet<String>) -> Self {
+    pub fn new(
+        set: &WindowSet,
+        d_train_subjects: &BTreeSet<String>,
+        training: AutoencoderWindows,
+    ) -> Self {
+        let trains = |m: &WindowMeta| match training {
+            AutoencoderWindows::Adl => m.label == 0,
+            AutoencoderWindows::All => true,
+        };
         let mut subjects = d_train_subjects.clone();
         subjects.extend(
             set.meta
@@ -134,7 +206,7 @@ impl Plan {
         );
         let (mut clients, mut excluded) = (Vec::new(), Vec::new());
         for s in subjects {
-            let w = set.select(|m| m.split == Split::DTrain && m.label == 0 && m.subject == s);
+            let w = set.select(|m| m.split == Split::DTrain && trains(m) && m.subject == s);
             if w.is_empty() {
                 excluded.push(s);
             } else {
@@ -307,7 +379,7 @@ pub fn simulate(
     cfg: &SimConfig,
     mut on_event: impl FnMut(Event<'_>) + Send,
 ) -> Result<SimResult, FlError> {
-    let arch = Architecture::paper(set.window, set.channels);
+    let arch = cfg.network.architecture(set.window, set.channels);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(cfg.threads)
         .build()?;
@@ -371,7 +443,9 @@ pub fn simulate(
             })
             .collect(),
         excluded_clients: plan.excluded.clone(),
+        network: cfg.network.clone(),
         paper_percent: cfg.mode.paper_figures(),
+        paper_convention: metrics::PAPER_CONVENTION,
         d,
         d_test,
         labeled_set_fit: metrics::window_metrics(&l_labels, &l_pred),
@@ -389,10 +463,11 @@ pub fn simulate(
 }
 
 /// model/config.json for a detector trained by `simulate` on `prep`.
-pub fn model_config(set: &WindowSet, prep: &PrepFolder, mode: Mode, seed: u64) -> ModelConfig {
+pub fn model_config(set: &WindowSet, prep: &PrepFolder, cfg: &SimConfig, seed: u64) -> ModelConfig {
+    let mode = cfg.mode;
     ModelConfig {
         format: MODEL_FORMAT.to_string(),
-        architecture: Architecture::paper(set.window, set.channels),
+        architecture: cfg.network.architecture(set.window, set.channels),
         layout: model::LAYOUT.to_string(),
         mode: mode.as_str().to_string(),
         seed,
@@ -461,7 +536,7 @@ mod tests {
     fn plan_excludes_clients_without_adl_windows() {
         let set = set();
         let extra: BTreeSet<String> = ["SA09".to_string()].into();
-        let plan = Plan::new(&set, &extra);
+        let plan = Plan::new(&set, &extra, AutoencoderWindows::Adl);
         assert_eq!(plan.clients.len(), 1);
         assert_eq!(plan.clients[0].subject, "SA02");
         assert_eq!(plan.clients[0].windows, [2]);
@@ -474,6 +549,26 @@ mod tests {
         assert_eq!(plan.counts["d_train_fall"], 2);
         assert_eq!(plan.counts["labeled_adl"], 1);
         assert_eq!(plan.counts.len(), 6);
+        // Falls train too when asked: SE01 (fall windows only) becomes a client.
+        let all = Plan::new(&set, &extra, AutoencoderWindows::All);
+        assert_eq!(all.clients.len(), 2);
+        assert_eq!(all.clients[0].windows, [2, 3]);
+        assert_eq!(all.excluded, ["SA09"]);
+    }
+
+    #[test]
+    fn networks_build_the_architectures_they_name() {
+        let ours = Network::falltool().architecture(40, 6);
+        assert_eq!(ours, Architecture::paper(40, 6));
+        let theirs = Network::authors().architecture(40, 6);
+        assert_eq!(theirs.l2, 0.0);
+        assert_eq!(theirs.classifier_units, [256, 64]);
+        assert_eq!(theirs.encoder_units, [64, 32]);
+        let wide = Network {
+            lstm_units: 128,
+            ..Network::authors()
+        };
+        assert_eq!(wide.architecture(40, 6).decoder_units, [128]);
     }
 
     #[test]

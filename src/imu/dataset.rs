@@ -10,7 +10,10 @@ use serde::Serialize;
 
 use super::prep::{CHANNELS, Preprocessing, SISFALL_RATE_HZ};
 use super::source::Trial;
-use super::split::{Split, SplitMode, split_subjects, split_windows};
+use super::split::{
+    ScalerFit, Split, SplitMode, authors_d_test, split_subjects, split_subjects_like_authors,
+    split_windows,
+};
 use crate::formats::windows::WindowColumns;
 use crate::scaling::MinMaxScaler;
 
@@ -22,6 +25,7 @@ pub struct SplitSettings {
     pub labeled_fraction: f64,
     pub test_fraction: f64,
     pub seed: u64,
+    pub scaler_fit: ScalerFit,
 }
 
 #[derive(Debug, Default, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -76,6 +80,9 @@ pub struct TrialRow {
     pub duration_s: f64,
     pub n_windows: usize,
     pub kept_windows: usize,
+    /// Fall trials: seconds from the trial's start to its impact, taken as the peak of the
+    /// acceleration magnitude in the resampled, smoothed series (SisFall annotates no impact).
+    pub impact_s: Option<f64>,
 }
 
 /// The labelled, split, scaled windows of a set of trials and what is known about them.
@@ -87,8 +94,9 @@ pub struct Dataset<'a> {
     pub columns: WindowColumns<'a>,
     /// `window × CHANNELS` values per window, time-major, scaled unless asked not to.
     pub values: Vec<f32>,
-    /// Fitted on the windows of the training splits (L ∪ D_train).
+    /// Fitted on the windows of the splits `fitted_on` names.
     pub scaler: MinMaxScaler,
+    pub fitted_on: Vec<&'static str>,
     pub counts: BTreeMap<&'static str, LabelCounts>,
     pub per_subject: BTreeMap<String, SubjectCounts>,
     pub leakage: Leakage,
@@ -102,15 +110,6 @@ pub struct Dataset<'a> {
 impl Dataset<'_> {
     pub fn windows(&self) -> usize {
         self.columns.len()
-    }
-
-    /// The splits the scaler was fitted on.
-    pub fn fitted_on() -> Vec<&'static str> {
-        Split::ALL
-            .iter()
-            .filter(|s| s.is_training())
-            .map(|s| s.as_str())
-            .collect()
     }
 }
 
@@ -131,15 +130,40 @@ fn window_splits(
             let n = trials.iter().map(|t| t.processed.kept.len()).sum();
             split_windows(n, s.labeled_fraction, s.test_fraction, s.seed)
         }
+        SplitMode::Authors => {
+            let mut out = Vec::new();
+            let mut adl_by_subject: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
+            for t in trials {
+                let split = subject_split[&t.name.subject];
+                if split == Split::DTrain && t.name.activity.label() == 0 {
+                    let first = out.len();
+                    adl_by_subject
+                        .entry(t.name.subject.as_str())
+                        .or_default()
+                        .extend(first..first + t.processed.kept.len());
+                }
+                out.extend(std::iter::repeat_n(split, t.processed.kept.len()));
+            }
+            for windows in adl_by_subject.values() {
+                for (&i, test) in windows.iter().zip(authors_d_test(windows.len())) {
+                    if test {
+                        out[i] = Split::DTest;
+                    }
+                }
+            }
+            out
+        }
     }
 }
 
-/// The scaler to [−1, 1] per channel over the training windows, fitted per trial in parallel.
+/// The scaler to [−1, 1] per channel over the windows of the splits `fit` names, fitted per
+/// trial in parallel.
 fn fit_scaler(
     trials: &[Trial],
     offsets: &[usize],
     splits: &[Split],
     p: &Preprocessing,
+    fit: ScalerFit,
 ) -> MinMaxScaler {
     let range = (-1.0, 1.0);
     let mut scaler = trials
@@ -148,7 +172,7 @@ fn fit_scaler(
         .map(|(t, &off)| {
             let mut s = MinMaxScaler::new(CHANNELS, range);
             for (j, &w) in t.processed.kept.iter().enumerate() {
-                if splits[off + j].is_training() {
+                if fit.includes(splits[off + j]) {
                     for row in t.processed.window(w, p) {
                         s.observe(row);
                     }
@@ -167,32 +191,29 @@ fn fit_scaler(
     scaler
 }
 
-/// All kept windows as f32, time-major × channel, scaled by `scaler` when given. One
-/// allocation; each trial fills its own slice in parallel.
+/// The windows `picks` names (a trial and its window indices each) as f32, time-major ×
+/// channel, scaled by `scaler` when given. One allocation; each trial fills its own slice in
+/// parallel.
 fn window_values(
-    trials: &[Trial],
+    picks: &[(&Trial, &[usize])],
     p: &Preprocessing,
     scaler: Option<&MinMaxScaler>,
-    windows: usize,
 ) -> Vec<f32> {
     let width = p.window * CHANNELS;
+    let windows: usize = picks.iter().map(|(_, w)| w.len()).sum();
     let mut values = vec![0f32; windows * width];
-    let mut slices: Vec<&mut [f32]> = Vec::with_capacity(trials.len());
+    let mut slices: Vec<&mut [f32]> = Vec::with_capacity(picks.len());
     let mut rest = values.as_mut_slice();
-    for t in trials {
-        let (head, tail) = std::mem::take(&mut rest).split_at_mut(t.processed.kept.len() * width);
+    for (_, w) in picks {
+        let (head, tail) = std::mem::take(&mut rest).split_at_mut(w.len() * width);
         slices.push(head);
         rest = tail;
     }
-    trials
+    picks
         .par_iter()
         .zip(slices.into_par_iter())
-        .for_each(|(t, out)| {
-            let rows = t
-                .processed
-                .kept
-                .iter()
-                .flat_map(|&w| t.processed.window(w, p));
+        .for_each(|((t, picked), out)| {
+            let rows = picked.iter().flat_map(|&w| t.processed.window(w, p));
             for (o, (c, &x)) in out
                 .iter_mut()
                 .zip(rows.flat_map(|row| row.iter().enumerate()))
@@ -205,6 +226,61 @@ fn window_values(
             }
         });
     values
+}
+
+/// The row of the largest acceleration magnitude (channels 0–2), the first if tied.
+fn impact_row(series: &[[f64; CHANNELS]]) -> usize {
+    let magnitude = |r: &[f64; CHANNELS]| r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+    let mut best = 0;
+    for (i, r) in series.iter().enumerate() {
+        if magnitude(r) > magnitude(&series[best]) {
+            best = i;
+        }
+    }
+    best
+}
+
+/// Every window of every fall trial, kept by the fall-window rule or not, scaled as the kept
+/// windows are and labelled 1, each with its trial's split: what a deployed detector sees of
+/// a fall, for streaming (event-level) evaluation. ADL trials keep all their windows in the
+/// dataset already. None for a window-level split (a trial has no one split there).
+pub fn fall_trial_windows<'a>(
+    trials: &'a [Trial],
+    p: &Preprocessing,
+    d: &Dataset<'_>,
+    split: &SplitSettings,
+    scale: bool,
+) -> Option<(WindowColumns<'a>, Vec<f32>)> {
+    if split.mode == SplitMode::Windows {
+        return None;
+    }
+    let all: Vec<Vec<usize>> = trials
+        .iter()
+        .map(|t| match t.name.activity.label() {
+            1 => (0..t.processed.n_windows).collect(),
+            _ => Vec::new(),
+        })
+        .collect();
+    let picks: Vec<(&Trial, &[usize])> = trials
+        .iter()
+        .zip(&all)
+        .map(|(t, w)| (t, w.as_slice()))
+        .collect();
+    let values = window_values(&picks, p, scale.then_some(&d.scaler));
+    let mut columns = WindowColumns::with_capacity(values.len() / (p.window * CHANNELS));
+    for (t, windows) in &picks {
+        for &w in windows.iter() {
+            columns.subject.push(t.name.subject.as_str());
+            columns.age_group.push(t.name.age_group.as_str());
+            columns.activity.push(t.name.activity.code);
+            columns.description.push(t.name.activity.description);
+            columns.trial.push(t.name.trial.as_str());
+            columns.start_row.push((w * p.step) as u32);
+            columns.label.push(1);
+            columns.split.push(d.subject_split[&t.name.subject]);
+        }
+    }
+    Some((columns, values))
 }
 
 /// Counts a trial's D_test windows that leak: a training window exists in the trial, and
@@ -239,12 +315,16 @@ pub fn build<'a>(
     split: &SplitSettings,
     scale: bool,
 ) -> Dataset<'a> {
-    let subject_split = split_subjects(
-        trials.iter().map(|t| t.name.subject.as_str()),
-        split.labeled_fraction,
-        split.test_fraction,
-        split.seed,
-    );
+    let subjects = trials.iter().map(|t| t.name.subject.as_str());
+    let subject_split = match split.mode {
+        SplitMode::Authors => split_subjects_like_authors(subjects),
+        _ => split_subjects(
+            subjects,
+            split.labeled_fraction,
+            split.test_fraction,
+            split.seed,
+        ),
+    };
     let splits = window_splits(trials, &subject_split, split);
     let offsets: Vec<usize> = trials
         .iter()
@@ -254,9 +334,13 @@ pub fn build<'a>(
             Some(o)
         })
         .collect();
-    let scaler = fit_scaler(trials, &offsets, &splits, p);
-    let values = window_values(trials, p, scale.then_some(&scaler), splits.len());
-    let by_subject = split.mode == SplitMode::Subjects;
+    let scaler = fit_scaler(trials, &offsets, &splits, p, split.scaler_fit);
+    let kept: Vec<(&Trial, &[usize])> = trials
+        .iter()
+        .map(|t| (t, t.processed.kept.as_slice()))
+        .collect();
+    let values = window_values(&kept, p, scale.then_some(&scaler));
+    let by_subject = split.mode != SplitMode::Windows;
 
     let mut columns = WindowColumns::with_capacity(splits.len());
     let mut counts: BTreeMap<&'static str, LabelCounts> = Split::ALL
@@ -316,6 +400,7 @@ pub fn build<'a>(
             duration_s: t.raw_rows as f64 / SISFALL_RATE_HZ,
             n_windows: t.processed.n_windows,
             kept_windows: kept.len(),
+            impact_s: (label == 1).then(|| impact_row(&t.processed.series) as f64 / p.rate_hz),
         });
     }
     leakage.subjects_on_both_sides = test_subjects.intersection(&train_subjects).count() as u64;
@@ -328,6 +413,17 @@ pub fn build<'a>(
                 (s.as_str(), subjects.map(|(k, _)| k.clone()).collect())
             })
             .collect(),
+        // D_test is a share of every D user's windows: list who has windows where.
+        SplitMode::Authors => Split::ALL
+            .iter()
+            .map(|&s| {
+                let subjects: BTreeSet<&str> = (0..columns.len())
+                    .filter(|&i| columns.split[i] == s)
+                    .map(|i| columns.subject[i])
+                    .collect();
+                (s.as_str(), subjects.into_iter().map(String::from).collect())
+            })
+            .collect(),
         SplitMode::Windows => BTreeMap::new(),
     };
     Dataset {
@@ -335,6 +431,7 @@ pub fn build<'a>(
         columns,
         values,
         scaler,
+        fitted_on: split.scaler_fit.splits(),
         counts,
         per_subject,
         leakage,
@@ -393,6 +490,7 @@ mod tests {
             labeled_fraction: 0.3,
             test_fraction: 0.5,
             seed: 42,
+            scaler_fit: ScalerFit::Training,
         };
         let d = build(&trials, &p, &split, true);
         // 3 + 3 + 0 + 2 windows; SA03 is shorter than one window.
@@ -441,6 +539,7 @@ mod tests {
             labeled_fraction: 0.25,
             test_fraction: 0.5,
             seed: 3,
+            scaler_fit: ScalerFit::Training,
         };
         let d = build(&trials, &p, &split, false);
         assert!(d.subjects_by_split.is_empty());

@@ -47,6 +47,35 @@ impl Split {
     }
 }
 
+/// Which windows the min-max scaler is fitted on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum ScalerFit {
+    /// The windows models train on: L ∪ D_train.
+    Training,
+    /// The users' data D = D_train ∪ D_test (the authors' code fits on its "train" users,
+    /// which are D).
+    D,
+}
+
+impl ScalerFit {
+    pub fn includes(self, split: Split) -> bool {
+        match self {
+            ScalerFit::Training => split.is_training(),
+            ScalerFit::D => split != Split::Labeled,
+        }
+    }
+
+    /// The split names it covers, as scaler.json lists them.
+    pub fn splits(self) -> Vec<&'static str> {
+        Split::ALL
+            .into_iter()
+            .filter(|&s| self.includes(s))
+            .map(Split::as_str)
+            .collect()
+    }
+}
+
 /// What is assigned at random: whole subjects (the paper's protocol) or single windows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
@@ -56,6 +85,12 @@ pub enum SplitMode {
     /// Each window assigned at random (LEAKY: overlapping windows of one trial land on both
     /// sides; the manifest measures the leak).
     Windows,
+    /// The authors' code (`fl_fall/dataset.py`, `task.py`, `classifier.py`): scikit-learn's
+    /// `train_test_split(users, test_size=0.4, random_state=42)` over the user numbers (SA01–23
+    /// → 1–23, SE01–15 → 24–38), the 40 % part as L; D_test is 15 % of each D user's ADL
+    /// windows (`train_test_split(test_size=0.15, random_state=42)`, windows in file order);
+    /// --labeled-fraction, --test-fraction and --seed are not used.
+    Authors,
 }
 
 /// Sizes (L, D_test) for `n` items: L = round(labeled_fraction · n), D_test =
@@ -106,6 +141,95 @@ pub fn split_subjects<'a>(
     ids.into_iter().map(str::to_string).zip(parts).collect()
 }
 
+/// The user number the authors' code gives a SisFall subject (`SA01`–`SA23` → 1–23,
+/// `SE01`–`SE15` → 24–38); None for a name that is not `SA`/`SE` + number.
+pub fn authors_user_number(subject: &str) -> Option<u32> {
+    let (prefix, number) = subject.split_at_checked(2)?;
+    let n: u32 = number.parse().ok()?;
+    match prefix {
+        "SA" => Some(n),
+        "SE" => Some(n + 23),
+        _ => None,
+    }
+}
+
+/// The authors' user split: subjects ordered by [`authors_user_number`] (numpy's `unique`),
+/// split by [`train_test_split`] with test_size 0.4 and random_state 42; the test part is L
+/// (their `classifier.py` swaps the outputs), the rest D (here `DTrain`; its D_test windows
+/// are chosen per user by [`authors_d_test`]).
+pub fn split_subjects_like_authors<'a>(
+    subjects: impl IntoIterator<Item = &'a str>,
+) -> BTreeMap<String, Split> {
+    let mut ids: Vec<&str> = subjects.into_iter().collect();
+    ids.sort_unstable_by_key(|s| (authors_user_number(s).unwrap_or(u32::MAX), *s));
+    ids.dedup();
+    let (_, labeled) = train_test_split(ids.len(), 0.4, 42);
+    let mut out: BTreeMap<String, Split> =
+        ids.iter().map(|s| (s.to_string(), Split::DTrain)).collect();
+    for i in labeled {
+        out.insert(ids[i].to_string(), Split::Labeled);
+    }
+    out
+}
+
+/// Which of one D user's `n` ADL windows (in file order) are D_test in the authors' code:
+/// `train_test_split(windows, test_size=0.15, random_state=42)`'s test part. A user with a
+/// single window keeps it for training (scikit-learn refuses to split one sample).
+pub fn authors_d_test(n: usize) -> Vec<bool> {
+    let mut out = vec![false; n];
+    if n < 2 {
+        return out;
+    }
+    for i in train_test_split(n, 0.15, 42).1 {
+        out[i] = true;
+    }
+    out
+}
+
+/// numpy's legacy `RandomState(seed)`: MT19937 seeded by `init_genrand`, as
+/// `np.random.RandomState(int)` and scikit-learn's `check_random_state(int)` make it.
+struct LegacyRandomState(rand_mt::Mt);
+
+impl LegacyRandomState {
+    fn new(seed: u32) -> Self {
+        Self(rand_mt::Mt::new(seed))
+    }
+
+    /// numpy's `random_interval(max)`: uniform on `0..=max` by masked rejection.
+    fn interval(&mut self, max: u32) -> u32 {
+        if max == 0 {
+            return 0;
+        }
+        let mask = u32::MAX >> max.leading_zeros();
+        loop {
+            let v = self.0.next_u32() & mask;
+            if v <= max {
+                return v;
+            }
+        }
+    }
+
+    /// `RandomState.permutation(n)`: `arange(n)` shuffled by Fisher–Yates from the end.
+    fn permutation(&mut self, n: usize) -> Vec<usize> {
+        let mut p: Vec<usize> = (0..n).collect();
+        for i in (1..n).rev() {
+            let j = self.interval(i as u32) as usize;
+            p.swap(i, j);
+        }
+        p
+    }
+}
+
+/// scikit-learn's `train_test_split(range(n), test_size, random_state=seed)` as index lists
+/// `(train, test)`: n_test = ⌈test_size · n⌉, the test part the first n_test entries of
+/// `RandomState(seed).permutation(n)`, the train part the rest, in permutation order.
+pub fn train_test_split(n: usize, test_size: f64, seed: u32) -> (Vec<usize>, Vec<usize>) {
+    let n_test = ((test_size * n as f64).ceil() as usize).min(n);
+    let mut perm = LegacyRandomState::new(seed).permutation(n);
+    let train = perm.split_off(n_test);
+    (train, perm)
+}
+
 /// The leaky window-level split: each of `n` windows (in output order) is assigned at random.
 pub fn split_windows(n: usize, labeled_fraction: f64, test_fraction: f64, seed: u64) -> Vec<Split> {
     assign(n, labeled_fraction, test_fraction, seed)
@@ -134,6 +258,52 @@ mod tests {
         assert_eq!(a, b, "input order must not matter");
         let c = split_subjects(ids.iter().map(String::as_str), 0.3, 0.15, 7);
         assert_ne!(a, c, "another seed gives another split");
+    }
+
+    #[test]
+    fn numpy_permutation_matches_numpy() {
+        // np.random.RandomState(42).permutation(n), numpy 2.4.6.
+        let mut rs = LegacyRandomState::new(42);
+        assert_eq!(rs.permutation(10), [8, 1, 5, 0, 7, 2, 9, 4, 3, 6]);
+        let p38 = LegacyRandomState::new(42).permutation(38);
+        assert_eq!(
+            p38,
+            [
+                33, 36, 4, 13, 30, 26, 6, 27, 24, 15, 17, 8, 16, 12, 19, 9, 32, 0, 25, 5, 11, 1,
+                37, 21, 2, 29, 35, 3, 34, 23, 31, 10, 22, 18, 20, 7, 14, 28
+            ]
+        );
+        let (train, test) = train_test_split(38, 0.4, 42);
+        assert_eq!((train.len(), test.len()), (22, 16));
+        assert_eq!(test, p38[..16]);
+    }
+
+    #[test]
+    fn authors_split_gives_their_sixteen_labelled_users() {
+        // scikit-learn 1.9.1: train_test_split(np.unique(users), test_size=0.4,
+        // random_state=42) on the numbers 1–38; its test part is the authors' L.
+        let ids = sisfall_subjects();
+        let m = split_subjects_like_authors(ids.iter().rev().map(String::as_str));
+        let labeled: Vec<&str> = m
+            .iter()
+            .filter(|(_, s)| **s == Split::Labeled)
+            .map(|(k, _)| k.as_str())
+            .collect();
+        assert_eq!(
+            labeled,
+            [
+                "SA05", "SA07", "SA09", "SA10", "SA13", "SA14", "SA16", "SA17", "SA18", "SA20",
+                "SE02", "SE04", "SE05", "SE08", "SE11", "SE14"
+            ]
+        );
+        assert_eq!(m.values().filter(|&&s| s == Split::DTrain).count(), 22);
+        assert_eq!(authors_user_number("SE15"), Some(38));
+        assert_eq!(authors_user_number("XX01"), None);
+        // 15 % of a user's ADL windows, rounded up, are D_test.
+        let t = authors_d_test(100);
+        assert_eq!(t.iter().filter(|&&x| x).count(), 15);
+        assert_eq!(authors_d_test(1), [false]);
+        assert_eq!(authors_d_test(2), [false, true]);
     }
 
     #[test]
