@@ -125,6 +125,48 @@ impl MinMaxScaler {
     }
 }
 
+/// Per-feature standardisation with scikit-learn's `StandardScaler` semantics: mean and
+/// population standard deviation (ddof 0) fitted on rows; a constant feature gets scale 1.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StandardScaler {
+    pub mean: Vec<f64>,
+    pub scale: Vec<f64>,
+}
+
+impl StandardScaler {
+    /// Fits on `x`, rows of `features` values.
+    pub fn fit_f32(x: &[f32], features: usize) -> Self {
+        let n = (x.len() / features.max(1)).max(1) as f64;
+        let mut mean = vec![0f64; features];
+        for row in x.chunks_exact(features) {
+            mean.iter_mut().zip(row).for_each(|(m, &v)| *m += f64::from(v));
+        }
+        mean.iter_mut().for_each(|m| *m /= n);
+        let mut var = vec![0f64; features];
+        for row in x.chunks_exact(features) {
+            for ((s, &v), m) in var.iter_mut().zip(row).zip(&mean) {
+                *s += (f64::from(v) - m).powi(2);
+            }
+        }
+        let scale = var
+            .into_iter()
+            .map(|s| match (s / n).sqrt() {
+                sd if sd > f64::EPSILON => sd,
+                _ => 1.0,
+            })
+            .collect();
+        Self { mean, scale }
+    }
+
+    pub fn transform_f32(&self, x: &[f32]) -> Vec<f32> {
+        let f = self.mean.len();
+        x.iter()
+            .enumerate()
+            .map(|(i, &v)| ((f64::from(v) - self.mean[i % f]) / self.scale[i % f]) as f32)
+            .collect()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -185,5 +227,16 @@ mod tests {
         a.merge(&b);
         a.finish();
         assert_eq!(a, s);
+    }
+
+    #[test]
+    fn standard_scaler_matches_scikit_learn() {
+        // StandardScaler().fit([[1, 2], [3, 2], [5, 2]]): mean_ [3, 2], scale_ [1.63299316, 1].
+        let s = StandardScaler::fit_f32(&[1.0, 2.0, 3.0, 2.0, 5.0, 2.0], 2);
+        assert_eq!(s.mean, [3.0, 2.0]);
+        assert!((s.scale[0] - 1.632_993_161_855_452).abs() < 1e-12);
+        assert_eq!(s.scale[1], 1.0);
+        let t = s.transform_f32(&[5.0, 2.0]);
+        assert!((t[0] - 1.224_744_9).abs() < 1e-6 && t[1] == 0.0);
     }
 }

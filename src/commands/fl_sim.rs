@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use indicatif::ProgressBar;
 use serde::Serialize;
 
@@ -10,8 +10,13 @@ use super::{FileDoc, Outcome, RunContext};
 use crate::fl::PrepFolder;
 use crate::fl::metrics::Prf;
 use crate::fl::model;
-use crate::fl::sim::{self, AutoencoderWindows, Event, MetricsDoc, Mode, Network, Plan, SimConfig};
-use crate::fl::train::{FlConfig, TrainConfig};
+use crate::fl::model::SavedModel;
+use crate::fl::sim::{
+    self, AutoencoderWindows, Event, MetricsDoc, Mode, Network, Plan, SimConfig, Start,
+};
+use crate::fl::stream;
+use crate::pipeline::DebounceConfig;
+use crate::fl::train::{ClassWeight, FlConfig, TrainConfig};
 use crate::io::{RunOutput, progress_bar};
 
 pub const FILES: &[FileDoc] = &[
@@ -170,6 +175,53 @@ pub struct Args {
     #[arg(long, default_value_t = 2)]
     pub threads: usize,
 
+    /// Hold this many subjects of L out of the classifier's training and validate on them each
+    /// epoch; the epoch of lowest validation loss is kept (D's metrics for the last epoch are
+    /// reported beside). 0: none (the paper).
+    #[arg(long, default_value_t = 0, value_name = "N")]
+    pub validation_subjects: usize,
+
+    /// With --validation-subjects: stop after this many epochs without improvement.
+    #[arg(long, value_name = "EPOCHS", requires = "validation_subjects")]
+    pub patience: Option<usize>,
+
+    /// Class weights of the classifier's loss: none (the paper) or balanced (n / (2 n_c)).
+    #[arg(long, value_enum, default_value_t = ClassWeight::None)]
+    pub class_weight: ClassWeight,
+
+    /// Standardise the latents (per feature, fitted on the classifier's training latents)
+    /// before the classifier; saved in model/config.json and applied by pipeline-run.
+    #[arg(long)]
+    pub standardize_latents: bool,
+
+    /// Take the autoencoder of an earlier run's model folder (or fl-sim output folder) instead
+    /// of training one; train the classifier on it. Its architecture (LSTM sizes, L2) and mode
+    /// are the folder's.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["lstm_units", "latent_units", "l2", "evaluate_model"])]
+    pub autoencoder: Option<PathBuf>,
+
+    /// Train nothing: evaluate an earlier run's whole model (autoencoder and classifier) on
+    /// --data, streaming evaluation included.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["lstm_units", "latent_units", "l2", "classifier_units"])]
+    pub evaluate_model: Option<PathBuf>,
+
+    /// Streaming evaluation: positive windows among the last --n that fire a trigger
+    /// (pipeline-run's debouncer and defaults).
+    #[arg(long, default_value_t = 2, value_name = "K")]
+    pub k: usize,
+
+    /// Streaming evaluation: windows the debouncer looks back over.
+    #[arg(long, default_value_t = 3, value_name = "N")]
+    pub n: usize,
+
+    /// Streaming evaluation: a window is positive when its fall probability is at least this.
+    #[arg(long, default_value_t = 0.5, value_name = "P")]
+    pub threshold: f64,
+
+    /// Streaming evaluation: after a trigger, no other trigger for this long.
+    #[arg(long, default_value_t = 30.0, value_name = "S")]
+    pub refractory_s: f64,
+
     /// Smoke configuration: 2 rounds / epochs and 2 classifier epochs.
     #[arg(long)]
     pub quick: bool,
@@ -229,6 +281,32 @@ impl Args {
         Ok(self)
     }
 
+    /// Takes the mode and networks of the model an earlier run saved, if one is reused.
+    fn reusing(mut self) -> Result<(Self, Start)> {
+        let Some(dir) = self.evaluate_model.clone().or(self.autoencoder.clone()) else {
+            return Ok((self, Start::Fresh));
+        };
+        let saved = SavedModel::load(&dir)?;
+        let arch = &saved.config.architecture;
+        self.mode = match saved.config.mode.as_str() {
+            "cl" => Mode::Cl,
+            _ => Mode::Fl,
+        };
+        self.lstm_units = arch.encoder_units.first().copied();
+        self.latent_units = Some(arch.latent_units());
+        self.l2 = Some(arch.l2);
+        if self.evaluate_model.is_some() {
+            self.classifier_units = Some(arch.classifier_units.clone());
+            let start = Start::Model {
+                autoencoder: saved.autoencoder,
+                classifier: saved.classifier,
+                standardizer: saved.config.latent_standardization,
+            };
+            return Ok((self, start));
+        }
+        Ok((self, Start::Autoencoder(saved.autoencoder)))
+    }
+
     /// The networks the resolved flags ask for.
     fn network(&self) -> Network {
         let d = Network::falltool();
@@ -240,10 +318,19 @@ impl Args {
         }
     }
 
-    fn sim_config(&self) -> SimConfig {
+    fn sim_config(&self, start: Start) -> SimConfig {
         SimConfig {
             mode: self.mode,
             network: self.network(),
+            start,
+            validation_subjects: self.validation_subjects,
+            standardize_latents: self.standardize_latents,
+            debounce: DebounceConfig {
+                k: self.k,
+                n: self.n,
+                refractory_s: self.refractory_s,
+                threshold: self.threshold,
+            },
             rounds: self.rounds,
             epochs: self.epochs,
             fl: FlConfig {
@@ -260,6 +347,8 @@ impl Args {
                 classifier_epochs: self.classifier_epochs,
                 seed: self.seed,
                 threads: self.threads,
+                class_weight: self.class_weight,
+                patience: self.patience,
             },
             threads: self.threads,
         }
@@ -316,11 +405,19 @@ fn progress(ctx: &RunContext, mode: Mode) -> impl FnMut(Event<'_>) + Send + '_ {
 }
 
 pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
+    let (args, start) = args.reusing()?;
     let args = args.resolved()?;
-    let cfg = args.sim_config();
+    let cfg = args.sim_config(start);
     let mut run = RunOutput::create(&args.out, args.force, "fl-sim", &args, Some(args.seed))?;
     for file in PrepFolder::files(&args.data)? {
         run.manifest().add_input(&file)?;
+    }
+    let fall_trials = args.data.join("fall_trials.parquet");
+    if fall_trials.is_file() {
+        run.manifest().add_input(&fall_trials)?;
+    }
+    for reused in [&args.autoencoder, &args.evaluate_model].into_iter().flatten() {
+        run.detail("reused_model", reused.display().to_string());
     }
     let prep = PrepFolder::read(&args.data)?;
     let set = &prep.set;
@@ -360,12 +457,35 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
         plan.labeled.len(),
         plan.d_all.len()
     ));
-    let result = sim::simulate(set, &plan, &prep.durations, &cfg, progress(ctx, args.mode))?;
+    if let Some(a) = &prep.fall_trials
+        && (a.window, a.channels) != (set.window, set.channels)
+    {
+        bail!(
+            "{}: windows of {}×{} values, windows.parquet has {}×{}",
+            args.data.join("fall_trials.parquet").display(),
+            a.window,
+            a.channels,
+            set.window,
+            set.channels
+        );
+    }
+    if prep.fall_trials.is_none() {
+        ctx.warn(format!(
+            "{} has no fall_trials.parquet (sisfall-prep before streaming evaluation): no \
+             streaming evaluation",
+            args.data.display()
+        ));
+    }
+    let result = sim::simulate(&prep, &plan, &cfg, progress(ctx, args.mode))?;
 
     let doc = &result.metrics;
-    let config = sim::model_config(set, &prep, &cfg, args.seed);
+    let config = sim::model_config(set, &prep, &cfg, &result, args.seed);
     run.write_json("metrics.json", doc)?;
     run.write("rounds.csv", sim::rounds_csv(&doc.rounds).as_bytes())?;
+    if let Some(streaming) = &doc.d.streaming {
+        let events = stream::events_csv(&streaming.trials).context("cannot write events.csv")?;
+        run.write("events.csv", &events)?;
+    }
     run.write_json("model/config.json", &config)?;
     let autoencoder = model::to_safetensors(&result.autoencoder)?;
     run.write("model/autoencoder.safetensors", &autoencoder)?;
@@ -403,12 +523,12 @@ fn summary_table(doc: &MetricsDoc, mode: &str) -> String {
     );
     let _ = writeln!(
         t,
-        "  {:<10} {:>7.2} {:>7.2} {:>7.2} {:>8.2} {:>8.2}",
+        "  {:<10} {:>7.2} {:>7} {:>7} {:>8} {:>8.2}",
         "accuracy",
         w.accuracy * 100.0,
-        w.accuracy * 100.0,
-        w.accuracy * 100.0,
-        w.accuracy * 100.0,
+        "",
+        "",
+        "",
         p.accuracy
     );
     for (name, pick, paper) in [
@@ -431,11 +551,39 @@ fn summary_table(doc: &MetricsDoc, mode: &str) -> String {
     }
     let _ = writeln!(
         t,
-        "  confusion [[tn, fp], [fn, tp]] = {:?}\n  fall trials detected {}/{}; {:.2} false alarms per hour of ADL",
+        "  confusion [[tn, fp], [fn, tp]] = {:?}\n  kept windows: fall trials with a positive window {}/{}; {:.2} false alarms per hour of ADL",
         w.confusion,
         doc.d.events.fall_trials_detected,
         doc.d.events.fall_trials,
         doc.d.events.false_alarms_per_hour
     );
+    if let Some(st) = &doc.d.streaming {
+        let (o, d) = (&st.overall, &st.settings.debounce);
+        let _ = writeln!(
+            t,
+            "  streaming (every window, {} of {} ≥ {}, {} s refractory): falls detected {}/{} \
+             ({:.2} %), median {:.2} s after impact; {:.2} false alarms per hour of ADL",
+            d.k,
+            d.n,
+            d.threshold,
+            d.refractory_s,
+            o.fall_trials_detected,
+            o.fall_trials,
+            o.sensitivity * 100.0,
+            o.latency_s.median,
+            o.false_alarms_per_hour
+        );
+    }
+    if let Some(sel) = &doc.classifier_selection {
+        let _ = writeln!(
+            t,
+            "  classifier: best epoch {} of {} on {} validation subjects; last epoch would give \
+             accuracy {:.2} %",
+            sel.best_epoch,
+            sel.trained_epochs,
+            sel.validation_subjects.len(),
+            sel.d_last_epoch.accuracy * 100.0
+        );
+    }
     t
 }

@@ -75,6 +75,11 @@ pub struct PrepFolder {
     /// The effective chain (imu::Preprocessing) sisfall-prep recorded.
     pub preprocessing: serde_json::Value,
     pub durations: Durations,
+    /// Seconds to each fall trial's impact (trials.csv's impact_s).
+    pub impacts: Durations,
+    /// Every window of every fall trial (fall_trials.parquet), for streaming evaluation;
+    /// None in folders written before it existed.
+    pub fall_trials: Option<WindowSet>,
     /// D_train subjects by trials.csv (some may have no window).
     pub d_train_subjects: BTreeSet<String>,
     /// The split mode sisfall-prep recorded (`subjects`, `windows`, `authors`), if any.
@@ -132,7 +137,12 @@ impl PrepFolder {
             .unwrap_or(prep_manifest.clone());
         let (scaling, scaler) = folder::read_scaler(&scaler_p)?;
         let windows = windows::read(&windows_p, declared_window(&prep_manifest))?;
-        let (durations, d_train_subjects) = folder::read_trials(&trials_p)?;
+        let trials = folder::read_trials(&trials_p)?;
+        let fall_trials_p = dir.join("fall_trials.parquet");
+        let fall_trials = match fall_trials_p.is_file() {
+            true => Some(windows::read(&fall_trials_p, declared_window(&prep_manifest))?.set),
+            false => None,
+        };
         let split = prep_manifest
             .pointer("/details/split")
             .and_then(|v| v.as_str())
@@ -144,8 +154,10 @@ impl PrepFolder {
             scaling,
             scaler,
             preprocessing,
-            durations,
-            d_train_subjects,
+            durations: trials.durations,
+            impacts: trials.impacts,
+            d_train_subjects: trials.d_train_subjects,
+            fall_trials,
         })
     }
 }

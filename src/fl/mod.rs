@@ -9,6 +9,7 @@ pub mod model;
 pub mod nn;
 pub mod sim;
 mod simd;
+pub mod stream;
 pub mod train;
 
 pub use data::{PrepFolder, Split, WindowMeta, WindowSet};

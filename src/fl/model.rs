@@ -14,6 +14,7 @@ pub const MODEL_FORMAT: &str = "falltool-fl-model/1";
 
 /// Per-channel min-max scaling fitted by sisfall-prep (the shared scikit-learn-style scaler).
 pub use crate::scaling::MinMaxScaler;
+use crate::scaling::StandardScaler;
 
 /// `model/config.json`.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -35,6 +36,10 @@ pub struct ModelConfig {
     pub preprocessing: serde_json::Value,
     /// sisfall-prep's scaler.json as written.
     pub scaler: serde_json::Value,
+    /// Standardisation of the flattened latents before the classifier (fl-sim
+    /// --standardize-latents), fitted on the classifier's training latents.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub latent_standardization: Option<StandardScaler>,
 }
 
 pub const LAYOUT: &str = "time-major; lstm{l}.w_ih [4H, I], lstm{l}.w_hh [4H, H], lstm{l}.b [4H] \
@@ -62,6 +67,59 @@ fn from_safetensors(template: &Params, bytes: &[u8], what: &str) -> Result<Param
         .map_err(|e| FlError::Model(format!("{what}: {e}")))?;
     Params::from_named(template, |n| map.get(n).cloned())
         .map_err(|e| FlError::Model(format!("{what}: {e}")))
+}
+
+/// An earlier run's detector: its config and weights.
+#[derive(Debug, Clone)]
+pub struct SavedModel {
+    pub config: ModelConfig,
+    pub autoencoder: Params,
+    pub classifier: Params,
+}
+
+impl SavedModel {
+    /// Reads `dir/config.json` and its two weight files; `dir` is a model folder or an fl-sim
+    /// output folder holding one (`dir/model`).
+    pub fn load(dir: &Path) -> anyhow::Result<Self> {
+        use anyhow::Context;
+        let dir = match dir.join("model/config.json").is_file() {
+            true => dir.join("model"),
+            false => dir.to_path_buf(),
+        };
+        let read = |name: &str| {
+            let p = dir.join(name);
+            std::fs::read(&p).with_context(|| format!("cannot read {}", p.display()))
+        };
+        let cfg_path = dir.join("config.json");
+        let config: ModelConfig = serde_json::from_slice(&read("config.json")?)
+            .with_context(|| format!("invalid model config {}", cfg_path.display()))?;
+        if config.format != MODEL_FORMAT {
+            anyhow::bail!(
+                "{}: format {:?}, expected {MODEL_FORMAT:?}",
+                cfg_path.display(),
+                config.format
+            );
+        }
+        let arch = &config.architecture;
+        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
+        let autoencoder = from_safetensors(
+            &init_autoencoder(arch, &mut rng),
+            &read("autoencoder.safetensors")?,
+            "autoencoder.safetensors",
+        )
+        .with_context(|| format!("invalid model in {}", dir.display()))?;
+        let classifier = from_safetensors(
+            &init_classifier(arch, &mut rng),
+            &read("classifier.safetensors")?,
+            "classifier.safetensors",
+        )
+        .with_context(|| format!("invalid model in {}", dir.display()))?;
+        Ok(Self {
+            config,
+            autoencoder,
+            classifier,
+        })
+    }
 }
 
 /// One window's classification.
@@ -157,12 +215,17 @@ impl FallDetector {
             let x = Tensor::from_slice(&windows[start * w..end * w], (end - start, t, c), &dev)?
                 .transpose(0, 1)?
                 .contiguous()?;
-            let z = self
+            let mut z = self
                 .encoder
                 .encode(&x, None)?
                 .transpose(0, 1)?
                 .contiguous()?
                 .flatten_from(1)?;
+            if let Some(s) = &self.config.latent_standardization {
+                let shape = z.shape().clone();
+                let values = s.transform_f32(&z.flatten_all()?.to_vec1::<f32>()?);
+                z = Tensor::from_vec(values, shape, &dev)?;
+            }
             let probs = candle_nn::ops::softmax_last_dim(&self.classifier.forward(&z, None)?)?;
             for row in probs.to_vec2::<f32>()? {
                 out.push(Prediction {

@@ -9,11 +9,14 @@ use serde::Serialize;
 
 use super::FlError;
 use super::data::{PrepFolder, Split, WindowMeta, WindowSet};
+use super::stream::{self, StreamEvaluation, StreamSettings, TrialStream};
+use crate::pipeline::DebounceConfig;
 use super::metrics::{self, EventMetrics, WindowEvent, WindowMetrics};
 use super::model::{self, MODEL_FORMAT, ModelConfig};
 use super::nn::{Architecture, Params};
 use super::train::{self, Client, EpochRecord, FlConfig, RoundRecord, TrainConfig};
 use crate::imu::folder::Durations;
+use crate::scaling::StandardScaler;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -110,11 +113,35 @@ pub enum AutoencoderWindows {
     All,
 }
 
+/// What a run trains, and what it takes from an earlier run's model folder instead.
+#[derive(Debug, Clone)]
+pub enum Start {
+    /// Train the autoencoder and the classifier.
+    Fresh,
+    /// Keep this autoencoder; train the classifier.
+    Autoencoder(Params),
+    /// Keep both (and the latent standardisation they were trained with): only evaluate.
+    Model {
+        autoencoder: Params,
+        classifier: Params,
+        standardizer: Option<StandardScaler>,
+    },
+}
+
 /// Everything one run needs besides the data.
 #[derive(Debug, Clone)]
 pub struct SimConfig {
     pub mode: Mode,
     pub network: Network,
+    pub start: Start,
+    /// The debouncer of the streaming evaluation (pipeline-run's).
+    pub debounce: DebounceConfig,
+    /// Subjects of L held out of the classifier's training to validate it each epoch
+    /// (seeded); the best epoch's weights are kept.
+    pub validation_subjects: usize,
+    /// Standardise the latents (mean 0, variance 1 per feature, fitted on the classifier's
+    /// training latents) before the classifier; saved with the model.
+    pub standardize_latents: bool,
     /// FL rounds.
     pub rounds: usize,
     /// CL epochs.
@@ -140,6 +167,10 @@ pub struct Evaluation {
     pub window: WindowMetrics,
     pub events: EventMetrics,
     pub by_age_group: BTreeMap<String, (WindowMetrics, EventMetrics)>,
+    /// Every window of every trial through the debouncer; None when the prep folder has no
+    /// fall_trials.parquet (written before it existed) or for D_test, whose trials are
+    /// partly D_train's under some splits.
+    pub streaming: Option<StreamEvaluation>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -167,6 +198,59 @@ pub struct MetricsDoc {
     pub labeled_set_fit: WindowMetrics,
     pub rounds: Vec<RoundRecord>,
     pub classifier_epochs: Vec<EpochRecord>,
+    /// With validation subjects: which epoch was kept, and D's window metrics had the last
+    /// epoch been kept instead (`d` is the kept, best epoch's).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub classifier_selection: Option<ClassifierSelection>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct ClassifierSelection {
+    pub validation_subjects: Vec<String>,
+    pub best_epoch: usize,
+    pub trained_epochs: usize,
+    pub d_last_epoch: WindowMetrics,
+}
+
+/// `n` subjects of L (sorted, shuffled with the run's seed) held out to validate the
+/// classifier.
+pub fn validation_subjects(
+    set: &WindowSet,
+    labeled: &[usize],
+    n: usize,
+    seed: u64,
+) -> BTreeSet<String> {
+    use rand::SeedableRng;
+    use rand::seq::SliceRandom;
+    let subjects: BTreeSet<&str> = labeled.iter().map(|&i| set.meta[i].subject.as_str()).collect();
+    let mut subjects: Vec<&str> = subjects.into_iter().collect();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(train::sub_seed(seed, &[6]));
+    subjects.shuffle(&mut rng);
+    subjects.into_iter().take(n).map(String::from).collect()
+}
+
+/// L's latents and labels split into the classifier's training part and the held-out
+/// subjects' part.
+fn partition_latents(
+    set: &WindowSet,
+    labeled: &[usize],
+    latents: &[f32],
+    width: usize,
+    held_out: &BTreeSet<String>,
+) -> (Vec<f32>, Vec<u8>, Vec<f32>, Vec<u8>) {
+    let (mut fit_x, mut fit_y, mut val_x, mut val_y) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for (k, &i) in labeled.iter().enumerate() {
+        let m = &set.meta[i];
+        let x = &latents[k * width..(k + 1) * width];
+        if held_out.contains(&m.subject) {
+            val_x.extend_from_slice(x);
+            val_y.push(m.label);
+        } else {
+            fit_x.extend_from_slice(x);
+            fit_y.push(m.label);
+        }
+    }
+    (fit_x, fit_y, val_x, val_y)
 }
 
 /// Who trains on what: the clients (D_train subjects with ADL windows) and the window sets.
@@ -268,6 +352,8 @@ pub enum Event<'a> {
 pub struct SimResult {
     pub autoencoder: Params,
     pub classifier: Params,
+    /// Applied to the latents before the classifier (saved in config.json).
+    pub latent_standardization: Option<StandardScaler>,
     pub metrics: MetricsDoc,
     pub autoencoder_seconds: f64,
     /// Wall time of each round / epoch (training plus the D_test validation pass).
@@ -319,7 +405,51 @@ pub fn evaluate(
         window,
         events,
         by_age_group,
+        streaming: None,
     }
+}
+
+/// Each D trial (split not L) as a stream of every one of its windows: ADL trials from the
+/// training windows (all kept), fall trials from `fall_trials`; `prob` gives the fall
+/// probability of window `i` of `set` or, with `true`, of `fall_trials`.
+fn d_streams<'a>(
+    set: &'a WindowSet,
+    fall_trials: &'a WindowSet,
+    prep: &PrepFolder,
+    prob: impl Fn(bool, usize) -> f32,
+) -> Vec<TrialStream<'a>> {
+    type Key<'k> = (&'k str, &'k str, &'k str);
+    let mut streams: BTreeMap<Key<'a>, TrialStream<'a>> = BTreeMap::new();
+    let sources = [(false, set), (true, fall_trials)];
+    for (is_fall_file, windows) in sources {
+        for (i, m) in windows.meta.iter().enumerate() {
+            if m.split == Split::Labeled || (m.label == 1) != is_fall_file {
+                continue;
+            }
+            let key = (m.subject.as_str(), m.activity.as_str(), m.trial.as_str());
+            let owned = (m.subject.clone(), m.activity.clone(), m.trial.clone());
+            streams
+                .entry(key)
+                .or_insert_with(|| TrialStream {
+                    subject: &m.subject,
+                    age_group: &m.age_group,
+                    activity: &m.activity,
+                    trial: &m.trial,
+                    impact_s: is_fall_file
+                        .then(|| prep.impacts.get(&owned).copied().unwrap_or(f64::NAN)),
+                    duration_s: prep.durations.get(&owned).copied().unwrap_or(0.0),
+                    windows: Vec::new(),
+                })
+                .windows
+                .push((m.start_row, prob(is_fall_file, i)));
+        }
+    }
+    streams.into_values().collect()
+}
+
+/// The rate of the windows' series (sisfall-prep's preprocessing chain, `rate_hz`).
+fn rate_hz(prep: &PrepFolder) -> Option<f64> {
+    prep.preprocessing.get("rate_hz").and_then(|v| v.as_f64())
 }
 
 /// Trains the autoencoder as `cfg.mode` says, on a pool of `cfg.threads` threads.
@@ -373,26 +503,34 @@ fn train_autoencoder(
 
 /// The whole experiment on `set` (see the module doc); `on_event` hears of its progress.
 pub fn simulate(
-    set: &WindowSet,
+    prep: &PrepFolder,
     plan: &Plan,
-    durations: &Durations,
     cfg: &SimConfig,
     mut on_event: impl FnMut(Event<'_>) + Send,
 ) -> Result<SimResult, FlError> {
+    let set = &prep.set;
+    let durations = &prep.durations;
     let arch = cfg.network.architecture(set.window, set.channels);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(cfg.threads)
         .build()?;
     let started = Instant::now();
-    on_event(Event::AutoencoderStarted {
-        steps: match cfg.mode {
-            Mode::Fl => cfg.rounds,
-            Mode::Cl => cfg.epochs,
-        },
-    });
-    let (ae, rounds, round_seconds) =
-        train_autoencoder(&arch, set, plan, cfg, &pool, &mut on_event)?;
-    on_event(Event::AutoencoderDone);
+    let (ae, rounds, round_seconds) = match &cfg.start {
+        Start::Fresh => {
+            on_event(Event::AutoencoderStarted {
+                steps: match cfg.mode {
+                    Mode::Fl => cfg.rounds,
+                    Mode::Cl => cfg.epochs,
+                },
+            });
+            let trained = train_autoencoder(&arch, set, plan, cfg, &pool, &mut on_event)?;
+            on_event(Event::AutoencoderDone);
+            trained
+        }
+        Start::Autoencoder(ae) | Start::Model { autoencoder: ae, .. } => {
+            (ae.clone(), Vec::new(), Vec::new())
+        }
+    };
     let autoencoder_seconds = started.elapsed().as_secs_f64();
 
     let started_clf = Instant::now();
@@ -403,25 +541,90 @@ pub fn simulate(
         ))
     })?;
     let l_labels: Vec<u8> = plan.labeled.iter().map(|&i| set.meta[i].label).collect();
-    on_event(Event::ClassifierStarted {
-        epochs: cfg.train.classifier_epochs,
-    });
-    let mut tc = cfg.train.clone();
-    tc.threads = match cfg.mode {
-        Mode::Fl => 1,
-        Mode::Cl => cfg.threads,
+    let held_out = validation_subjects(set, &plan.labeled, cfg.validation_subjects, cfg.train.seed);
+    let latent_width = arch.window * arch.latent_units();
+    let (fit_latents, fit_labels, val_latents, val_labels) =
+        partition_latents(set, &plan.labeled, &l_latents, latent_width, &held_out);
+    let standardizer = match (&cfg.start, cfg.standardize_latents) {
+        (Start::Model { standardizer, .. }, _) => standardizer.clone(),
+        (_, false) => None,
+        _ => Some(StandardScaler::fit_f32(&fit_latents, latent_width)),
     };
-    let (clf, clf_epochs) = pool.install(|| {
-        train::train_classifier(&arch, &tc, &l_latents, &l_labels, |e| {
-            on_event(Event::ClassifierEpoch(e))
-        })
-    })?;
-    on_event(Event::ClassifierDone);
+    let standardize = |x: Vec<f32>| match &standardizer {
+        Some(s) => s.transform_f32(&x),
+        None => x,
+    };
+    let (fit_latents, val_latents) = (standardize(fit_latents), standardize(val_latents));
+    let (l_latents, d_latents) = (standardize(l_latents), standardize(d_latents));
+    let (clf, clf_epochs, last_epoch) = match &cfg.start {
+        Start::Model { classifier, .. } => (classifier.clone(), Vec::new(), None),
+        _ => {
+            on_event(Event::ClassifierStarted {
+                epochs: cfg.train.classifier_epochs,
+            });
+            let mut tc = cfg.train.clone();
+            tc.threads = match cfg.mode {
+                Mode::Fl => 1,
+                Mode::Cl => cfg.threads,
+            };
+            let validation = (!val_labels.is_empty()).then_some((&val_latents[..], &val_labels[..]));
+            let fit = pool.install(|| {
+                train::train_classifier(&arch, &tc, &fit_latents, &fit_labels, validation, |e| {
+                    on_event(Event::ClassifierEpoch(e))
+                })
+            })?;
+            on_event(Event::ClassifierDone);
+            let last = fit.best.as_ref().map(|(best_epoch, _)| {
+                let trained = fit.epochs.len();
+                (*best_epoch, trained, fit.last.clone())
+            });
+            (fit.chosen().clone(), fit.epochs, last)
+        }
+    };
     let l_pred = train::predict(&arch, &clf, &l_latents, plan.labeled.len())?;
+    let d_prob = train::fall_probabilities(&arch, &clf, &d_latents, plan.d_all.len())?;
     let d_pred = train::predict(&arch, &clf, &d_latents, plan.d_all.len())?;
+    let streaming = match (&prep.fall_trials, rate_hz(prep)) {
+        (Some(falls), Some(rate_hz)) => {
+            let fall_idx = falls.select(|m| m.split != Split::Labeled);
+            let fall_latents =
+                standardize(pool.install(|| train::latents(&arch, &ae, falls, &fall_idx))?);
+            let fall_prob =
+                train::fall_probabilities(&arch, &clf, &fall_latents, fall_idx.len())?;
+            let at = |list: &[usize]| -> BTreeMap<usize, usize> {
+                list.iter().enumerate().map(|(k, &i)| (i, k)).collect()
+            };
+            let (d_pos, fall_pos) = (at(&plan.d_all), at(&fall_idx));
+            let streams = d_streams(set, falls, prep, |in_falls, i| match in_falls {
+                true => fall_prob[fall_pos[&i]],
+                false => d_prob[d_pos[&i]],
+            });
+            let settings = StreamSettings {
+                debounce: cfg.debounce,
+                rate_hz,
+                window: set.window,
+            };
+            Some(stream::evaluate(&streams, &settings))
+        }
+        _ => None,
+    };
     let classifier_seconds = started_clf.elapsed().as_secs_f64();
 
-    let d = evaluate(set, &plan.d_all, &d_pred, durations);
+    let mut d = evaluate(set, &plan.d_all, &d_pred, durations);
+    d.streaming = streaming;
+    let classifier_selection = match last_epoch {
+        Some((best_epoch, trained_epochs, last)) => {
+            let last_pred = train::predict(&arch, &last, &d_latents, plan.d_all.len())?;
+            let d_labels: Vec<u8> = plan.d_all.iter().map(|&i| set.meta[i].label).collect();
+            Some(ClassifierSelection {
+                validation_subjects: held_out.iter().cloned().collect(),
+                best_epoch,
+                trained_epochs,
+                d_last_epoch: metrics::window_metrics(&d_labels, &last_pred),
+            })
+        }
+        None => None,
+    };
     let pos: BTreeMap<usize, usize> = plan
         .d_all
         .iter()
@@ -451,10 +654,12 @@ pub fn simulate(
         labeled_set_fit: metrics::window_metrics(&l_labels, &l_pred),
         rounds,
         classifier_epochs: clf_epochs,
+        classifier_selection,
     };
     Ok(SimResult {
         autoencoder: ae,
         classifier: clf,
+        latent_standardization: standardizer,
         metrics,
         autoencoder_seconds,
         round_seconds,
@@ -463,7 +668,13 @@ pub fn simulate(
 }
 
 /// model/config.json for a detector trained by `simulate` on `prep`.
-pub fn model_config(set: &WindowSet, prep: &PrepFolder, cfg: &SimConfig, seed: u64) -> ModelConfig {
+pub fn model_config(
+    set: &WindowSet,
+    prep: &PrepFolder,
+    cfg: &SimConfig,
+    result: &SimResult,
+    seed: u64,
+) -> ModelConfig {
     let mode = cfg.mode;
     ModelConfig {
         format: MODEL_FORMAT.to_string(),
@@ -476,6 +687,7 @@ pub fn model_config(set: &WindowSet, prep: &PrepFolder, cfg: &SimConfig, seed: u
         scaling: prep.scaling.clone(),
         preprocessing: prep.preprocessing.clone(),
         scaler: prep.scaler.clone(),
+        latent_standardization: result.latent_standardization.clone(),
     }
 }
 

@@ -28,6 +28,37 @@ pub struct TrainConfig {
     /// Threads each batch's rows are split over when one model trains alone (cl mode); fl
     /// clients train on one thread each, and evaluation runs chunks of windows in parallel.
     pub threads: usize,
+    /// How the classifier's loss weighs the two classes.
+    pub class_weight: ClassWeight,
+    /// Stop the classifier after this many epochs without a lower validation loss (only with
+    /// a validation set).
+    pub patience: Option<usize>,
+}
+
+/// Weights of the classes in the classifier's cross-entropy.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum ClassWeight {
+    /// Every window weighs 1 (the paper).
+    None,
+    /// scikit-learn's "balanced": class c weighs n / (2 · n_c); the loss is the mean of the
+    /// weighted per-window losses, as Keras applies `class_weight`.
+    Balanced,
+}
+
+impl ClassWeight {
+    /// `[ADL, fall]` weights for these labels.
+    pub fn weights(self, labels: &[u8]) -> [f32; 2] {
+        let falls = labels.iter().filter(|&&l| l == 1).count();
+        let counts = [labels.len() - falls, falls];
+        match self {
+            ClassWeight::None => [1.0, 1.0],
+            ClassWeight::Balanced => counts.map(|c| match c {
+                0 => 1.0,
+                c => labels.len() as f32 / (2.0 * c as f32),
+            }),
+        }
+    }
 }
 
 /// The federated protocol.
@@ -69,6 +100,46 @@ pub struct EpochRecord {
     pub epoch: usize,
     pub loss: f64,
     pub accuracy: f64,
+    /// Mean cross-entropy on the validation subjects, when some are held out of L.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub validation_loss: Option<f64>,
+}
+
+/// A trained classifier: its weights after the last epoch and, with a validation set, after
+/// the epoch of lowest validation loss.
+#[derive(Debug, Clone)]
+pub struct ClassifierFit {
+    pub last: Params,
+    pub best: Option<(usize, Params)>,
+    pub epochs: Vec<EpochRecord>,
+}
+
+impl ClassifierFit {
+    /// The weights to keep: the best epoch's when there is a validation set (Keras'
+    /// `EarlyStopping(restore_best_weights=True)`), else the last.
+    pub fn chosen(&self) -> &Params {
+        self.best.as_ref().map_or(&self.last, |(_, p)| p)
+    }
+}
+
+/// Mean cross-entropy of latents `[N, D]` (no dropout).
+fn mean_cross_entropy(
+    model: &Classifier,
+    latents: &[f32],
+    labels: &[u8],
+) -> candle_core::Result<f64> {
+    let dev = Device::Cpu;
+    let d = latents.len() / labels.len().max(1);
+    let mut total = 0.0;
+    for start in (0..labels.len()).step_by(4096) {
+        let end = (start + 4096).min(labels.len());
+        let x = Tensor::from_slice(&latents[start * d..end * d], (end - start, d), &dev)?;
+        let ys: Vec<u32> = labels[start..end].iter().map(|&l| u32::from(l)).collect();
+        let y = Tensor::from_vec(ys, end - start, &dev)?;
+        let loss = candle_nn::loss::cross_entropy(&model.forward(&x, None)?, &y)?;
+        total += f64::from(loss.to_scalar::<f32>()?) * (end - start) as f64;
+    }
+    Ok(total / labels.len().max(1) as f64)
 }
 
 fn adam(vars: Vec<candle_core::Var>, lr: f64) -> candle_core::Result<AdamW> {
@@ -374,14 +445,18 @@ pub fn latents(
     Ok(parts.concat())
 }
 
-/// Trains the classifier on latents `[N, D]` with labels, cross-entropy on logits.
+/// Trains the classifier on latents `[N, D]` with labels, cross-entropy on logits weighted by
+/// `train.class_weight`; with `validation` (latents and labels of held-out subjects) it
+/// records the validation loss each epoch, keeps the best epoch's weights, and stops after
+/// `train.patience` epochs without improvement.
 pub fn train_classifier(
     arch: &Architecture,
     train: &TrainConfig,
     latents: &[f32],
     labels: &[u8],
+    validation: Option<(&[f32], &[u8])>,
     mut on_epoch: impl FnMut(&EpochRecord),
-) -> Result<(Params, Vec<EpochRecord>), FlError> {
+) -> Result<ClassifierFit, FlError> {
     if labels.is_empty() {
         return Err(FlError::EmptyLabeledSet);
     }
@@ -394,8 +469,11 @@ pub fn train_classifier(
     let model = Classifier::new(arch, &init, &dev)?;
     let mut opt = adam(model.vars(), train.classifier_learning_rate)?;
     let mut rng = ChaCha8Rng::seed_from_u64(sub_seed(train.seed, &[5]));
+    let class_weights = train.class_weight.weights(labels);
+    let weighted = train.class_weight != ClassWeight::None;
     let mut order: Vec<usize> = (0..labels.len()).collect();
     let mut records = Vec::new();
+    let mut best: Option<(usize, f64, Params)> = None;
     for epoch in 1..=train.classifier_epochs {
         order.shuffle(&mut rng);
         let (mut total, mut correct) = (0.0, 0usize);
@@ -407,27 +485,80 @@ pub fn train_classifier(
                 ys.push(u32::from(labels[i]));
             }
             let x = Tensor::from_vec(xs, (chunk.len(), d), &dev)?;
-            let y = Tensor::from_vec(ys, chunk.len(), &dev)?;
             let logits = model.forward(&x, Some(&mut rng))?;
-            let loss = candle_nn::loss::cross_entropy(&logits, &y)?;
+            let loss = if weighted {
+                let w: Vec<f32> = ys.iter().map(|&y| class_weights[y as usize]).collect();
+                let w = Tensor::from_vec(w, chunk.len(), &dev)?;
+                let y = Tensor::from_vec(ys.clone(), (chunk.len(), 1), &dev)?;
+                let nll = candle_nn::ops::log_softmax(&logits, 1)?
+                    .gather(&y, 1)?
+                    .squeeze(1)?
+                    .neg()?;
+                (nll * w)?.mean_all()?
+            } else {
+                let y = Tensor::from_vec(ys.clone(), chunk.len(), &dev)?;
+                candle_nn::loss::cross_entropy(&logits, &y)?
+            };
             opt.backward_step(&loss)?;
             total += f64::from(loss.to_scalar::<f32>()?) * chunk.len() as f64;
-            let pred = logits.argmax(1)?;
-            correct += pred
+            let y = Tensor::from_vec(ys, chunk.len(), &dev)?;
+            correct += logits
+                .argmax(1)?
                 .eq(&y)?
                 .to_dtype(DType::F32)?
                 .sum_all()?
                 .to_scalar::<f32>()? as usize;
         }
+        let validation_loss = match validation {
+            Some((x, y)) if !y.is_empty() => Some(mean_cross_entropy(&model, x, y)?),
+            _ => None,
+        };
         let r = EpochRecord {
             epoch,
             loss: total / labels.len() as f64,
             accuracy: correct as f64 / labels.len() as f64,
+            validation_loss,
         };
         on_epoch(&r);
         records.push(r);
+        if let Some(v) = validation_loss {
+            if best.as_ref().is_none_or(|(_, b, _)| v < *b) {
+                best = Some((epoch, v, model.params()?));
+            }
+            let best_epoch = best.as_ref().map_or(epoch, |(e, _, _)| *e);
+            if train.patience.is_some_and(|p| epoch - best_epoch >= p) {
+                break;
+            }
+        }
     }
-    Ok((model.params()?, records))
+    Ok(ClassifierFit {
+        last: model.params()?,
+        best: best.map(|(e, _, p)| (e, p)),
+        epochs: records,
+    })
+}
+
+/// Softmax probability of a fall for latents `[N, D]`.
+pub fn fall_probabilities(
+    arch: &Architecture,
+    params: &Params,
+    latents: &[f32],
+    n: usize,
+) -> candle_core::Result<Vec<f32>> {
+    let dev = Device::Cpu;
+    if n == 0 {
+        return Ok(vec![]);
+    }
+    let d = latents.len() / n;
+    let model = Classifier::new(arch, params, &dev)?;
+    let mut out = Vec::with_capacity(n);
+    for start in (0..n).step_by(4096) {
+        let end = (start + 4096).min(n);
+        let x = Tensor::from_slice(&latents[start * d..end * d], (end - start, d), &dev)?;
+        let p = candle_nn::ops::softmax_last_dim(&model.forward(&x, None)?)?;
+        out.extend(p.narrow(1, 1, 1)?.flatten_all()?.to_vec1::<f32>()?);
+    }
+    Ok(out)
 }
 
 /// Predicted classes (argmax of the logits) of latents `[N, D]`.

@@ -41,10 +41,11 @@ pub enum FolderError {
         line: usize,
         source: csv::Error,
     },
-    #[error("{}: line {line}: duration_s {value:?} is not a number", path.display())]
-    Duration {
+    #[error("{}: line {line}: {column} {value:?} is not a number", path.display())]
+    Number {
         path: PathBuf,
         line: usize,
+        column: &'static str,
         value: String,
         source: std::num::ParseFloatError,
     },
@@ -123,8 +124,19 @@ pub fn trials_csv(rows: &[TrialRow]) -> Result<Vec<u8>, csv::Error> {
 /// Recording length in seconds per (subject, activity, trial).
 pub type Durations = BTreeMap<(String, String, String), f64>;
 
-/// trials.csv read back: each trial's duration, and the subjects of D_train.
-pub fn read_trials(path: &Path) -> Result<(Durations, BTreeSet<String>), FolderError> {
+/// trials.csv read back.
+#[derive(Debug, Clone, Default)]
+pub struct Trials {
+    pub durations: Durations,
+    /// Seconds from each fall trial's start to its impact (trials.csv's impact_s; older
+    /// folders have none).
+    pub impacts: Durations,
+    /// The subjects of D_train.
+    pub d_train_subjects: BTreeSet<String>,
+}
+
+/// trials.csv read back: each trial's duration and impact, and the subjects of D_train.
+pub fn read_trials(path: &Path) -> Result<Trials, FolderError> {
     let p = || path.to_path_buf();
     let mut reader =
         csv::Reader::from_path(path).map_err(|source| FolderError::Csv { path: p(), source })?;
@@ -145,8 +157,8 @@ pub fn read_trials(path: &Path) -> Result<(Durations, BTreeSet<String>), FolderE
         idx("split")?,
         idx("duration_s")?,
     );
-    let mut durations = BTreeMap::new();
-    let mut d_train = BTreeSet::new();
+    let impact = headers.iter().position(|h| h == "impact_s");
+    let mut out = Trials::default();
     for (k, rec) in reader.records().enumerate() {
         let line = k + 2;
         let rec = rec.map_err(|source| FolderError::Record {
@@ -155,23 +167,29 @@ pub fn read_trials(path: &Path) -> Result<(Durations, BTreeSet<String>), FolderE
             source,
         })?;
         let field = |k: usize| rec.get(k).unwrap_or("");
-        let dur: f64 = field(d).parse().map_err(|source| FolderError::Duration {
-            path: p(),
-            line,
-            value: field(d).to_string(),
-            source,
-        })?;
+        let number = |k: usize, column: &'static str| {
+            field(k).parse::<f64>().map_err(|source| FolderError::Number {
+                path: p(),
+                line,
+                column,
+                value: field(k).to_string(),
+                source,
+            })
+        };
         let key = (
             field(s).to_string(),
             field(a).to_string(),
             field(t).to_string(),
         );
-        durations.insert(key, dur);
+        if let Some(k) = impact.filter(|&k| !field(k).is_empty()) {
+            out.impacts.insert(key.clone(), number(k, "impact_s")?);
+        }
+        out.durations.insert(key, number(d, "duration_s")?);
         if field(sp) == "d_train" {
-            d_train.insert(field(s).to_string());
+            out.d_train_subjects.insert(field(s).to_string());
         }
     }
-    Ok((durations, d_train))
+    Ok(out)
 }
 
 #[cfg(test)]
@@ -224,20 +242,30 @@ mod tests {
             duration_s: 10.0,
             n_windows: 17,
             kept_windows: 17,
+            impact_s: None,
         };
-        let bytes = trials_csv(&[row("SA01", "d_train"), row("SA02", "labeled")]).unwrap();
+        let mut fall = row("SA02", "labeled");
+        fall.activity = "F01";
+        fall.impact_s = Some(6.25);
+        let bytes = trials_csv(&[row("SA01", "d_train"), row("SA02", "labeled"), fall]).unwrap();
         let text = String::from_utf8(bytes).unwrap();
         assert!(text.starts_with("subject,age_group,activity,trial,split,raw_rows,"));
-        assert!(text.contains("\nSA01,young,D01,R01,d_train,2000,200,10.0,17,17\n"));
+        assert!(text.contains("\nSA01,young,D01,R01,d_train,2000,200,10.0,17,17,\n"));
         std::fs::write(&path, &text).unwrap();
-        let (durations, d_train) = read_trials(&path).unwrap();
+        let trials = read_trials(&path).unwrap();
         assert_eq!(
-            durations[&("SA02".into(), "D01".into(), "R01".into())],
+            trials.durations[&("SA02".into(), "D01".into(), "R01".into())],
             10.0
         );
+        assert_eq!(trials.impacts.len(), 1);
+        assert_eq!(
+            trials.impacts[&("SA02".into(), "F01".into(), "R01".into())],
+            6.25
+        );
+        let d_train = trials.d_train_subjects;
         assert_eq!(d_train.into_iter().collect::<Vec<_>>(), ["SA01"]);
 
-        std::fs::write(&path, text.replace("10.0,17,17\nSA02", "ten,17,17\nSA02")).unwrap();
+        std::fs::write(&path, text.replace("10.0,17,17,\nSA02", "ten,17,17,\nSA02")).unwrap();
         let err = read_trials(&path).unwrap_err().to_string();
         assert!(
             err.ends_with("line 2: duration_s \"ten\" is not a number"),
