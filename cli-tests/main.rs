@@ -1,5 +1,6 @@
 //! End-to-end tests of the built `falltool` binary, one module per subcommand.
 
+mod authors_protocol;
 mod bag_conformance;
 mod bag_to_fingerprint;
 mod combine_reliability;

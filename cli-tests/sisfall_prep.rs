@@ -496,7 +496,7 @@ fn skip_bad_skips_counts_and_lists_and_short_trials_are_counted() {
     assert_eq!(d["ignored_files"], serde_json::json!(["SA01/notes.md"]));
     let csv = std::fs::read_to_string(t.path("prep/trials.csv")).unwrap();
     let short = csv.lines().find(|l| l.contains("D03")).unwrap();
-    assert!(short.ends_with(",390,39,1.95,0,0"), "{short}");
+    assert!(short.ends_with(",390,39,1.95,0,0,"), "{short}");
 }
 
 #[test]
@@ -587,7 +587,7 @@ fn poly_resampling_and_savgol_run_and_preset_refuses_processing_flags() {
         csv.lines()
             .nth(1)
             .unwrap()
-            .ends_with(",2400,600,12.0,11,11"),
+            .ends_with(",2400,600,12.0,11,11,"),
         "{csv}"
     );
     let m = read_json(&t.path("prep/manifest.json"));

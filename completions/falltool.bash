@@ -354,7 +354,7 @@ _falltool() {
             return 0
             ;;
         falltool__subcmd__fl__subcmd__sim)
-            opts="-q -h -V --data --out --mode --rounds --epochs --local-epochs --client-fraction --dropout-rate --batch-size --learning-rate --classifier-epochs --classifier-batch-size --classifier-learning-rate --seed --threads --quick --force --json --quiet --help --version"
+            opts="-q -h -V --data --out --mode --preset --l2 --lstm-units --latent-units --classifier-units --autoencoder-windows --rounds --epochs --local-epochs --client-fraction --dropout-rate --batch-size --learning-rate --classifier-epochs --classifier-batch-size --classifier-learning-rate --seed --threads --validation-subjects --patience --class-weight --standardize-latents --autoencoder --evaluate-model --k --n --threshold --refractory-s --quick --force --json --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -370,6 +370,30 @@ _falltool() {
                     ;;
                 --mode)
                     COMPREPLY=($(compgen -W "fl cl" -- "${cur}"))
+                    return 0
+                    ;;
+                --preset)
+                    COMPREPLY=($(compgen -W "authors" -- "${cur}"))
+                    return 0
+                    ;;
+                --l2)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --lstm-units)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --latent-units)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --classifier-units)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --autoencoder-windows)
+                    COMPREPLY=($(compgen -W "adl all" -- "${cur}"))
                     return 0
                     ;;
                 --rounds)
@@ -417,6 +441,42 @@ _falltool() {
                     return 0
                     ;;
                 --threads)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --validation-subjects)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --patience)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --class-weight)
+                    COMPREPLY=($(compgen -W "none balanced" -- "${cur}"))
+                    return 0
+                    ;;
+                --autoencoder)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --evaluate-model)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --k)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --n)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --threshold)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --refractory-s)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
@@ -780,7 +840,7 @@ _falltool() {
             return 0
             ;;
         falltool__subcmd__sisfall__subcmd__prep)
-            opts="-q -h -V --input --out --force --preset --accel --rate --resample --smooth --ewm-span --ewm-alpha --ewm-adjust --savgol-window --savgol-order --window --step --fall-windows --momentum-threshold --split --labeled-fraction --test-fraction --seed --no-scale --skip-bad --json --quiet --help --version"
+            opts="-q -h -V --input --out --force --preset --accel --rate --resample --smooth --ewm-span --ewm-alpha --ewm-adjust --savgol-window --savgol-order --window --step --fall-windows --momentum-threshold --split --scaler-fit --labeled-fraction --test-fraction --seed --no-scale --skip-bad --json --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -795,7 +855,7 @@ _falltool() {
                     return 0
                     ;;
                 --preset)
-                    COMPREPLY=($(compgen -W "paper" -- "${cur}"))
+                    COMPREPLY=($(compgen -W "paper authors" -- "${cur}"))
                     return 0
                     ;;
                 --accel)
@@ -851,7 +911,11 @@ _falltool() {
                     return 0
                     ;;
                 --split)
-                    COMPREPLY=($(compgen -W "subjects windows" -- "${cur}"))
+                    COMPREPLY=($(compgen -W "subjects windows authors" -- "${cur}"))
+                    return 0
+                    ;;
+                --scaler-fit)
+                    COMPREPLY=($(compgen -W "training d" -- "${cur}"))
                     return 0
                     ;;
                 --labeled-fraction)

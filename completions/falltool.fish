@@ -40,7 +40,8 @@ complete -c falltool -n "__fish_falltool_needs_command" -f -a "combine-reliabili
 complete -c falltool -n "__fish_falltool_needs_command" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
 complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l input -d 'The SisFall root folder (holding SA01 … SE15)' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l out -d 'Output folder (windows.parquet, scaler.json, trials.csv, manifest.json)' -r -F
-complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l preset -d 'paper: the authors\' published settings — ADXL345 + gyro, 20 Hz by linear interpolation on a 50 ms grid (40 rows × 50 ms = the paper\'s 2 s windows; the paper\'s text says 50 Hz, their code does 20 Hz), EWM span 5 adjust=false, no Savitzky–Golay, window 40 step 10, momentum fall windows, subject split. Cannot be combined with the processing flags' -r -f -a "paper\t'The authors\' published settings (see --preset)'"
+complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l preset -d 'paper: the authors\' published settings — ADXL345 + gyro, 20 Hz by linear interpolation on a 50 ms grid (40 rows × 50 ms = the paper\'s 2 s windows; the paper\'s text says 50 Hz, their code does 20 Hz), EWM span 5 adjust=false, no Savitzky–Golay, window 40 step 10, momentum fall windows, subject split. authors: the same processing with the authors\' code\'s split (--split authors) and scaler (--scaler-fit d), the protocol their table came from. Cannot be combined with the processing flags' -r -f -a "paper\t'The authors\' published settings (see --preset)'
+authors\t'The paper\'s settings with the authors\' code\'s split and scaler (see --preset)'"
 complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l accel -d 'Accelerometer for the 3 acceleration channels (always with the ITG3200 gyroscope)' -r -f -a "adxl345\t'ADXL345 (columns 1–3), 13 bit over ±16 g: what the authors used'
 mma8451q\t'MMA8451Q (columns 7–9), 14 bit over ±8 g'"
 complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l rate -d 'Output rate in Hz (SisFall is 200 Hz)' -r
@@ -60,8 +61,11 @@ complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l step 
 complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l fall-windows -d 'Which windows of fall trials to keep: all, or momentum (the authors\' rule: a window is kept when its gyroscope momentum — Σ_t |value| averaged over gyro x y z — and its accelerometer momentum both exceed min + threshold·(max − min) over the trial\'s windows; if none passes both, those passing the gyroscope test are kept)' -r -f -a "all\t'Keep every window of fall trials'
 momentum\t'The authors\' rule: keep the windows around the impact (see --momentum-threshold)'"
 complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l momentum-threshold -d 'Threshold of the momentum rule, as a fraction of the trial\'s momentum range' -r
-complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l split -d 'How to split: subjects (the paper\'s subject-independent protocol) or windows (random window-level split; leaky, for measuring the leak)' -r -f -a "subjects\t'Subject-independent: each subject\'s windows all land in one of L, D_train, D_test'
-windows\t'Each window assigned at random (LEAKY: overlapping windows of one trial land on both sides; the manifest measures the leak)'"
+complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l split -d 'How to split: subjects (the paper\'s subject-independent protocol), windows (random window-level split; leaky, for measuring the leak) or authors (the authors\' code: their 16 labelled users by scikit-learn\'s train_test_split, D_test 15 % of each D user\'s ADL windows)' -r -f -a "subjects\t'Subject-independent: each subject\'s windows all land in one of L, D_train, D_test'
+windows\t'Each window assigned at random (LEAKY: overlapping windows of one trial land on both sides; the manifest measures the leak)'
+authors\t'The authors\' code (`fl_fall/dataset.py`, `task.py`, `classifier.py`): scikit-learn\'s `train_test_split(users, test_size=0.4, random_state=42)` over the user numbers (SA01–23 → 1–23, SE01–15 → 24–38), the 40 % part as L; D_test is 15 % of each D user\'s ADL windows (`train_test_split(test_size=0.15, random_state=42)`, windows in file order); --labeled-fraction, --test-fraction and --seed are not used'"
+complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l scaler-fit -d 'Which windows the min-max scaler is fitted on: training (L ∪ D_train) or d (the users\' data D, as the authors\' code does)' -r -f -a "training\t'The windows models train on: L ∪ D_train'
+d\t'The users\' data D = D_train ∪ D_test (the authors\' code fits on its "train" users, which are D)'"
 complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l labeled-fraction -d 'Fraction of subjects (or windows) forming the cloud\'s labelled set L' -r
 complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l test-fraction -d 'Fraction of D (subjects or windows outside L) forming D_test; the rest is D_train' -r
 complete -c falltool -n "__fish_falltool_using_subcommand sisfall-prep" -l seed -d 'Seed of the split (ChaCha8)' -r
@@ -76,18 +80,36 @@ complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l data -d 'si
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l out -d 'Output folder' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l mode -d 'fl: federated autoencoder (FedAvg); cl: centralised baseline' -r -f -a "fl\t'One simulated edge client per D_train subject, FedAvg each round'
 cl\t'The same autoencoder trained centrally on all of D_train'"
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l preset -d 'authors: what the authors\' code effectively trains — no L2 (their GradientTape loops minimise the MSE alone, so the declared l2(0.01) never reaches the gradient), classifier 256-64, LSTM 64-32-64, batch 256, Adam 1e-4, the autoencoder on ADL windows. Use it on `sisfall-prep --preset authors` output. Flags given explicitly override it' -r -f -a "authors\t'What the authors\' code effectively trains (see --preset)'"
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l l2 -d 'L2 coefficient on the LSTM input kernels, added to the loss [default: 0.01; authors: 0]' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l lstm-units -d 'Units of the outer LSTM layers (encoder and decoder) [default: 64]' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l latent-units -d 'Units of the latent LSTM layer [default: 32]' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l classifier-units -d 'Hidden dense layers of the classifier, comma-separated [default: 512,128; authors: 256,64]' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l autoencoder-windows -d 'Which D_train windows train the autoencoder: adl, or all (falls included) [default: adl]' -r -f -a "adl\t'The ADL windows (the paper; the authors\' Flower App and paper-era CL)'
+all\t'Every window, falls included (the authors\' CL at HEAD)'"
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l rounds -d 'FL rounds' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l epochs -d 'CL epochs' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l local-epochs -d 'Local epochs each selected client trains per round' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l client-fraction -d 'Fraction of the clients selected each round (seeded; at least one)' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l dropout-rate -d 'Probability that a selected client fails a round and sends no update (seeded)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l batch-size -d 'Autoencoder minibatch size' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l batch-size -d 'Autoencoder minibatch size [default: 256]' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l learning-rate -d 'Autoencoder Adam learning rate' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l classifier-epochs -d 'Classifier epochs on L' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l classifier-batch-size -d 'Classifier minibatch size' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l classifier-learning-rate -d 'Classifier Adam learning rate' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l seed -d 'Seed for initialisation, shuffling, dropout masks and client selection' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l threads -d 'CPU threads: in fl mode clients of a round train in parallel, one thread each; in cl mode each batch\'s rows are split over the threads. Results do not depend on it' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l validation-subjects -d 'Hold this many subjects of L out of the classifier\'s training and validate on them each epoch; the epoch of lowest validation loss is kept (D\'s metrics for the last epoch are reported beside). 0: none (the paper)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l patience -d 'With --validation-subjects: stop after this many epochs without improvement' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l class-weight -d 'Class weights of the classifier\'s loss: none (the paper) or balanced (n / (2 n_c))' -r -f -a "none\t'Every window weighs 1 (the paper)'
+balanced\t'scikit-learn\'s "balanced": class c weighs n / (2 · n_c); the loss is the mean of the weighted per-window losses, as Keras applies `class_weight`'"
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l autoencoder -d 'Take the autoencoder of an earlier run\'s model folder (or fl-sim output folder) instead of training one; train the classifier on it. Its architecture (LSTM sizes, L2) and mode are the folder\'s' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l evaluate-model -d 'Train nothing: evaluate an earlier run\'s whole model (autoencoder and classifier) on --data, streaming evaluation included' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l k -d 'Streaming evaluation: positive windows among the last --n that fire a trigger (pipeline-run\'s debouncer and defaults)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l n -d 'Streaming evaluation: windows the debouncer looks back over' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l threshold -d 'Streaming evaluation: a window is positive when its fall probability is at least this' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l refractory-s -d 'Streaming evaluation: after a trigger, no other trigger for this long' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l standardize-latents -d 'Standardise the latents (per feature, fitted on the classifier\'s training latents) before the classifier; saved in model/config.json and applied by pipeline-run'
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l quick -d 'Smoke configuration: 2 rounds / epochs and 2 classifier epochs'
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l force -d 'Replace an existing --out folder'
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l json -d 'Print a machine-readable JSON summary on stdout instead of a table'

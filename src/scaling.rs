@@ -139,7 +139,9 @@ impl StandardScaler {
         let n = (x.len() / features.max(1)).max(1) as f64;
         let mut mean = vec![0f64; features];
         for row in x.chunks_exact(features) {
-            mean.iter_mut().zip(row).for_each(|(m, &v)| *m += f64::from(v));
+            mean.iter_mut()
+                .zip(row)
+                .for_each(|(m, &v)| *m += f64::from(v));
         }
         mean.iter_mut().for_each(|m| *m /= n);
         let mut var = vec![0f64; features];

@@ -9,7 +9,10 @@ autoencoder.safetensors, encodes 3,000 seeded windows of the labelled set L of P
 ridge least squares (fall recall among its top-k scores, k = number of falls) and logistic
 regression (recall at 0.5), both on the probe's own training windows. With --keras-epochs N it
 also trains the authors' autoencoder in Keras (tensorflow-cpu, centralised on the D_train ADL
-windows, N epochs) and probes its encoder the same way.
+windows, N epochs) and probes its encoder the same way: with --keras-loop fit by
+`compile`/`fit`, which adds the kernels' declared l2(0.01) to the loss, or with --keras-loop
+tape as the authors' code trains (`fl_fall/client_app.py`, `centeralize.py`): a
+`tf.GradientTape` loop on the MSE alone, so the declared L2 never reaches the gradient.
 """
 import argparse
 import json
@@ -48,7 +51,7 @@ def falltool_latents(model_dir, x):
     return lstm(h, w["lstm1.w_ih"], w["lstm1.w_hh"], w["lstm1.b"])
 
 
-def keras_latents(windows, train_x, x, epochs):
+def keras_latents(windows, train_x, x, epochs, loop):
     import tensorflow as tf
     from tensorflow import keras
     from tensorflow.keras import layers, regularizers
@@ -69,10 +72,28 @@ def keras_latents(windows, train_x, x, epochs):
             layers.TimeDistributed(layers.Dense(6)),
         ]
     )
-    model.compile(optimizer=keras.optimizers.Adam(1e-4), loss="mse")
-    hist = model.fit(train_x, train_x, batch_size=256, epochs=epochs, verbose=0, shuffle=True)
+    if loop == "fit":
+        model.compile(optimizer=keras.optimizers.Adam(1e-4), loss="mse")
+        hist = model.fit(train_x, train_x, batch_size=256, epochs=epochs, verbose=0, shuffle=True)
+        loss = hist.history["loss"][-1]
+    else:
+        optimizer = keras.optimizers.Adam(1e-4)
+        mse = keras.losses.MeanSquaredError()
+
+        @tf.function
+        def step(batch):
+            with tf.GradientTape() as tape:
+                loss = mse(batch, model(batch, training=True))
+            grads = tape.gradient(loss, model.trainable_variables)
+            optimizer.apply_gradients(zip(grads, model.trainable_variables))
+            return loss
+
+        data = tf.data.Dataset.from_tensor_slices(train_x.astype(np.float32))
+        for _ in range(epochs):
+            losses = [float(step(b)) for b in data.shuffle(60000, seed=0).batch(256)]
+        loss = float(np.mean(losses))
     encoder = keras.Model(model.inputs, model.layers[2].output)
-    return encoder.predict(x, batch_size=1024, verbose=0), hist.history["loss"][-1]
+    return encoder.predict(x, batch_size=1024, verbose=0), loss
 
 
 def probes(latents, y):
@@ -99,6 +120,7 @@ def main():
     ap.add_argument("prep")
     ap.add_argument("models", nargs="*")
     ap.add_argument("--keras-epochs", type=int, default=0)
+    ap.add_argument("--keras-loop", choices=["fit", "tape"], default="tape")
     a = ap.parse_args()
     table = pq.read_table(Path(a.prep) / "windows.parquet", columns=["split", "label", "window"])
     # sisfall-prep writes string_view columns, which arrow's comparison kernels do not take.
@@ -115,8 +137,9 @@ def main():
         print(json.dumps({"model": m, **probes(falltool_latents(m, x), y)}))
     if a.keras_epochs:
         adl = pc.and_(pc.equal(table["split"], "d_train"), pc.equal(table["label"], 0))
-        z, loss = keras_latents(x.shape[1], windows(table.filter(adl)), x, a.keras_epochs)
-        print(json.dumps({"model": f"keras cl, {a.keras_epochs} epochs", "train_loss": round(float(loss), 5), **probes(z, y)}))
+        z, loss = keras_latents(x.shape[1], windows(table.filter(adl)), x, a.keras_epochs, a.keras_loop)
+        name = f"keras cl ({a.keras_loop}), {a.keras_epochs} epochs"
+        print(json.dumps({"model": name, "train_loss": round(float(loss), 5), **probes(z, y)}))
 
 
 if __name__ == "__main__":

@@ -15,9 +15,9 @@ use crate::fl::sim::{
     self, AutoencoderWindows, Event, MetricsDoc, Mode, Network, Plan, SimConfig, Start,
 };
 use crate::fl::stream;
-use crate::pipeline::DebounceConfig;
 use crate::fl::train::{ClassWeight, FlConfig, TrainConfig};
 use crate::io::{RunOutput, progress_bar};
+use crate::pipeline::DebounceConfig;
 
 pub const FILES: &[FileDoc] = &[
     FileDoc {
@@ -64,16 +64,6 @@ Examples:
   falltool fl-sim --data authors-prep/ --out theirs/ --preset authors   # their effective model
   falltool fl-sim --data prep/ --out fl-half/ --client-fraction 0.5 --dropout-rate 0.1";
 
-/// Train the paper's semi-supervised fall detector (LSTM autoencoder, federated or central,
-/// then a classifier on the frozen encoder) and evaluate it on the users' data D.
-///
-/// The autoencoder (LSTM 64 → dropout → LSTM 32, the latent layer → dropout → LSTM 64 →
-/// dropout → dense 6 per time step; MSE + L2 0.01 on the LSTM kernels; Adam 1e-4; batch 256)
-/// trains without labels on the ADL windows of D_train. In fl mode every D_train subject is an
-/// edge client that trains --local-epochs from the global weights each round, and the server
-/// averages the clients' weights by their window counts (FedAvg). The classifier (flattened
-/// 40 × 32 latents → dense 512 ReLU → dropout → dense 128 ReLU → dropout → dense 2) is trained
-/// on the labelled set L with the encoder frozen, and evaluated on D = D_train ∪ D_test.
 /// A set of network and training settings.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -82,6 +72,20 @@ pub enum Preset {
     Authors,
 }
 
+/// Train the paper's semi-supervised fall detector (LSTM autoencoder, federated or central,
+/// then a classifier on the frozen encoder) and evaluate it on the users' data D.
+///
+/// The autoencoder (LSTM 64 → dropout → LSTM 32, the latent layer → dropout → LSTM 64 →
+/// dropout → dense 6 per time step; MSE + --l2 on the LSTM kernels; Adam 1e-4; batch 256)
+/// trains without labels on the ADL windows of D_train. In fl mode every D_train subject is an
+/// edge client that trains --local-epochs from the global weights each round, and the server
+/// averages the clients' weights by their window counts (FedAvg). The classifier (flattened
+/// 40 × 32 latents → dense 512 ReLU → dropout → dense 128 ReLU → dropout → dense 2) is trained
+/// on the labelled set L with the encoder frozen, and evaluated on D = D_train ∪ D_test: window
+/// metrics with fall as the positive class, with ADL positive (the paper's convention), macro
+/// and weighted; and a streaming evaluation that runs every window of each D trial through
+/// pipeline-run's debouncer (--k, --n, --threshold, --refractory-s). --preset authors trains
+/// what the authors' code effectively trains.
 #[derive(Debug, Clone, clap::Args, Serialize)]
 #[command(after_help = AFTER_HELP)]
 pub struct Args {
@@ -416,7 +420,10 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     if fall_trials.is_file() {
         run.manifest().add_input(&fall_trials)?;
     }
-    for reused in [&args.autoencoder, &args.evaluate_model].into_iter().flatten() {
+    for reused in [&args.autoencoder, &args.evaluate_model]
+        .into_iter()
+        .flatten()
+    {
         run.detail("reused_model", reused.display().to_string());
     }
     let prep = PrepFolder::read(&args.data)?;

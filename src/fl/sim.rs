@@ -9,13 +9,13 @@ use serde::Serialize;
 
 use super::FlError;
 use super::data::{PrepFolder, Split, WindowMeta, WindowSet};
-use super::stream::{self, StreamEvaluation, StreamSettings, TrialStream};
-use crate::pipeline::DebounceConfig;
 use super::metrics::{self, EventMetrics, WindowEvent, WindowMetrics};
 use super::model::{self, MODEL_FORMAT, ModelConfig};
 use super::nn::{Architecture, Params};
+use super::stream::{self, StreamEvaluation, StreamSettings, TrialStream};
 use super::train::{self, Client, EpochRecord, FlConfig, RoundRecord, TrainConfig};
 use crate::imu::folder::Durations;
+use crate::pipeline::DebounceConfig;
 use crate::scaling::StandardScaler;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
@@ -222,7 +222,10 @@ pub fn validation_subjects(
 ) -> BTreeSet<String> {
     use rand::SeedableRng;
     use rand::seq::SliceRandom;
-    let subjects: BTreeSet<&str> = labeled.iter().map(|&i| set.meta[i].subject.as_str()).collect();
+    let subjects: BTreeSet<&str> = labeled
+        .iter()
+        .map(|&i| set.meta[i].subject.as_str())
+        .collect();
     let mut subjects: Vec<&str> = subjects.into_iter().collect();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(train::sub_seed(seed, &[6]));
     subjects.shuffle(&mut rng);
@@ -238,7 +241,8 @@ fn partition_latents(
     width: usize,
     held_out: &BTreeSet<String>,
 ) -> (Vec<f32>, Vec<u8>, Vec<f32>, Vec<u8>) {
-    let (mut fit_x, mut fit_y, mut val_x, mut val_y) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut fit_x, mut fit_y, mut val_x, mut val_y) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for (k, &i) in labeled.iter().enumerate() {
         let m = &set.meta[i];
         let x = &latents[k * width..(k + 1) * width];
@@ -527,9 +531,10 @@ pub fn simulate(
             on_event(Event::AutoencoderDone);
             trained
         }
-        Start::Autoencoder(ae) | Start::Model { autoencoder: ae, .. } => {
-            (ae.clone(), Vec::new(), Vec::new())
-        }
+        Start::Autoencoder(ae)
+        | Start::Model {
+            autoencoder: ae, ..
+        } => (ae.clone(), Vec::new(), Vec::new()),
     };
     let autoencoder_seconds = started.elapsed().as_secs_f64();
 
@@ -567,7 +572,8 @@ pub fn simulate(
                 Mode::Fl => 1,
                 Mode::Cl => cfg.threads,
             };
-            let validation = (!val_labels.is_empty()).then_some((&val_latents[..], &val_labels[..]));
+            let validation =
+                (!val_labels.is_empty()).then_some((&val_latents[..], &val_labels[..]));
             let fit = pool.install(|| {
                 train::train_classifier(&arch, &tc, &fit_latents, &fit_labels, validation, |e| {
                     on_event(Event::ClassifierEpoch(e))
@@ -589,8 +595,7 @@ pub fn simulate(
             let fall_idx = falls.select(|m| m.split != Split::Labeled);
             let fall_latents =
                 standardize(pool.install(|| train::latents(&arch, &ae, falls, &fall_idx))?);
-            let fall_prob =
-                train::fall_probabilities(&arch, &clf, &fall_latents, fall_idx.len())?;
+            let fall_prob = train::fall_probabilities(&arch, &clf, &fall_latents, fall_idx.len())?;
             let at = |list: &[usize]| -> BTreeMap<usize, usize> {
                 list.iter().enumerate().map(|(k, &i)| (i, k)).collect()
             };

@@ -78,7 +78,8 @@ pub struct Latency {
 }
 
 impl Latency {
-    /// Linear-interpolated percentiles (numpy's default); NaN for no value.
+    /// Linear-interpolated percentiles as numpy's default computes them (its `_lerp` takes the
+    /// upper neighbour's side past the midpoint); NaN for no value.
     fn of(values: &mut [f64]) -> Self {
         if values.is_empty() {
             return Self {
@@ -92,7 +93,11 @@ impl Latency {
         let pct = |q: f64| {
             let pos = q * (values.len() - 1) as f64;
             let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
-            values[lo] + (values[hi] - values[lo]) * (pos - lo as f64)
+            let (a, b, t) = (values[lo], values[hi], pos - lo as f64);
+            match t >= 0.5 {
+                true => b - (b - a) * (1.0 - t),
+                false => a + (b - a) * t,
+            }
         };
         Self {
             mean: values.iter().sum::<f64>() / values.len() as f64,
@@ -163,9 +168,7 @@ pub fn replay(stream: &TrialStream<'_>, s: &StreamSettings) -> TrialOutcome {
 }
 
 /// Sums up trial outcomes; `durations` gives each ADL trial's length in seconds.
-pub fn summarize<'a>(
-    outcomes: impl IntoIterator<Item = (&'a TrialOutcome, f64)>,
-) -> StreamMetrics {
+pub fn summarize<'a>(outcomes: impl IntoIterator<Item = (&'a TrialOutcome, f64)>) -> StreamMetrics {
     let (mut falls, mut detected, mut early, mut adl, mut seconds, mut alarms) =
         (0, 0, 0, 0, 0.0, 0);
     let mut latencies = Vec::new();
@@ -260,7 +263,11 @@ mod tests {
     fn stream<'a>(activity: &'a str, impact_s: Option<f64>, probs: &[f32]) -> TrialStream<'a> {
         TrialStream {
             subject: "SA01",
-            age_group: if activity == "D01" { "young" } else { "elderly" },
+            age_group: if activity == "D01" {
+                "young"
+            } else {
+                "elderly"
+            },
             activity,
             trial: "R01",
             impact_s,
@@ -287,7 +294,10 @@ mod tests {
         assert!((o.latency_s.unwrap() - 0.3).abs() < 1e-12);
         assert_eq!(o.early_triggers, 0);
         // One lone positive window does not fire.
-        let lone = replay(&stream("F01", Some(3.2), &[0.1, 0.9, 0.1, 0.1]), &settings());
+        let lone = replay(
+            &stream("F01", Some(3.2), &[0.1, 0.9, 0.1, 0.1]),
+            &settings(),
+        );
         assert_eq!((lone.triggers, lone.detected), (0, Some(false)));
     }
 
@@ -319,7 +329,10 @@ mod tests {
         ];
         let e = evaluate(&streams, &s);
         assert_eq!(e.windows, 110);
-        assert_eq!((e.overall.fall_trials, e.overall.fall_trials_detected), (2, 1));
+        assert_eq!(
+            (e.overall.fall_trials, e.overall.fall_trials_detected),
+            (2, 1)
+        );
         assert_eq!(e.overall.sensitivity, 0.5);
         assert_eq!(e.overall.false_alarms, 2);
         assert!((e.overall.false_alarms_per_hour - 4.0).abs() < 1e-12);
@@ -333,9 +346,9 @@ mod tests {
 
     #[test]
     fn latency_percentiles_interpolate_like_numpy() {
-        // np.percentile([0.5, 1, 1.5, 4], [50, 90]) = [1.25, 3.25].
+        // float(np.percentile([0.5, 1, 1.5, 4], q)) for q = 50, 90 (numpy 2.4.6).
         let l = Latency::of(&mut [4.0, 0.5, 1.5, 1.0]);
-        assert_eq!((l.median, l.p90, l.max), (1.25, 3.25, 4.0));
+        assert_eq!((l.median, l.p90, l.max), (1.25, 3.2500000000000004, 4.0));
         assert!((l.mean - 1.75).abs() < 1e-12);
         assert!(Latency::of(&mut []).mean.is_nan());
     }

@@ -168,13 +168,15 @@ pub fn read_trials(path: &Path) -> Result<Trials, FolderError> {
         })?;
         let field = |k: usize| rec.get(k).unwrap_or("");
         let number = |k: usize, column: &'static str| {
-            field(k).parse::<f64>().map_err(|source| FolderError::Number {
-                path: p(),
-                line,
-                column,
-                value: field(k).to_string(),
-                source,
-            })
+            field(k)
+                .parse::<f64>()
+                .map_err(|source| FolderError::Number {
+                    path: p(),
+                    line,
+                    column,
+                    value: field(k).to_string(),
+                    source,
+                })
         };
         let key = (
             field(s).to_string(),

@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Beyond the paper (issue 14): what class weights, latent standardisation and validation
+# subjects with early stopping change, each on the same frozen autoencoder (fl-sim
+# --autoencoder: only the classifier trains, so every variant costs minutes). Not run in CI.
+#
+#   bench/fl/classifier_variants.sh PREP AUTOENCODER_RUN WORK [fl-sim flags...]
+#
+# PREP: sisfall-prep output; AUTOENCODER_RUN: an fl-sim output folder (its model/). Each
+# variant's folder gets time.txt (GNU time -v) beside fl-sim's outputs.
+set -euo pipefail
+here="$(cd "$(dirname "$0")" && pwd)"
+bin="${FALLTOOL:-${CARGO_TARGET_DIR:-$here/../../target}/release/falltool}"
+prep="$1" ae="$2" work="$3"
+shift 3
+mkdir -p "$work"
+variant() {
+  local name="$1"; shift
+  [ -f "$work/$name/manifest.json" ] && { echo "== $name: kept"; return; }
+  echo "== $name $(date -u +%FT%TZ): $*"
+  /usr/bin/time -v -o "$work/$name.time.txt" "$bin" fl-sim --quiet --json --threads 1 \
+    --data "$prep" --autoencoder "$ae" --out "$work/$name" "$@" > "$work/$name.summary.json"
+  mv "$work/$name.time.txt" "$work/$name/time.txt"
+}
+variant baseline "$@"
+variant balanced --class-weight balanced "$@"
+variant standardized --standardize-latents "$@"
+variant validation --validation-subjects 3 --patience 10 "$@"
+variant all --class-weight balanced --standardize-latents --validation-subjects 3 --patience 10 "$@"
