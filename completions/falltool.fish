@@ -80,8 +80,8 @@ complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l data -d 'si
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l out -d 'Output folder' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l mode -d 'fl: federated autoencoder (FedAvg); cl: centralised baseline' -r -f -a "fl\t'One simulated edge client per D_train subject, FedAvg each round'
 cl\t'The same autoencoder trained centrally on all of D_train'"
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l preset -d 'authors: what the authors\' code effectively trains — no L2 (their GradientTape loops minimise the MSE alone, so the declared l2(0.01) never reaches the gradient), classifier 256-64, LSTM 64-32-64, batch 256, Adam 1e-4, the autoencoder on ADL windows. Use it on `sisfall-prep --preset authors` output. Flags given explicitly override it' -r -f -a "authors\t'What the authors\' code effectively trains (see --preset)'"
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l l2 -d 'L2 coefficient on the LSTM input kernels, added to the loss [default: 0.01; authors: 0]' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l preset -d 'authors: what the authors\' code effectively trains — no L2 (their GradientTape loops minimise the MSE alone, so the declared l2(0.01) never reaches the gradient), classifier 256-64, LSTM 64-32-64, batch 256, Adam 1e-4, the autoencoder on ADL windows; it differs from the defaults in the classifier only. Use it on `sisfall-prep --preset authors` output. Flags given explicitly override it' -r -f -a "authors\t'What the authors\' code effectively trains (see --preset)'"
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l l2 -d 'L2 coefficient on the LSTM input kernels, added to the loss [default: 0]. The authors\' kernels declare l2(0.01) but their training never applies it; 0.01 was falltool\'s default before, and costs accuracy (BENCHMARKS.md)' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l lstm-units -d 'Units of the outer LSTM layers (encoder and decoder) [default: 64]' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l latent-units -d 'Units of the latent LSTM layer [default: 32]' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l classifier-units -d 'Hidden dense layers of the classifier, comma-separated [default: 512,128; authors: 256,64]' -r
@@ -105,10 +105,10 @@ complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l class-weigh
 balanced\t'scikit-learn\'s "balanced": class c weighs n / (2 · n_c); the loss is the mean of the weighted per-window losses, as Keras applies `class_weight`'"
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l autoencoder -d 'Take the autoencoder of an earlier run\'s model folder (or fl-sim output folder) instead of training one; train the classifier on it. Its architecture (LSTM sizes, L2) and mode are the folder\'s' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l evaluate-model -d 'Train nothing: evaluate an earlier run\'s whole model (autoencoder and classifier) on --data, streaming evaluation included' -r -F
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l k -d 'Streaming evaluation: positive windows among the last --n that fire a trigger (pipeline-run\'s debouncer and defaults)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l n -d 'Streaming evaluation: windows the debouncer looks back over' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l threshold -d 'Streaming evaluation: a window is positive when its fall probability is at least this' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l refractory-s -d 'Streaming evaluation: after a trigger, no other trigger for this long' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l k -d 'Positive windows among the last --n that fire a trigger' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l n -d 'Windows the debouncer looks back over' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l threshold -d 'A window is positive when its fall probability is at least this' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l refractory-s -d 'After a trigger, no other trigger for this long' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l standardize-latents -d 'Standardise the latents (per feature, fitted on the classifier\'s training latents) before the classifier; saved in model/config.json and applied by pipeline-run'
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l quick -d 'Smoke configuration: 2 rounds / epochs and 2 classifier epochs'
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l force -d 'Replace an existing --out folder'

@@ -6,7 +6,9 @@
 #   bench/fl/full_protocol.sh SISFALL_ROOT WORK [RUN ...]
 #
 # RUN names (default all, in this order): authors-fl authors-cl si-fl-nol2 si-cl-nol2
-# authors-fl-l2 authors-cl-l2. Each run's folder gets time.txt (GNU time -v: wall time and
+# authors-fl-l2 authors-cl-l2; and, for the CL diagnosis's linear probes (not by default),
+# si-cl-1ep, si-cl-10ep and their -nol2 twins (1 epoch + 5 classifier epochs, 10 + 20).
+# Each run's folder gets time.txt (GNU time -v: wall time and
 # peak RSS) beside fl-sim's outputs; an existing run folder is kept (delete it to rerun).
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
@@ -34,6 +36,10 @@ for run in "${runs[@]}"; do
     authors-cl-l2) args=(--data "$work/prep-authors" --preset authors --l2 0.01 --mode cl) ;;
     si-fl-nol2) args=(--data "$work/prep-si" --l2 0 --mode fl) ;;
     si-cl-nol2) args=(--data "$work/prep-si" --l2 0 --mode cl) ;;
+    si-cl-1ep) args=(--data "$work/prep-si" --mode cl --epochs 1 --classifier-epochs 5) ;;
+    si-cl-1ep-nol2) args=(--data "$work/prep-si" --l2 0 --mode cl --epochs 1 --classifier-epochs 5) ;;
+    si-cl-10ep) args=(--data "$work/prep-si" --mode cl --epochs 10 --classifier-epochs 20) ;;
+    si-cl-10ep-nol2) args=(--data "$work/prep-si" --l2 0 --mode cl --epochs 10 --classifier-epochs 20) ;;
     *) echo "unknown run $run" >&2; exit 2 ;;
   esac
   [ -f "$work/$run/manifest.json" ] && { echo "== $run: kept"; continue; }

@@ -6,6 +6,7 @@ use anyhow::{Context, Result, bail};
 use indicatif::ProgressBar;
 use serde::Serialize;
 
+use super::debounce_args::DebounceArgs;
 use super::{FileDoc, Outcome, RunContext};
 use crate::fl::PrepFolder;
 use crate::fl::metrics::Prf;
@@ -17,7 +18,6 @@ use crate::fl::sim::{
 use crate::fl::stream;
 use crate::fl::train::{ClassWeight, FlConfig, TrainConfig};
 use crate::io::{RunOutput, progress_bar};
-use crate::pipeline::DebounceConfig;
 
 pub const FILES: &[FileDoc] = &[
     FileDoc {
@@ -76,7 +76,7 @@ pub enum Preset {
 /// then a classifier on the frozen encoder) and evaluate it on the users' data D.
 ///
 /// The autoencoder (LSTM 64 → dropout → LSTM 32, the latent layer → dropout → LSTM 64 →
-/// dropout → dense 6 per time step; MSE + --l2 on the LSTM kernels; Adam 1e-4; batch 256)
+/// dropout → dense 6 per time step; MSE, plus --l2 on the LSTM kernels; Adam 1e-4; batch 256)
 /// trains without labels on the ADL windows of D_train. In fl mode every D_train subject is an
 /// edge client that trains --local-epochs from the global weights each round, and the server
 /// averages the clients' weights by their window counts (FedAvg). The classifier (flattened
@@ -103,12 +103,15 @@ pub struct Args {
 
     /// authors: what the authors' code effectively trains — no L2 (their GradientTape loops
     /// minimise the MSE alone, so the declared l2(0.01) never reaches the gradient), classifier
-    /// 256-64, LSTM 64-32-64, batch 256, Adam 1e-4, the autoencoder on ADL windows. Use it on
-    /// `sisfall-prep --preset authors` output. Flags given explicitly override it.
+    /// 256-64, LSTM 64-32-64, batch 256, Adam 1e-4, the autoencoder on ADL windows; it differs
+    /// from the defaults in the classifier only. Use it on `sisfall-prep --preset authors`
+    /// output. Flags given explicitly override it.
     #[arg(long, value_enum)]
     pub preset: Option<Preset>,
 
-    /// L2 coefficient on the LSTM input kernels, added to the loss [default: 0.01; authors: 0].
+    /// L2 coefficient on the LSTM input kernels, added to the loss [default: 0]. The authors'
+    /// kernels declare l2(0.01) but their training never applies it; 0.01 was falltool's
+    /// default before, and costs accuracy (BENCHMARKS.md).
     #[arg(long, value_name = "COEF")]
     pub l2: Option<f64>,
 
@@ -209,22 +212,10 @@ pub struct Args {
     #[arg(long, value_name = "DIR", conflicts_with_all = ["lstm_units", "latent_units", "l2", "classifier_units"])]
     pub evaluate_model: Option<PathBuf>,
 
-    /// Streaming evaluation: positive windows among the last --n that fire a trigger
-    /// (pipeline-run's debouncer and defaults).
-    #[arg(long, default_value_t = 2, value_name = "K")]
-    pub k: usize,
-
-    /// Streaming evaluation: windows the debouncer looks back over.
-    #[arg(long, default_value_t = 3, value_name = "N")]
-    pub n: usize,
-
-    /// Streaming evaluation: a window is positive when its fall probability is at least this.
-    #[arg(long, default_value_t = 0.5, value_name = "P")]
-    pub threshold: f64,
-
-    /// Streaming evaluation: after a trigger, no other trigger for this long.
-    #[arg(long, default_value_t = 30.0, value_name = "S")]
-    pub refractory_s: f64,
+    /// The streaming evaluation's debouncer (pipeline-run's flags and defaults).
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub debounce: DebounceArgs,
 
     /// Smoke configuration: 2 rounds / epochs and 2 classifier epochs.
     #[arg(long)]
@@ -322,19 +313,15 @@ impl Args {
         }
     }
 
-    fn sim_config(&self, start: Start) -> SimConfig {
-        SimConfig {
+    fn sim_config(&self, start: Start) -> Result<SimConfig> {
+        let debounce = self.debounce.config()?;
+        Ok(SimConfig {
             mode: self.mode,
             network: self.network(),
             start,
             validation_subjects: self.validation_subjects,
             standardize_latents: self.standardize_latents,
-            debounce: DebounceConfig {
-                k: self.k,
-                n: self.n,
-                refractory_s: self.refractory_s,
-                threshold: self.threshold,
-            },
+            debounce,
             rounds: self.rounds,
             epochs: self.epochs,
             fl: FlConfig {
@@ -355,7 +342,7 @@ impl Args {
                 patience: self.patience,
             },
             threads: self.threads,
-        }
+        })
     }
 }
 
@@ -411,7 +398,7 @@ fn progress(ctx: &RunContext, mode: Mode) -> impl FnMut(Event<'_>) + Send + '_ {
 pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     let (args, start) = args.reusing()?;
     let args = args.resolved()?;
-    let cfg = args.sim_config(start);
+    let cfg = args.sim_config(start)?;
     let mut run = RunOutput::create(&args.out, args.force, "fl-sim", &args, Some(args.seed))?;
     for file in PrepFolder::files(&args.data)? {
         run.manifest().add_input(&file)?;

@@ -3,6 +3,7 @@
 
 pub mod bag_to_fingerprint;
 pub mod combine_reliability;
+mod debounce_args;
 pub mod eval_vision;
 pub mod fl_sim;
 pub mod heatmap;

@@ -7,6 +7,7 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use serde::Serialize;
 
+use super::debounce_args::DebounceArgs;
 use super::{FileDoc, Outcome, RunContext};
 use crate::fl::FallDetector;
 use crate::imu::Preprocessing;
@@ -18,7 +19,7 @@ use crate::pipeline::scenario::{Scenario, ScenarioReader, load_scenarios, unique
 use crate::pipeline::second_stage;
 use crate::pipeline::session::{Session, replay_scenario};
 use crate::pipeline::stages::{Models, VisionClasses, VisionRule};
-use crate::pipeline::{DebounceConfig, Replay, ReplayConfig, ReplayParams};
+use crate::pipeline::{Replay, ReplayConfig, ReplayParams};
 use crate::reliability::Policy;
 use crate::vision::backend::BackendChoice;
 use crate::vision::classify::{ClassifierKind, SceneClassifier};
@@ -235,21 +236,9 @@ pub struct Args {
     )]
     pub person_classes: Vec<String>,
 
-    /// Positive windows among the last --n that fire a trigger.
-    #[arg(long, default_value_t = 2, value_name = "K")]
-    pub k: usize,
-
-    /// Windows the debouncer looks back over.
-    #[arg(long, default_value_t = 3, value_name = "N")]
-    pub n: usize,
-
-    /// A window is positive when its fall probability is at least this.
-    #[arg(long, default_value_t = 0.5, value_name = "P")]
-    pub threshold: f64,
-
-    /// After a trigger, no other trigger for this long.
-    #[arg(long, default_value_t = 30.0, value_name = "S")]
-    pub refractory_s: f64,
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub debounce: DebounceArgs,
 
     /// How long the wearable scans RSSI after a trigger.
     #[arg(long, default_value_t = 2.0, value_name = "S")]
@@ -310,16 +299,12 @@ impl Settings {
     fn from_args(args: &Args) -> Result<Self> {
         let policy = Policy::parse(&args.policy)
             .map_err(|e| anyhow::anyhow!("--policy {}: {e}", args.policy))?;
-        if args.k == 0 || args.n == 0 || args.k > args.n {
-            bail!("--k {} and --n {} must satisfy 1 ≤ k ≤ n", args.k, args.n);
-        }
         if !(args.vision_fps > 0.0 && args.vision_fps.is_finite()) {
             bail!("--vision-fps {} must be positive", args.vision_fps);
         }
         for (name, v) in [
             ("--rssi-window-s", args.rssi_window_s),
             ("--arrival-watch-s", args.arrival_watch_s),
-            ("--refractory-s", args.refractory_s),
             ("--match-before-s", args.match_before_s),
             ("--match-after-s", args.match_after_s),
             ("--inflation-radius-m", args.inflation_radius_m),
@@ -329,12 +314,7 @@ impl Settings {
             }
         }
         let params = ReplayParams {
-            debounce: DebounceConfig {
-                k: args.k,
-                n: args.n,
-                refractory_s: args.refractory_s,
-                threshold: args.threshold,
-            },
+            debounce: args.debounce.config()?,
             decision: ReplayConfig {
                 policy,
                 confirm_frames: args.confirm_frames.max(1),

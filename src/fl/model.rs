@@ -165,27 +165,13 @@ impl FallDetector {
     /// Loads `dir/config.json`, `dir/autoencoder.safetensors`, `dir/classifier.safetensors`
     /// (the `model/` folder fl-sim writes).
     pub fn load(dir: &Path) -> anyhow::Result<Self> {
-        use anyhow::Context;
-        let read = |name: &str| {
-            let p = dir.join(name);
-            std::fs::read(&p).with_context(|| format!("cannot read {}", p.display()))
-        };
-        let cfg_path = dir.join("config.json");
-        let config: ModelConfig = serde_json::from_slice(&read("config.json")?)
-            .with_context(|| format!("invalid model config {}", cfg_path.display()))?;
-        if config.format != MODEL_FORMAT {
-            anyhow::bail!(
-                "{}: format {:?}, expected {MODEL_FORMAT:?}",
-                cfg_path.display(),
-                config.format
-            );
-        }
-        Self::from_parts(
-            config,
-            &read("autoencoder.safetensors")?,
-            &read("classifier.safetensors")?,
-        )
-        .with_context(|| format!("invalid model in {}", dir.display()))
+        let saved = SavedModel::load(dir)?;
+        let arch = &saved.config.architecture;
+        Ok(Self {
+            encoder: Autoencoder::new(arch, &saved.autoencoder, &Device::Cpu)?,
+            classifier: Classifier::new(arch, &saved.classifier, &Device::Cpu)?,
+            config: saved.config,
+        })
     }
 
     /// Values per window (`window × channels`).

@@ -16,7 +16,8 @@ use super::cell::lstm_layer;
 
 pub type CResult<T> = candle_core::Result<T>;
 
-/// Sizes of the autoencoder and classifier (the authors' published setup by default).
+/// Sizes of the autoencoder and classifier ([`Architecture::paper`]: the authors' Keras model
+/// as declared, `l2(0.01)` included; fl-sim's default drops the L2, see `fl::sim::Network`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Architecture {
     /// Time steps per window.

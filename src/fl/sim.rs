@@ -69,24 +69,24 @@ pub struct Network {
 }
 
 impl Network {
-    /// falltool's subject-independent default: Keras' declared model (LSTM 64-32-64 with
-    /// `l2(0.01)` on the kernels, applied), classifier 512-128.
+    /// falltool's default: the authors' Keras model (LSTM 64-32-64, classifier 512-128)
+    /// without L2. Their kernels declare `l2(0.01)`, but their training loops minimise the MSE
+    /// alone; applying it (the default before issue 14) cost 0.5 points of accuracy in FL and
+    /// collapsed CL (BENCHMARKS.md).
     pub fn falltool() -> Self {
         let a = Architecture::paper(0, 0);
         Self {
             lstm_units: a.encoder_units[0],
             latent_units: a.latent_units(),
-            l2: a.l2,
+            l2: 0.0,
             classifier_units: a.classifier_units,
         }
     }
 
-    /// What the authors' code effectively trains: the Flower App's LSTM 64-32-64, whose
-    /// declared `l2(0.01)` never reaches the gradient (a `GradientTape` loop on the MSE alone),
+    /// What the authors' code effectively trains: the Flower App's LSTM 64-32-64 without L2
     /// and the paper-era classifier 256-64.
     pub fn authors() -> Self {
         Self {
-            l2: 0.0,
             classifier_units: vec![256, 64],
             ..Self::falltool()
         }
@@ -776,7 +776,14 @@ mod tests {
     #[test]
     fn networks_build_the_architectures_they_name() {
         let ours = Network::falltool().architecture(40, 6);
-        assert_eq!(ours, Architecture::paper(40, 6));
+        assert_eq!(ours.l2, 0.0);
+        assert_eq!(
+            ours,
+            Architecture {
+                l2: 0.0,
+                ..Architecture::paper(40, 6)
+            }
+        );
         let theirs = Network::authors().architecture(40, 6);
         assert_eq!(theirs.l2, 0.0);
         assert_eq!(theirs.classifier_units, [256, 64]);

@@ -538,13 +538,15 @@ pub fn train_classifier(
     })
 }
 
-/// Softmax probability of a fall for latents `[N, D]`.
-pub fn fall_probabilities(
+/// Runs the classifier over latents `[N, D]` in chunks, `per_chunk` turning each chunk's
+/// logits into values.
+fn map_logits<T>(
     arch: &Architecture,
     params: &Params,
     latents: &[f32],
     n: usize,
-) -> candle_core::Result<Vec<f32>> {
+    per_chunk: impl Fn(Tensor) -> candle_core::Result<Vec<T>>,
+) -> candle_core::Result<Vec<T>> {
     let dev = Device::Cpu;
     if n == 0 {
         return Ok(vec![]);
@@ -555,10 +557,22 @@ pub fn fall_probabilities(
     for start in (0..n).step_by(4096) {
         let end = (start + 4096).min(n);
         let x = Tensor::from_slice(&latents[start * d..end * d], (end - start, d), &dev)?;
-        let p = candle_nn::ops::softmax_last_dim(&model.forward(&x, None)?)?;
-        out.extend(p.narrow(1, 1, 1)?.flatten_all()?.to_vec1::<f32>()?);
+        out.extend(per_chunk(model.forward(&x, None)?)?);
     }
     Ok(out)
+}
+
+/// Softmax probability of a fall for latents `[N, D]`.
+pub fn fall_probabilities(
+    arch: &Architecture,
+    params: &Params,
+    latents: &[f32],
+    n: usize,
+) -> candle_core::Result<Vec<f32>> {
+    map_logits(arch, params, latents, n, |logits| {
+        let p = candle_nn::ops::softmax_last_dim(&logits)?;
+        p.narrow(1, 1, 1)?.flatten_all()?.to_vec1::<f32>()
+    })
 }
 
 /// Predicted classes (argmax of the logits) of latents `[N, D]`.
@@ -568,20 +582,10 @@ pub fn predict(
     latents: &[f32],
     n: usize,
 ) -> candle_core::Result<Vec<u8>> {
-    let dev = Device::Cpu;
-    if n == 0 {
-        return Ok(vec![]);
-    }
-    let d = latents.len() / n;
-    let model = Classifier::new(arch, params, &dev)?;
-    let mut out = Vec::with_capacity(n);
-    for start in (0..n).step_by(4096) {
-        let end = (start + 4096).min(n);
-        let x = Tensor::from_slice(&latents[start * d..end * d], (end - start, d), &dev)?;
-        let p = model.forward(&x, None)?.argmax(1)?.to_vec1::<u32>()?;
-        out.extend(p.into_iter().map(|v| v as u8));
-    }
-    Ok(out)
+    map_logits(arch, params, latents, n, |logits| {
+        let p = logits.argmax(1)?.to_vec1::<u32>()?;
+        Ok(p.into_iter().map(|v| v as u8).collect())
+    })
 }
 
 #[cfg(test)]

@@ -228,6 +228,24 @@ fn window_values(
     values
 }
 
+/// Appends one window's metadata row.
+fn push_window<'a>(
+    c: &mut WindowColumns<'a>,
+    t: &'a Trial,
+    start_row: u32,
+    label: u8,
+    split: Split,
+) {
+    c.subject.push(t.name.subject.as_str());
+    c.age_group.push(t.name.age_group.as_str());
+    c.activity.push(t.name.activity.code);
+    c.description.push(t.name.activity.description);
+    c.trial.push(t.name.trial.as_str());
+    c.start_row.push(start_row);
+    c.label.push(label);
+    c.split.push(split);
+}
+
 /// The row of the largest acceleration magnitude (channels 0–2), the first if tied.
 fn impact_row(series: &[[f64; CHANNELS]]) -> usize {
     let magnitude = |r: &[f64; CHANNELS]| r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
@@ -270,14 +288,8 @@ pub fn fall_trial_windows<'a>(
     let mut columns = WindowColumns::with_capacity(values.len() / (p.window * CHANNELS));
     for (t, windows) in &picks {
         for &w in windows.iter() {
-            columns.subject.push(t.name.subject.as_str());
-            columns.age_group.push(t.name.age_group.as_str());
-            columns.activity.push(t.name.activity.code);
-            columns.description.push(t.name.activity.description);
-            columns.trial.push(t.name.trial.as_str());
-            columns.start_row.push((w * p.step) as u32);
-            columns.label.push(1);
-            columns.split.push(d.subject_split[&t.name.subject]);
+            let split = d.subject_split[&t.name.subject];
+            push_window(&mut columns, t, (w * p.step) as u32, 1, split);
         }
     }
     Some((columns, values))
@@ -368,14 +380,7 @@ pub fn build<'a>(
         entry.trials += 1;
         entry.windows.add(label, kept.len() as u64);
         for (&w, &s) in kept.iter().zip(trial_splits) {
-            columns.subject.push(t.name.subject.as_str());
-            columns.age_group.push(t.name.age_group.as_str());
-            columns.activity.push(t.name.activity.code);
-            columns.description.push(t.name.activity.description);
-            columns.trial.push(t.name.trial.as_str());
-            columns.start_row.push((w * p.step) as u32);
-            columns.label.push(label);
-            columns.split.push(s);
+            push_window(&mut columns, t, (w * p.step) as u32, label, s);
             if let Some(c) = counts.get_mut(s.as_str()) {
                 c.add(label, 1);
             }
