@@ -7,7 +7,7 @@ use std::path::Path;
 
 use falltool::fl::{Split, WindowSet};
 
-use crate::common::{CliTest, read_json, shared};
+use crate::common::{CliTest, assert_success, read_json, shared};
 
 fn windows(path: &Path) -> WindowSet {
     falltool::formats::windows::read(path, None).unwrap().set
@@ -23,7 +23,7 @@ fn prep_authors(t: &CliTest) -> std::path::PathBuf {
         .arg(&out)
         .output()
         .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_success(&o);
     out
 }
 
@@ -36,7 +36,7 @@ fn fl_sim(t: &CliTest, prep: &Path, out: &str, extra: &[&str]) -> serde_json::Va
         .args(extra)
         .output()
         .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_success(&o);
     read_json(&t.path(&format!("{out}/metrics.json")))
 }
 
@@ -256,7 +256,7 @@ fn a_prep_folder_without_the_authors_split_is_warned_about() {
         .args(["--out", "run", "--preset", "authors", "--quick"])
         .output()
         .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_success(&o);
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(
         stderr.contains("--preset authors on data split \"subjects\""),

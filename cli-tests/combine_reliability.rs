@@ -1,6 +1,6 @@
 //! `falltool combine-reliability`.
 
-use crate::common::{CliTest, approx, read_json, repo, stdout_json};
+use crate::common::{CliTest, approx, assert_success, read_json, repo, stdout_json};
 use predicates::prelude::*;
 
 fn reference() -> serde_json::Value {
@@ -90,11 +90,7 @@ fn rate_per_day_from_50hz() {
         ])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     let r = stdout_json(&out);
     approx(
         r["non_fall_triggers_per_day"].as_f64().unwrap(),
@@ -153,11 +149,7 @@ fn intervals_match_an_independent_scipy_calculation() {
     let f = reference();
     let t = CliTest::new();
     let out = t.cmd().args(counts_chain_args()).output().unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     let r = stdout_json(&out);
 
     // Wilson intervals of the detector's sensitivity (972/980) and navigation (57/60).
@@ -339,11 +331,7 @@ triggers_per_day = 2
             ])
             .output()
             .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        assert_success(&out);
         stdout_json(&out)
     };
     let a = run("s.toml");

@@ -90,6 +90,15 @@ pub fn stdout_json(output: &std::process::Output) -> serde_json::Value {
     })
 }
 
+/// Fails with the command's stderr unless it exited 0.
+pub fn assert_success(output: &std::process::Output) {
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+}
+
 pub fn approx(actual: f64, expected: f64, tol: f64) {
     assert!(
         (actual - expected).abs() <= tol,

@@ -52,6 +52,22 @@ fn detections(t: &CliTest, out: &str, model: &str) -> Vec<(String, f64, Vec<f64>
         .collect()
 }
 
+/// `falltool eval-vision` on the tiny dataset `D/data.yaml` (see [`tiny_dataset`]), writing
+/// `out`, with `backend`; the test adds models and flags.
+fn eval_vision(t: &CliTest, out: &str, backend: &str) -> assert_cmd::Command {
+    let mut cmd = t.cmd();
+    cmd.args([
+        "eval-vision",
+        "--data",
+        "D/data.yaml",
+        "--out",
+        out,
+        "--backend",
+        backend,
+    ]);
+    cmd
+}
+
 fn assert_box(actual: &[f64], expected: [f64; 4]) {
     for (a, e) in actual.iter().zip(expected) {
         approx(*a, e, 1e-4);
@@ -63,17 +79,7 @@ fn assert_box(actual: &[f64], expected: [f64; 4]) {
 fn every_ultralytics_head_decodes_to_the_known_boxes() {
     let t = CliTest::new();
     tiny_dataset(&t);
-    let out = t
-        .cmd()
-        .args([
-            "eval-vision",
-            "--data",
-            "D/data.yaml",
-            "--out",
-            "E",
-            "--backend",
-            "tract",
-        ])
+    let out = eval_vision(&t, "E", "tract")
         .args(["--json", "-q"])
         .arg("--model")
         .arg(fixture("v8.onnx"))
@@ -153,17 +159,7 @@ fn every_ultralytics_head_decodes_to_the_known_boxes() {
 fn a_raised_confidence_changes_precision_recall_but_not_ap() {
     let t = CliTest::new();
     tiny_dataset(&t);
-    let out = t
-        .cmd()
-        .args([
-            "eval-vision",
-            "--data",
-            "D/data.yaml",
-            "--out",
-            "E",
-            "--backend",
-            "tract",
-        ])
+    let out = eval_vision(&t, "E", "tract")
         .args(["--json", "-q", "--conf", "0.7", "--max-det", "300"])
         .arg("--model")
         .arg(fixture("v8.onnx"))
@@ -191,31 +187,13 @@ fn fastestdet_head_needs_names_and_stretches_instead_of_letterboxing() {
     let t = CliTest::new();
     tiny_dataset(&t);
     // No metadata names: classes "0", "1" match nothing → a clear error, not zeros.
-    t.cmd()
-        .args([
-            "eval-vision",
-            "--data",
-            "D/data.yaml",
-            "--out",
-            "E",
-            "--backend",
-            "tract",
-        ])
+    eval_vision(&t, "E", "tract")
         .arg("--model")
         .arg(fixture("fastestdet.onnx"))
         .assert()
         .code(2)
         .stderr(predicate::str::contains("match no model class"));
-    t.cmd()
-        .args([
-            "eval-vision",
-            "--data",
-            "D/data.yaml",
-            "--out",
-            "E",
-            "--backend",
-            "tract",
-        ])
+    eval_vision(&t, "E", "tract")
         .args(["--class-map", "0=fallen,1=not_fallen", "-q"])
         .arg("--model")
         .arg(fixture("fastestdet.onnx"))
@@ -228,16 +206,7 @@ fn fastestdet_head_needs_names_and_stretches_instead_of_letterboxing() {
     // Relative (0.25, 0.25)-(0.75, 0.75) of the 64x48 image.
     assert_box(&d[0].2, [16.0, 12.0, 48.0, 36.0]);
     // --class-map naming a class the model lacks.
-    t.cmd()
-        .args([
-            "eval-vision",
-            "--data",
-            "D/data.yaml",
-            "--out",
-            "F",
-            "--backend",
-            "tract",
-        ])
+    eval_vision(&t, "F", "tract")
         .args(["--class-map", "Fall=fallen"])
         .arg("--model")
         .arg(fixture("fastestdet.onnx"))
@@ -252,16 +221,7 @@ fn bad_inputs_are_clear_errors_naming_the_file() {
     let t = CliTest::new();
     tiny_dataset(&t);
     let bad = fixture("badshape.onnx");
-    t.cmd()
-        .args([
-            "eval-vision",
-            "--data",
-            "D/data.yaml",
-            "--out",
-            "E",
-            "--backend",
-            "tract",
-        ])
+    eval_vision(&t, "E", "tract")
         .arg("--model")
         .arg(&bad)
         .assert()
@@ -288,16 +248,7 @@ fn bad_inputs_are_clear_errors_naming_the_file() {
         .stderr(predicate::str::contains("panicked").not());
     // A label without its image.
     t.write("D/labels/test/ghost.txt", "0 0.5 0.5 0.1 0.1\n");
-    t.cmd()
-        .args([
-            "eval-vision",
-            "--data",
-            "D/data.yaml",
-            "--out",
-            "E",
-            "--backend",
-            "tract",
-        ])
+    eval_vision(&t, "E", "tract")
         .arg("--model")
         .arg(fixture("v8.onnx"))
         .assert()
@@ -308,16 +259,7 @@ fn bad_inputs_are_clear_errors_naming_the_file() {
     std::fs::remove_file(t.path("D/labels/test/ghost.txt")).unwrap();
     // An image that does not decode.
     t.write("D/images/test/b.png", "not a png");
-    t.cmd()
-        .args([
-            "eval-vision",
-            "--data",
-            "D/data.yaml",
-            "--out",
-            "E",
-            "--backend",
-            "tract",
-        ])
+    eval_vision(&t, "E", "tract")
         .arg("--model")
         .arg(fixture("v8.onnx"))
         .assert()
@@ -329,16 +271,7 @@ fn bad_inputs_are_clear_errors_naming_the_file() {
         "D/labels/test/a.txt",
         "0 0.5 0.5 0.1 0.1\n0 1.5 0.5 0.1 0.1\n",
     );
-    t.cmd()
-        .args([
-            "eval-vision",
-            "--data",
-            "D/data.yaml",
-            "--out",
-            "E",
-            "--backend",
-            "tract",
-        ])
+    eval_vision(&t, "E", "tract")
         .arg("--model")
         .arg(fixture("v8.onnx"))
         .assert()

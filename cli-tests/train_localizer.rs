@@ -1,7 +1,7 @@
 //! End-to-end tests of `falltool train-localizer` on the real calib2021 fingerprints (subsets,
 //! few trees) and on small hand-made CSVs for the error paths.
 
-use crate::common::{CliTest, read_json, shared, stdout_json};
+use crate::common::{CliTest, assert_success, read_json, shared, stdout_json};
 
 /// Every `step`-th row of the real calibration table (all 4 sessions stay represented).
 fn calib_subset(t: &CliTest, step: usize) -> std::path::PathBuf {
@@ -61,11 +61,7 @@ fn trains_all_six_models_on_real_calibration_data() {
         .args(["--out", "loc", "--threads", "2"])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     let summary = stdout_json(&out);
     assert_eq!(summary["anchors"].as_array().unwrap().len(), 6);
     assert_eq!(
@@ -151,11 +147,7 @@ fn saved_model_predicts_and_runs_are_reproducible() {
             ])
             .output()
             .unwrap();
-        assert!(
-            ok.status.success(),
-            "{}",
-            String::from_utf8_lossy(&ok.stderr)
-        );
+        assert_success(&ok);
     }
     for f in [
         "results.csv",
@@ -188,11 +180,7 @@ fn saved_model_predicts_and_runs_are_reproducible() {
         .args(["--x-col", "x", "--y-col", "y", "--out", "pred.csv"])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     let s = stdout_json(&out);
     let mde = s["mean_distance_error"].as_f64().unwrap();
     assert!(mde < 0.6, "in-sample MDE {mde}");
@@ -215,11 +203,7 @@ fn saved_model_predicts_and_runs_are_reproducible() {
         ])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     let s = stdout_json(&out);
     let p = &s["predictions"][0];
     assert!(p["x_pred"].as_f64().unwrap().is_finite() && p["y_pred"].as_f64().unwrap().is_finite());
@@ -241,11 +225,7 @@ fn parallel_evaluation_is_deterministic() {
             .args(["--threads", threads, "--out", dir])
             .output()
             .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        assert_success(&out);
     }
     for f in [
         "results.csv",
@@ -309,11 +289,7 @@ fn bag_to_fingerprint_layout_and_constant_column() {
         ])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     let s = stdout_json(&out);
     // Timestamp and the session column are not anchors; a3 is never heard.
     assert_eq!(s["anchors"], serde_json::json!(["a1", "a2", "a3"]));
@@ -503,11 +479,7 @@ fn predict_subcommand_matches_the_old_spelling() {
         .args(["--models", "dt", "--out", "f"])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("never heard") && err.contains("a3"), "{err}");
 }

@@ -42,26 +42,21 @@ fn read(t: &CliTest, rel: &str) -> String {
     std::fs::read_to_string(t.path(rel)).unwrap_or_else(|e| panic!("{rel}: {e}"))
 }
 
+/// `falltool yolo-convert` of the EFPDS-shaped tree `E` (see [`efpds_tree`]) into `out`, with
+/// its splits 1 → train, 12 → val, 4 → test; the test adds flags.
+fn convert_efpds(t: &CliTest, out: &str) -> assert_cmd::Command {
+    let mut cmd = t.cmd();
+    cmd.args(["yolo-convert", "--input", "E", "--out", out])
+        .args(["--train", "1", "--val", "12", "--test", "4"]);
+    cmd
+}
+
 #[test]
 fn converts_synthetic_efpds_and_reports_bad_rows() {
     let t = CliTest::new();
     efpds_tree(&t);
-    let out = t
-        .cmd()
-        .args([
-            "yolo-convert",
-            "--input",
-            "E",
-            "--out",
-            "Y",
-            "--train",
-            "1",
-            "--val",
-            "12",
-            "--test",
-            "4",
-            "--json",
-        ])
+    let out = convert_efpds(&t, "Y")
+        .args(["--json"])
         .assert()
         .success()
         .stderr(predicate::str::contains(
@@ -141,23 +136,8 @@ fn converts_synthetic_efpds_and_reports_bad_rows() {
 fn letterbox_resize_moves_boxes_and_pads_with_114() {
     let t = CliTest::new();
     efpds_tree(&t);
-    t.cmd()
-        .args([
-            "yolo-convert",
-            "--input",
-            "E",
-            "--out",
-            "Y",
-            "--train",
-            "1",
-            "--val",
-            "12",
-            "--test",
-            "4",
-            "--imgsz",
-            "320",
-            "-q",
-        ])
+    convert_efpds(&t, "Y")
+        .args(["--imgsz", "320", "-q"])
         .assert()
         .success();
     // Scale 0.5, content 320x240 with 40 px above: x 50..150, y 140..170 of 320x320.
@@ -176,25 +156,8 @@ fn letterbox_resize_moves_boxes_and_pads_with_114() {
     assert_eq!(img.get_pixel(5, 5).0, [114, 114, 114]);
     assert_eq!(img.get_pixel(100, 150).0, [40, 30, 20]);
     // Fit keeps the aspect ratio without padding.
-    t.cmd()
-        .args([
-            "yolo-convert",
-            "--input",
-            "E",
-            "--out",
-            "F",
-            "--train",
-            "1",
-            "--val",
-            "12",
-            "--test",
-            "4",
-            "--imgsz",
-            "320",
-            "--resize",
-            "fit",
-            "-q",
-        ])
+    convert_efpds(&t, "F")
+        .args(["--imgsz", "320", "--resize", "fit", "-q"])
         .assert()
         .success();
     let img = image::open(t.path("F/images/train/split1_a.png")).unwrap();
@@ -205,21 +168,8 @@ fn letterbox_resize_moves_boxes_and_pads_with_114() {
 fn strict_mode_and_bad_trees_fail_naming_the_file() {
     let t = CliTest::new();
     efpds_tree(&t);
-    t.cmd()
-        .args([
-            "yolo-convert",
-            "--input",
-            "E",
-            "--out",
-            "Y",
-            "--train",
-            "1",
-            "--val",
-            "12",
-            "--test",
-            "4",
-            "--strict",
-        ])
+    convert_efpds(&t, "Y")
+        .args(["--strict"])
         .assert()
         .code(2)
         .stderr(predicate::str::contains("4 bad annotation row(s)"))
@@ -233,20 +183,7 @@ fn strict_mode_and_bad_trees_fail_naming_the_file() {
         .stderr(predicate::str::contains("split2 is missing"));
     // An annotation without its image.
     t.write("E/split1/ghost.txt", "1 1 2 3 4\n");
-    t.cmd()
-        .args([
-            "yolo-convert",
-            "--input",
-            "E",
-            "--out",
-            "Y",
-            "--train",
-            "1",
-            "--val",
-            "12",
-            "--test",
-            "4",
-        ])
+    convert_efpds(&t, "Y")
         .assert()
         .code(2)
         .stderr(predicate::str::contains(
@@ -256,22 +193,8 @@ fn strict_mode_and_bad_trees_fail_naming_the_file() {
     // An image that does not decode.
     t.write("E/split4/broken.png", "not a png");
     t.write("E/split4/broken.txt", "");
-    t.cmd()
-        .args([
-            "yolo-convert",
-            "--input",
-            "E",
-            "--out",
-            "Y",
-            "--train",
-            "1",
-            "--val",
-            "12",
-            "--test",
-            "4",
-            "--imgsz",
-            "64",
-        ])
+    convert_efpds(&t, "Y")
+        .args(["--imgsz", "64"])
         .assert()
         .code(2)
         .stderr(predicate::str::contains("broken.png does not decode"));

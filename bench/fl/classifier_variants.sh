@@ -6,7 +6,8 @@
 #   bench/fl/classifier_variants.sh PREP AUTOENCODER_RUN WORK [fl-sim flags...]
 #
 # PREP: sisfall-prep output; AUTOENCODER_RUN: an fl-sim output folder (its model/). Each
-# variant's folder gets time.txt (GNU time -v) beside fl-sim's outputs.
+# variant's folder gets time.txt (GNU time -v) beside fl-sim's outputs. VARIANTS="balanced
+# standardized" runs only those (default: baseline balanced standardized validation all).
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 bin="${FALLTOOL:-${CARGO_TARGET_DIR:-$here/../../target}/release/falltool}"
@@ -15,6 +16,10 @@ shift 3
 mkdir -p "$work"
 variant() {
   local name="$1"; shift
+  case " ${VARIANTS:-baseline balanced standardized validation all} " in
+    *" $name "*) ;;
+    *) return ;;
+  esac
   [ -f "$work/$name/manifest.json" ] && { echo "== $name: kept"; return; }
   echo "== $name $(date -u +%FT%TZ): $*"
   /usr/bin/time -v -o "$work/$name.time.txt" "$bin" fl-sim --quiet --json --threads 1 \

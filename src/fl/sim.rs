@@ -451,6 +451,67 @@ fn d_streams<'a>(
     streams.into_values().collect()
 }
 
+/// A trained detector as fl-sim holds it: weights, and the latent standardisation if any.
+struct Detector<'a> {
+    arch: &'a Architecture,
+    autoencoder: &'a Params,
+    classifier: &'a Params,
+    standardizer: Option<&'a StandardScaler>,
+}
+
+impl Detector<'_> {
+    /// Fall probabilities of the windows `idx` of `set`.
+    fn fall_probabilities(
+        &self,
+        set: &WindowSet,
+        idx: &[usize],
+        pool: &rayon::ThreadPool,
+    ) -> Result<Vec<f32>, FlError> {
+        let mut z = pool.install(|| train::latents(self.arch, self.autoencoder, set, idx))?;
+        if let Some(s) = self.standardizer {
+            z = s.transform_f32(&z);
+        }
+        Ok(train::fall_probabilities(
+            self.arch,
+            self.classifier,
+            &z,
+            idx.len(),
+        )?)
+    }
+}
+
+/// The streaming evaluation of D ([`stream`]): D's windows with their probabilities `d_prob`
+/// (in `plan.d_all` order) and every window of D's fall trials; None when the prep folder has
+/// no fall_trials.parquet or no rate.
+fn stream_d(
+    prep: &PrepFolder,
+    plan: &Plan,
+    detector: &Detector<'_>,
+    d_prob: &[f32],
+    debounce: DebounceConfig,
+    pool: &rayon::ThreadPool,
+) -> Result<Option<StreamEvaluation>, FlError> {
+    let (Some(falls), Some(rate_hz)) = (&prep.fall_trials, rate_hz(prep)) else {
+        return Ok(None);
+    };
+    let fall_idx = falls.select(|m| m.split != Split::Labeled);
+    let fall_prob = detector.fall_probabilities(falls, &fall_idx, pool)?;
+    let at = |list: &[usize]| -> BTreeMap<usize, usize> {
+        list.iter().enumerate().map(|(k, &i)| (i, k)).collect()
+    };
+    let (d_pos, fall_pos) = (at(&plan.d_all), at(&fall_idx));
+    let streams = d_streams(&prep.set, falls, prep, |in_falls, i| match in_falls {
+        true => fall_prob[fall_pos[&i]],
+        false => d_prob[d_pos[&i]],
+    });
+    let settings = StreamSettings {
+        debounce,
+        rate_hz,
+        window: prep.set.window,
+    };
+    Ok(Some(stream::evaluate(&streams, &settings)))
+}
+
 /// The rate of the windows' series (sisfall-prep's preprocessing chain, `rate_hz`).
 fn rate_hz(prep: &PrepFolder) -> Option<f64> {
     prep.preprocessing.get("rate_hz").and_then(|v| v.as_f64())
@@ -590,29 +651,13 @@ pub fn simulate(
     let l_pred = train::predict(&arch, &clf, &l_latents, plan.labeled.len())?;
     let d_prob = train::fall_probabilities(&arch, &clf, &d_latents, plan.d_all.len())?;
     let d_pred = train::predict(&arch, &clf, &d_latents, plan.d_all.len())?;
-    let streaming = match (&prep.fall_trials, rate_hz(prep)) {
-        (Some(falls), Some(rate_hz)) => {
-            let fall_idx = falls.select(|m| m.split != Split::Labeled);
-            let fall_latents =
-                standardize(pool.install(|| train::latents(&arch, &ae, falls, &fall_idx))?);
-            let fall_prob = train::fall_probabilities(&arch, &clf, &fall_latents, fall_idx.len())?;
-            let at = |list: &[usize]| -> BTreeMap<usize, usize> {
-                list.iter().enumerate().map(|(k, &i)| (i, k)).collect()
-            };
-            let (d_pos, fall_pos) = (at(&plan.d_all), at(&fall_idx));
-            let streams = d_streams(set, falls, prep, |in_falls, i| match in_falls {
-                true => fall_prob[fall_pos[&i]],
-                false => d_prob[d_pos[&i]],
-            });
-            let settings = StreamSettings {
-                debounce: cfg.debounce,
-                rate_hz,
-                window: set.window,
-            };
-            Some(stream::evaluate(&streams, &settings))
-        }
-        _ => None,
+    let detector = Detector {
+        arch: &arch,
+        autoencoder: &ae,
+        classifier: &clf,
+        standardizer: standardizer.as_ref(),
     };
+    let streaming = stream_d(prep, plan, &detector, &d_prob, cfg.debounce, &pool)?;
     let classifier_seconds = started_clf.elapsed().as_secs_f64();
 
     let mut d = evaluate(set, &plan.d_all, &d_pred, durations);
