@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The SF2D table of issue 14 on full SisFall: the authors' protocol (their split, scaler and
 # effective model) with and without L2, and the subject-independent protocol without L2, each
-# FL (50 rounds) and CL (50 epochs). Not run in CI: about 1 h 40 min on 2 cores.
+# FL (50 rounds) and CL (50 epochs). Not run in CI: about 1 h 40 min on 2 cores. fl-sim's
+# default L2 is 0 since issue 14; every run names its L2.
 #
 #   bench/fl/full_protocol.sh SISFALL_ROOT WORK [RUN ...]
 #
@@ -36,9 +37,9 @@ for run in "${runs[@]}"; do
     authors-cl-l2) args=(--data "$work/prep-authors" --preset authors --l2 0.01 --mode cl) ;;
     si-fl-nol2) args=(--data "$work/prep-si" --l2 0 --mode fl) ;;
     si-cl-nol2) args=(--data "$work/prep-si" --l2 0 --mode cl) ;;
-    si-cl-1ep) args=(--data "$work/prep-si" --mode cl --epochs 1 --classifier-epochs 5) ;;
+    si-cl-1ep) args=(--data "$work/prep-si" --l2 0.01 --mode cl --epochs 1 --classifier-epochs 5) ;;
     si-cl-1ep-nol2) args=(--data "$work/prep-si" --l2 0 --mode cl --epochs 1 --classifier-epochs 5) ;;
-    si-cl-10ep) args=(--data "$work/prep-si" --mode cl --epochs 10 --classifier-epochs 20) ;;
+    si-cl-10ep) args=(--data "$work/prep-si" --l2 0.01 --mode cl --epochs 10 --classifier-epochs 20) ;;
     si-cl-10ep-nol2) args=(--data "$work/prep-si" --l2 0 --mode cl --epochs 10 --classifier-epochs 20) ;;
     *) echo "unknown run $run" >&2; exit 2 ;;
   esac

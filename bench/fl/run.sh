@@ -22,7 +22,8 @@ echo "== Keras $(date -u +%FT%TZ), $(nproc) cores"
 
 ours() {
   local label="$1"; shift
-  "$bin" fl-sim --quiet --data "$work/prep" --out "$work/out-$label" --classifier-epochs 0 "$@" >/dev/null
+  # --l2 0.01: the same loss as the Keras model below, which declares and (by fit) applies it.
+  "$bin" fl-sim --quiet --data "$work/prep" --out "$work/out-$label" --classifier-epochs 0 --l2 0.01 "$@" >/dev/null
   python3 - "$work/out-$label/manifest.json" "$label" <<'PY'
 import json, sys
 m = json.load(open(sys.argv[1]))["details"]

@@ -49,7 +49,7 @@ def row(label, run, evaluation):
         f"{pct(f['precision'])} / {pct(f['recall'])} / {pct(f['f1'])}",
         f"{s['fall_trials_detected']} / {s['fall_trials']} ({pct(s['sensitivity'])})" if s else "–",
         f"{s['false_alarms_per_hour']:.2f}" if s else "–",
-        f"{s['latency_s']['median']:.2f}" if s else "–",
+        "–" if not s or s["latency_s"]["median"] is None else f"{s['latency_s']['median']:.2f}",
         wall,
         mem,
     ]
