@@ -395,28 +395,9 @@ fn progress(ctx: &RunContext, mode: Mode) -> impl FnMut(Event<'_>) + Send + '_ {
     }
 }
 
-pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
-    let (args, start) = args.reusing()?;
-    let args = args.resolved()?;
-    let cfg = args.sim_config(start)?;
-    let mut run = RunOutput::create(&args.out, args.force, "fl-sim", &args, Some(args.seed))?;
-    for file in PrepFolder::files(&args.data)? {
-        run.manifest().add_input(&file)?;
-    }
-    let fall_trials = args.data.join("fall_trials.parquet");
-    if fall_trials.is_file() {
-        run.manifest().add_input(&fall_trials)?;
-    }
-    for reused in [&args.autoencoder, &args.evaluate_model]
-        .into_iter()
-        .flatten()
-    {
-        run.detail("reused_model", reused.display().to_string());
-    }
-    let prep = PrepFolder::read(&args.data)?;
+/// Refuses data fl-sim cannot train on, and warns about what it will work around.
+fn check_data(args: &Args, prep: &PrepFolder, plan: &Plan, ctx: &RunContext) -> Result<()> {
     let set = &prep.set;
-    let training = args.autoencoder_windows.unwrap_or(AutoencoderWindows::Adl);
-    let plan = Plan::new(set, &prep.d_train_subjects, training);
     if args.preset == Some(Preset::Authors) && prep.split.as_deref() != Some("authors") {
         ctx.warn(format!(
             "--preset authors on data split {:?}: the authors' protocol also needs their split \
@@ -443,14 +424,6 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
             windows_path.display()
         );
     }
-    ctx.info(format!(
-        "fl-sim {}: {} clients, {} D_train ADL windows, {} L windows, {} D windows",
-        args.mode.as_str(),
-        plan.clients.len(),
-        plan.training_windows(),
-        plan.labeled.len(),
-        plan.d_all.len()
-    ));
     if let Some(a) = &prep.fall_trials
         && (a.window, a.channels) != (set.window, set.channels)
     {
@@ -470,6 +443,40 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
             args.data.display()
         ));
     }
+    Ok(())
+}
+
+pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
+    let (args, start) = args.reusing()?;
+    let args = args.resolved()?;
+    let cfg = args.sim_config(start)?;
+    let mut run = RunOutput::create(&args.out, args.force, "fl-sim", &args, Some(args.seed))?;
+    for file in PrepFolder::files(&args.data)? {
+        run.manifest().add_input(&file)?;
+    }
+    let fall_trials = args.data.join("fall_trials.parquet");
+    if fall_trials.is_file() {
+        run.manifest().add_input(&fall_trials)?;
+    }
+    for reused in [&args.autoencoder, &args.evaluate_model]
+        .into_iter()
+        .flatten()
+    {
+        run.detail("reused_model", reused.display().to_string());
+    }
+    let prep = PrepFolder::read(&args.data)?;
+    let set = &prep.set;
+    let training = args.autoencoder_windows.unwrap_or(AutoencoderWindows::Adl);
+    let plan = Plan::new(set, &prep.d_train_subjects, training);
+    check_data(&args, &prep, &plan, ctx)?;
+    ctx.info(format!(
+        "fl-sim {}: {} clients, {} D_train ADL windows, {} L windows, {} D windows",
+        args.mode.as_str(),
+        plan.clients.len(),
+        plan.training_windows(),
+        plan.labeled.len(),
+        plan.d_all.len()
+    ));
     let result = sim::simulate(&prep, &plan, &cfg, progress(ctx, args.mode))?;
 
     let doc = &result.metrics;
