@@ -25,7 +25,7 @@ pub use metadata::BagMetadata;
 /// Errors reading a bag or decoding its messages.
 #[derive(Debug, thiserror::Error)]
 pub enum BagError {
-    #[error("cannot read {path}: {source}")]
+    #[error("cannot read {path}")]
     Io {
         path: PathBuf,
         source: std::io::Error,

@@ -450,7 +450,7 @@ pub fn parse_frames_csv(text: &str) -> Result<Vec<(f64, String)>, ScenarioError>
 /// A problem with a scenario folder, naming the file and the field or line.
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioFolderError {
-    #[error("cannot read {}: {source}", path.display())]
+    #[error("cannot read {}", path.display())]
     Read {
         path: PathBuf,
         source: std::io::Error,
