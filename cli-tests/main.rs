@@ -8,6 +8,7 @@ mod common;
 mod conventions;
 mod eval_vision;
 mod fl_sim;
+mod fl_train_local;
 mod generated;
 mod heatmap;
 mod pipeline_run;

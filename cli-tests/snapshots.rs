@@ -9,9 +9,10 @@ use std::path::Path;
 
 use crate::common::{CliTest, repo, shared};
 
-const SUBCOMMANDS: [&str; 9] = [
+const SUBCOMMANDS: [&str; 10] = [
     "sisfall-prep",
     "fl-sim",
+    "fl-train-local",
     "bag-to-fingerprint",
     "heatmap",
     "train-localizer",

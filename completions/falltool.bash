@@ -28,6 +28,9 @@ _falltool() {
             falltool,fl-sim)
                 cmd="falltool__subcmd__fl__subcmd__sim"
                 ;;
+            falltool,fl-train-local)
+                cmd="falltool__subcmd__fl__subcmd__train__subcmd__local"
+                ;;
             falltool,heatmap)
                 cmd="falltool__subcmd__heatmap"
                 ;;
@@ -57,6 +60,9 @@ _falltool() {
                 ;;
             falltool__subcmd__help,fl-sim)
                 cmd="falltool__subcmd__help__subcmd__fl__subcmd__sim"
+                ;;
+            falltool__subcmd__help,fl-train-local)
+                cmd="falltool__subcmd__help__subcmd__fl__subcmd__train__subcmd__local"
                 ;;
             falltool__subcmd__help,heatmap)
                 cmd="falltool__subcmd__help__subcmd__heatmap"
@@ -98,7 +104,7 @@ _falltool() {
 
     case "${cmd}" in
         falltool)
-            opts="-q -h -V --json --quiet --help --version sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision pipeline-run combine-reliability help"
+            opts="-q -h -V --json --quiet --help --version sisfall-prep fl-sim fl-train-local bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision pipeline-run combine-reliability help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 1 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -487,6 +493,72 @@ _falltool() {
             COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
             return 0
             ;;
+        falltool__subcmd__fl__subcmd__train__subcmd__local)
+            opts="-q -h -V --data --subject --global --round --init --out --local-epochs --batch-size --learning-rate --seed --l2 --lstm-units --latent-units --autoencoder-windows --force --json --quiet --help --version"
+            if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
+                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+                return 0
+            fi
+            case "${prev}" in
+                --data)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --subject)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --global)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --round)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --out)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --local-epochs)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --batch-size)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --learning-rate)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --seed)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --l2)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --lstm-units)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --latent-units)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --autoencoder-windows)
+                    COMPREPLY=($(compgen -W "adl all" -- "${cur}"))
+                    return 0
+                    ;;
+                *)
+                    COMPREPLY=()
+                    ;;
+            esac
+            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+            return 0
+            ;;
         falltool__subcmd__heatmap)
             opts="-q -h -V --fingerprint --map --out --block --x-col --y-col --rssi-cols --missing-value --range --anchor-positions --full-map --size --force --json --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
@@ -546,7 +618,7 @@ _falltool() {
             return 0
             ;;
         falltool__subcmd__help)
-            opts="sisfall-prep fl-sim bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision pipeline-run combine-reliability help"
+            opts="sisfall-prep fl-sim fl-train-local bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision pipeline-run combine-reliability help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -602,6 +674,20 @@ _falltool() {
             return 0
             ;;
         falltool__subcmd__help__subcmd__fl__subcmd__sim)
+            opts=""
+            if [[ ${cur} == -* || ${COMP_CWORD} -eq 3 ]] ; then
+                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+                return 0
+            fi
+            case "${prev}" in
+                *)
+                    COMPREPLY=()
+                    ;;
+            esac
+            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+            return 0
+            ;;
+        falltool__subcmd__help__subcmd__fl__subcmd__train__subcmd__local)
             opts=""
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 3 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )

@@ -41,6 +41,7 @@ pub struct Cli {
 pub enum Command {
     SisfallPrep(commands::sisfall_prep::Args),
     FlSim(commands::fl_sim::Args),
+    FlTrainLocal(commands::fl_train_local::Args),
     BagToFingerprint(commands::bag_to_fingerprint::Args),
     Heatmap(commands::heatmap::Args),
     TrainLocalizer(commands::train_localizer::Args),
@@ -65,6 +66,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<commands::Outcome> {
     match cli.command {
         Command::SisfallPrep(args) => commands::sisfall_prep::run(args, &ctx),
         Command::FlSim(args) => commands::fl_sim::run(args, &ctx),
+        Command::FlTrainLocal(args) => commands::fl_train_local::run(args, &ctx),
         Command::BagToFingerprint(args) => commands::bag_to_fingerprint::run(args, &ctx),
         Command::Heatmap(args) => commands::heatmap::run(args, &ctx),
         Command::TrainLocalizer(args) => commands::train_localizer::run(args, &ctx),

@@ -6,6 +6,7 @@ pub mod combine_reliability;
 mod debounce_args;
 pub mod eval_vision;
 pub mod fl_sim;
+pub mod fl_train_local;
 pub mod heatmap;
 pub mod pipeline_run;
 pub mod sisfall_prep;
@@ -72,6 +73,7 @@ pub fn files_doc(subcommand: &str) -> &'static [FileDoc] {
         "bag-to-fingerprint" => bag_to_fingerprint::FILES,
         "combine-reliability" => combine_reliability::FILES,
         "fl-sim" => fl_sim::FILES,
+        "fl-train-local" => fl_train_local::FILES,
         "eval-vision" => eval_vision::FILES,
         "yolo-convert" => yolo_convert::FILES,
         "heatmap" => heatmap::FILES,

@@ -69,6 +69,17 @@ fn from_safetensors(template: &Params, bytes: &[u8], what: &str) -> Result<Param
         .map_err(|e| FlError::Model(format!("{what}: {e}")))
 }
 
+/// Autoencoder weights of `arch` from safetensors bytes, each tensor checked by name and shape
+/// (`what` names the source in errors).
+pub fn autoencoder_from_safetensors(
+    arch: &Architecture,
+    bytes: &[u8],
+    what: &str,
+) -> Result<Params, FlError> {
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
+    from_safetensors(&init_autoencoder(arch, &mut rng), bytes, what)
+}
+
 /// An earlier run's detector: its config and weights.
 #[derive(Debug, Clone)]
 pub struct SavedModel {

@@ -327,10 +327,7 @@ pub fn run_fl(
     if clients.is_empty() {
         return Err(FlError::NoClients);
     }
-    let mut global = init_autoencoder(
-        arch,
-        &mut ChaCha8Rng::seed_from_u64(sub_seed(train.seed, &[0])),
-    );
+    let mut global = initial_autoencoder(arch, train.seed);
     let upload = global.count() * 4;
     let mut records = Vec::new();
     for round in 1..=fl.rounds {
@@ -339,17 +336,12 @@ pub fn run_fl(
             survivors
                 .par_iter()
                 .map(|&c| {
-                    let client = &clients[c];
-                    let mut rng = ChaCha8Rng::seed_from_u64(sub_seed(
-                        train.seed,
-                        &[2, round as u64, c as u64],
-                    ));
-                    let mut t = AutoencoderTrainer::new(arch, &global, train.learning_rate, 1)?;
-                    let mut loss = 0.0;
-                    for _ in 0..fl.local_epochs {
-                        loss = t.epoch(set, &client.windows, train.batch_size, &mut rng)?;
-                    }
-                    Ok((t.params()?, client.windows.len(), loss))
+                    let update = ClientRound {
+                        client: c,
+                        round,
+                        local_epochs: fl.local_epochs,
+                    };
+                    client_update(arch, train, set, &clients[c].windows, &global, update)
                 })
                 .collect()
         });
@@ -387,6 +379,42 @@ pub fn run_fl(
     Ok((global, records))
 }
 
+/// The global autoencoder before round 1 (and CL's before epoch 1) for a run's seed.
+pub fn initial_autoencoder(arch: &Architecture, seed: u64) -> Params {
+    init_autoencoder(arch, &mut ChaCha8Rng::seed_from_u64(sub_seed(seed, &[0])))
+}
+
+/// Which client trains in which round, and for how long.
+#[derive(Debug, Clone, Copy)]
+pub struct ClientRound {
+    /// The client's index among the run's clients (its seed depends on it).
+    pub client: usize,
+    pub round: usize,
+    pub local_epochs: usize,
+}
+
+/// One client's local step of an FL round: `local_epochs` epochs on its `windows` from the
+/// `global` weights, with a fresh Adam and the (seed, round, client) generator, on one thread.
+/// Returns the updated weights, the window count and the last epoch's mean loss. fl-sim's
+/// rounds and `fl-train-local` both call it, so a client trained alone gives the same bits.
+pub fn client_update(
+    arch: &Architecture,
+    train: &TrainConfig,
+    set: &WindowSet,
+    windows: &[usize],
+    global: &Params,
+    at: ClientRound,
+) -> candle_core::Result<(Params, usize, f64)> {
+    let parts = [2, at.round as u64, at.client as u64];
+    let mut rng = ChaCha8Rng::seed_from_u64(sub_seed(train.seed, &parts));
+    let mut t = AutoencoderTrainer::new(arch, global, train.learning_rate, 1)?;
+    let mut loss = 0.0;
+    for _ in 0..at.local_epochs {
+        loss = t.epoch(set, windows, train.batch_size, &mut rng)?;
+    }
+    Ok((t.params()?, windows.len(), loss))
+}
+
 /// The CL baseline: the same autoencoder trained centrally on all D_train windows.
 pub fn run_cl(
     arch: &Architecture,
@@ -400,10 +428,7 @@ pub fn run_cl(
     if windows.is_empty() {
         return Err(FlError::NoClients);
     }
-    let init = init_autoencoder(
-        arch,
-        &mut ChaCha8Rng::seed_from_u64(sub_seed(train.seed, &[0])),
-    );
+    let init = initial_autoencoder(arch, train.seed);
     let mut t = AutoencoderTrainer::new(arch, &init, train.learning_rate, train.threads)?;
     let mut rng = ChaCha8Rng::seed_from_u64(sub_seed(train.seed, &[3]));
     let mut records = Vec::new();

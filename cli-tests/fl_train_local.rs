@@ -1,0 +1,156 @@
+//! `falltool fl-train-local`: one client's local step, bit for bit fl-sim's, on the real
+//! two-subject SisFall subset (one L subject, one D_train client).
+
+use std::path::Path;
+
+use crate::common::{CliTest, assert_success, read_json, shared};
+
+fn prep(t: &CliTest) -> std::path::PathBuf {
+    let out = t.path("prep");
+    let o = t
+        .cmd()
+        .args(["sisfall-prep", "--quiet", "--preset", "paper", "--input"])
+        .arg(shared("data/sisfall/subset"))
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_success(&o);
+    out
+}
+
+fn local(t: &CliTest, prep: &Path, args: &[&str]) -> std::process::Output {
+    t.cmd()
+        .args(["fl-train-local", "--quiet", "--data"])
+        .arg(prep)
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn two_local_rounds_give_fl_sims_global_weights_bit_for_bit() {
+    let t = CliTest::new();
+    let prep = prep(&t);
+    let o = t
+        .cmd()
+        .args(["fl-sim", "--quiet", "--data"])
+        .arg(&prep)
+        .args(["--out", "sim", "--rounds", "2", "--classifier-epochs", "0"])
+        .output()
+        .unwrap();
+    assert_success(&o);
+    let client = read_json(&t.path("sim/metrics.json"))["clients"][0]["subject"]
+        .as_str()
+        .unwrap()
+        .to_string();
+
+    assert_success(&local(&t, &prep, &["--init", "--out", "r0"]));
+    assert_success(&local(
+        &t,
+        &prep,
+        &[
+            "--subject",
+            &client,
+            "--global",
+            "r0/autoencoder.safetensors",
+            "--round",
+            "1",
+            "--out",
+            "r1",
+        ],
+    ));
+    assert_success(&local(
+        &t,
+        &prep,
+        &[
+            "--subject",
+            &client,
+            "--global",
+            "r1/autoencoder.safetensors",
+            "--round",
+            "2",
+            "--out",
+            "r2",
+        ],
+    ));
+    // One client: FedAvg of its update is the update itself, exactly.
+    assert_eq!(
+        std::fs::read(t.path("r2/autoencoder.safetensors")).unwrap(),
+        std::fs::read(t.path("sim/model/autoencoder.safetensors")).unwrap(),
+        "two fl-train-local rounds differ from fl-sim's two rounds"
+    );
+    let u = read_json(&t.path("r2/update.json"));
+    assert_eq!(u["subject"], client.as_str());
+    assert_eq!(u["round"], 2);
+    let m = read_json(&t.path("sim/metrics.json"));
+    assert_eq!(u["num_examples"], m["clients"][0]["windows"]);
+    let sim_loss = m["rounds"][1]["mean_client_loss"].as_f64().unwrap();
+    assert_eq!(u["train_loss"].as_f64().unwrap(), sim_loss);
+    // Round 1 from the same weights with another round number draws other batches.
+    assert_success(&local(
+        &t,
+        &prep,
+        &[
+            "--subject",
+            &client,
+            "--global",
+            "r1/autoencoder.safetensors",
+            "--round",
+            "3",
+            "--out",
+            "r3",
+        ],
+    ));
+    assert_ne!(
+        std::fs::read(t.path("r3/autoencoder.safetensors")).unwrap(),
+        std::fs::read(t.path("r2/autoencoder.safetensors")).unwrap()
+    );
+}
+
+#[test]
+fn a_wrong_subject_or_architecture_is_a_clear_error() {
+    let t = CliTest::new();
+    let prep = prep(&t);
+    assert_success(&local(&t, &prep, &["--init", "--out", "r0"]));
+    let o = local(
+        &t,
+        &prep,
+        &[
+            "--subject",
+            "SA99",
+            "--global",
+            "r0/autoencoder.safetensors",
+            "--out",
+            "x",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("SA99 is not a client of") && err.contains("clients: "),
+        "{err}"
+    );
+    let o = local(
+        &t,
+        &prep,
+        &[
+            // SE06 is the subset's one D_train client (SA01 is L).
+            "--subject",
+            "SE06",
+            "--global",
+            "r0/autoencoder.safetensors",
+            "--lstm-units",
+            "32",
+            "--out",
+            "y",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("tensor lstm0.w_ih has shape [256, 6], expected [128, 6]"),
+        "{err}"
+    );
+    assert!(!t.path("x").exists() && !t.path("y").exists());
+}

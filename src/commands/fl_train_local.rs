@@ -1,0 +1,235 @@
+//! `falltool fl-train-local`: one edge client's local step of a federated round, for a
+//! federation run by another engine (Flower) with falltool's numerics on the clients.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use serde::Serialize;
+
+use super::{FileDoc, Outcome, RunContext};
+use crate::fl::PrepFolder;
+use crate::fl::model;
+use crate::fl::sim::{AutoencoderWindows, Network, Plan};
+use crate::fl::train::{self, ClassWeight, ClientRound, TrainConfig};
+use crate::io::RunOutput;
+
+pub const FILES: &[FileDoc] = &[
+    FileDoc {
+        path: "DATA/windows.parquet, DATA/trials.csv, … (--data)",
+        what: "sisfall-prep's output; the client trains on --subject's D_train windows, and the \
+               client's index among fl-sim's clients (its seed) comes from the same folder.",
+    },
+    FileDoc {
+        path: "GLOBAL (--global)",
+        what: "The global autoencoder's weights as safetensors (fl-sim's tensor names: \
+               lstm{l}.w_ih, lstm{l}.w_hh, lstm{l}.b, dense.w, dense.b), f32.",
+    },
+    FileDoc {
+        path: "OUT/autoencoder.safetensors (--out)",
+        what: "The client's updated weights (with --init: round 0's global weights).",
+    },
+    FileDoc {
+        path: "OUT/update.json",
+        what: "subject, client_index, round, num_examples (the windows trained on, FedAvg's \
+               weight), train_loss (the last local epoch's mean loss) and the architecture.",
+    },
+    FileDoc {
+        path: "OUT/manifest.json",
+        what: "Tool version, every parameter, input sizes and SHA-256, seed, times.",
+    },
+];
+
+const AFTER_HELP: &str = "\
+Examples:
+  falltool fl-train-local --data prep/ --init --out round0/
+  falltool fl-train-local --data prep/ --subject SA02 --global round0/autoencoder.safetensors \\
+      --round 1 --out sa02-r1/";
+
+/// Train one FL client for one round, exactly as fl-sim trains it: --local-epochs epochs on
+/// --subject's D_train ADL windows from the --global weights, a fresh Adam, and the random
+/// stream fl-sim gives that client in that round (seeded by --seed, --round and the client's
+/// index among fl-sim's clients). FedAvg of such updates, weighted by num_examples, is fl-sim's
+/// round. --init writes the global weights fl-sim starts from instead.
+#[derive(Debug, Clone, clap::Args, Serialize)]
+#[command(after_help = AFTER_HELP)]
+pub struct Args {
+    /// sisfall-prep output folder.
+    #[arg(long, value_name = "DIR")]
+    pub data: PathBuf,
+
+    /// The client: a D_train subject with training windows.
+    #[arg(long, required_unless_present = "init")]
+    pub subject: Option<String>,
+
+    /// The global weights this round starts from (safetensors).
+    #[arg(long, value_name = "FILE", required_unless_present = "init")]
+    pub global: Option<PathBuf>,
+
+    /// The FL round (1-based), as fl-sim counts them.
+    #[arg(long, default_value_t = 1)]
+    pub round: usize,
+
+    /// Write the initial global weights (fl-sim's, for --seed) instead of training.
+    #[arg(long, conflicts_with_all = ["subject", "global"])]
+    pub init: bool,
+
+    /// Output folder.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+
+    /// Local epochs.
+    #[arg(long, default_value_t = 1)]
+    pub local_epochs: usize,
+
+    /// Minibatch size.
+    #[arg(long, default_value_t = 256)]
+    pub batch_size: usize,
+
+    /// Adam learning rate.
+    #[arg(long, default_value_t = 1e-4)]
+    pub learning_rate: f64,
+
+    /// The run's seed (fl-sim's --seed).
+    #[arg(long, default_value_t = 42)]
+    pub seed: u64,
+
+    /// L2 coefficient on the LSTM input kernels.
+    #[arg(long, default_value_t = 0.0, value_name = "COEF")]
+    pub l2: f64,
+
+    /// Units of the outer LSTM layers.
+    #[arg(long, default_value_t = 64, value_name = "N")]
+    pub lstm_units: usize,
+
+    /// Units of the latent LSTM layer.
+    #[arg(long, default_value_t = 32, value_name = "N")]
+    pub latent_units: usize,
+
+    /// Which D_train windows train: adl or all.
+    #[arg(long, value_enum, default_value_t = AutoencoderWindows::Adl)]
+    pub autoencoder_windows: AutoencoderWindows,
+
+    /// Replace an existing --out folder.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// update.json.
+#[derive(Debug, Serialize)]
+struct Update<'a> {
+    subject: &'a str,
+    client_index: usize,
+    round: usize,
+    num_examples: usize,
+    train_loss: f64,
+    seed: u64,
+    architecture: &'a crate::fl::Architecture,
+}
+
+impl Args {
+    fn train_config(&self) -> Result<TrainConfig> {
+        if self.batch_size == 0 || self.lstm_units == 0 || self.latent_units == 0 {
+            bail!("--batch-size, --lstm-units and --latent-units must be positive");
+        }
+        if !(self.l2.is_finite() && self.l2 >= 0.0) {
+            bail!("--l2 {} must be a finite number ≥ 0", self.l2);
+        }
+        if !self.init && self.round == 0 {
+            bail!("--round counts from 1");
+        }
+        Ok(TrainConfig {
+            batch_size: self.batch_size,
+            learning_rate: self.learning_rate,
+            classifier_batch_size: 1,
+            classifier_learning_rate: 0.0,
+            classifier_epochs: 0,
+            seed: self.seed,
+            threads: 1,
+            class_weight: ClassWeight::None,
+            patience: None,
+        })
+    }
+
+    fn network(&self) -> Network {
+        Network {
+            lstm_units: self.lstm_units,
+            latent_units: self.latent_units,
+            l2: self.l2,
+            ..Network::falltool()
+        }
+    }
+}
+
+pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
+    let train_cfg = args.train_config()?;
+    let mut run = RunOutput::create(
+        &args.out,
+        args.force,
+        "fl-train-local",
+        &args,
+        Some(args.seed),
+    )?;
+    for file in PrepFolder::files(&args.data)? {
+        run.manifest().add_input(&file)?;
+    }
+    let prep = PrepFolder::read(&args.data)?;
+    let set = &prep.set;
+    let arch = args.network().architecture(set.window, set.channels);
+    let (weights, summary) = match (&args.subject, &args.global) {
+        (Some(subject), Some(global)) => {
+            run.manifest().add_input(global)?;
+            let plan = Plan::new(set, &prep.d_train_subjects, args.autoencoder_windows);
+            let Some(index) = plan.clients.iter().position(|c| &c.subject == subject) else {
+                let clients: Vec<&str> = plan.clients.iter().map(|c| c.subject.as_str()).collect();
+                bail!(
+                    "{subject} is not a client of {} (clients: {}; excluded: {})",
+                    args.data.display(),
+                    clients.join(" "),
+                    plan.excluded.join(" ")
+                );
+            };
+            let bytes = std::fs::read(global)
+                .with_context(|| format!("cannot read {}", global.display()))?;
+            let what = global.display().to_string();
+            let global_weights = model::autoencoder_from_safetensors(&arch, &bytes, &what)?;
+            let at = ClientRound {
+                client: index,
+                round: args.round,
+                local_epochs: args.local_epochs,
+            };
+            let windows = &plan.clients[index].windows;
+            let (updated, n, loss) =
+                train::client_update(&arch, &train_cfg, set, windows, &global_weights, at)?;
+            let update = Update {
+                subject,
+                client_index: index,
+                round: args.round,
+                num_examples: n,
+                train_loss: loss,
+                seed: args.seed,
+                architecture: &arch,
+            };
+            run.write_json("update.json", &update)?;
+            let summary = format!(
+                "fl-train-local: {subject} (client {index}), round {}: {n} windows, loss {loss:.6}\n",
+                args.round
+            );
+            (updated, summary)
+        }
+        _ => (
+            train::initial_autoencoder(&arch, args.seed),
+            format!(
+                "fl-train-local: initial global weights for seed {}\n",
+                args.seed
+            ),
+        ),
+    };
+    run.write("autoencoder.safetensors", &model::to_safetensors(&weights)?)?;
+    let dir = run.commit()?;
+    ctx.info(format!("wrote {}", dir.display()));
+    ctx.print_summary(
+        &serde_json::json!({"out": dir, "summary": summary.trim()}),
+        &summary,
+    )?;
+    Ok(Outcome::Success)
+}
