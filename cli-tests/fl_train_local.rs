@@ -87,6 +87,38 @@ fn two_local_rounds_give_fl_sims_global_weights_bit_for_bit() {
     assert_eq!(u["num_examples"], m["clients"][0]["windows"]);
     let sim_loss = m["rounds"][1]["mean_client_loss"].as_f64().unwrap();
     assert_eq!(u["train_loss"].as_f64().unwrap(), sim_loss);
+    // The same round from the .npy arrays a Flower ClientApp would write gives the same bits.
+    assert_success(&local(&t, &prep, &["--init", "--npy", "--out", "r0npy"]));
+    let arrays = t.path("r0npy/arrays");
+    assert_eq!(std::fs::read_dir(&arrays).unwrap().count(), 11);
+    assert_success(&local(
+        &t,
+        &prep,
+        &[
+            "--subject",
+            &client,
+            "--global",
+            arrays.to_str().unwrap(),
+            "--round",
+            "1",
+            "--npy",
+            "--out",
+            "r1npy",
+        ],
+    ));
+    assert_eq!(
+        std::fs::read(t.path("r1npy/autoencoder.safetensors")).unwrap(),
+        std::fs::read(t.path("r1/autoencoder.safetensors")).unwrap()
+    );
+    // A .npy header for a [256, 6] little-endian float32 array (numpy 2.4.6 loads these files).
+    let npy = std::fs::read(t.path("r1npy/arrays/lstm0.w_ih.npy")).unwrap();
+    let header = String::from_utf8_lossy(&npy[..128]);
+    assert!(npy.starts_with(b"\x93NUMPY"), "{header}");
+    assert!(
+        header.contains("'descr': '<f4'") && header.contains("'shape': (256, 6"),
+        "{header}"
+    );
+    assert_eq!(npy.len(), 128 + 256 * 6 * 4);
     // Round 1 from the same weights with another round number draws other batches.
     assert_success(&local(
         &t,
@@ -152,5 +184,23 @@ fn a_wrong_subject_or_architecture_is_a_clear_error() {
         err.contains("tensor lstm0.w_ih has shape [256, 6], expected [128, 6]"),
         "{err}"
     );
-    assert!(!t.path("x").exists() && !t.path("y").exists());
+    // A .npy folder with a tensor missing names it.
+    assert_success(&local(&t, &prep, &["--init", "--npy", "--out", "r0npy"]));
+    std::fs::remove_file(t.path("r0npy/arrays/dense.b.npy")).unwrap();
+    let o = local(
+        &t,
+        &prep,
+        &[
+            "--subject",
+            "SE06",
+            "--global",
+            t.path("r0npy/arrays").to_str().unwrap(),
+            "--out",
+            "z",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("dense.b.npy: tensor dense.b"), "{err}");
+    assert!(!t.path("x").exists() && !t.path("y").exists() && !t.path("z").exists());
 }

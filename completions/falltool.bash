@@ -494,7 +494,7 @@ _falltool() {
             return 0
             ;;
         falltool__subcmd__fl__subcmd__train__subcmd__local)
-            opts="-q -h -V --data --subject --global --round --init --out --local-epochs --batch-size --learning-rate --seed --l2 --lstm-units --latent-units --autoencoder-windows --force --json --quiet --help --version"
+            opts="-q -h -V --data --subject --global --round --init --out --local-epochs --batch-size --learning-rate --seed --l2 --lstm-units --latent-units --autoencoder-windows --npy --force --json --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0

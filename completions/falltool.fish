@@ -119,7 +119,7 @@ complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -s h -l help -
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -s V -l version -d 'Print version'
 complete -c falltool -n "__fish_falltool_using_subcommand fl-train-local" -l data -d 'sisfall-prep output folder' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand fl-train-local" -l subject -d 'The client: a D_train subject with training windows' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-train-local" -l global -d 'The global weights this round starts from (safetensors)' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand fl-train-local" -l global -d 'The global weights this round starts from: a safetensors file, or a folder of NAME.npy files (one per tensor)' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand fl-train-local" -l round -d 'The FL round (1-based), as fl-sim counts them' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-train-local" -l out -d 'Output folder' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand fl-train-local" -l local-epochs -d 'Local epochs' -r
@@ -132,6 +132,7 @@ complete -c falltool -n "__fish_falltool_using_subcommand fl-train-local" -l lat
 complete -c falltool -n "__fish_falltool_using_subcommand fl-train-local" -l autoencoder-windows -d 'Which D_train windows train: adl or all' -r -f -a "adl\t'The ADL windows (the paper; the authors\' Flower App and paper-era CL)'
 all\t'Every window, falls included (the authors\' CL at HEAD)'"
 complete -c falltool -n "__fish_falltool_using_subcommand fl-train-local" -l init -d 'Write the initial global weights (fl-sim\'s, for --seed) instead of training'
+complete -c falltool -n "__fish_falltool_using_subcommand fl-train-local" -l npy -d 'Also write the weights as OUT/arrays/NAME.npy, one per tensor'
 complete -c falltool -n "__fish_falltool_using_subcommand fl-train-local" -l force -d 'Replace an existing --out folder'
 complete -c falltool -n "__fish_falltool_using_subcommand fl-train-local" -l json -d 'Print a machine-readable JSON summary on stdout instead of a table'
 complete -c falltool -n "__fish_falltool_using_subcommand fl-train-local" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'

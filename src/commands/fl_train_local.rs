@@ -21,12 +21,17 @@ pub const FILES: &[FileDoc] = &[
     },
     FileDoc {
         path: "GLOBAL (--global)",
-        what: "The global autoencoder's weights as safetensors (fl-sim's tensor names: \
-               lstm{l}.w_ih, lstm{l}.w_hh, lstm{l}.b, dense.w, dense.b), f32.",
+        what: "The global autoencoder's weights: a safetensors file (fl-sim's tensor names: \
+               lstm{l}.w_ih, lstm{l}.w_hh, lstm{l}.b, dense.w, dense.b), or a folder of \
+               NAME.npy files (np.save, little-endian f32, C order), one per tensor.",
     },
     FileDoc {
         path: "OUT/autoencoder.safetensors (--out)",
         what: "The client's updated weights (with --init: round 0's global weights).",
+    },
+    FileDoc {
+        path: "OUT/arrays/NAME.npy (--npy)",
+        what: "The same weights as .npy files, one per tensor, for a Flower ClientApp.",
     },
     FileDoc {
         path: "OUT/update.json",
@@ -61,8 +66,9 @@ pub struct Args {
     #[arg(long, required_unless_present = "init")]
     pub subject: Option<String>,
 
-    /// The global weights this round starts from (safetensors).
-    #[arg(long, value_name = "FILE", required_unless_present = "init")]
+    /// The global weights this round starts from: a safetensors file, or a folder of
+    /// NAME.npy files (one per tensor).
+    #[arg(long, value_name = "PATH", required_unless_present = "init")]
     pub global: Option<PathBuf>,
 
     /// The FL round (1-based), as fl-sim counts them.
@@ -108,6 +114,10 @@ pub struct Args {
     /// Which D_train windows train: adl or all.
     #[arg(long, value_enum, default_value_t = AutoencoderWindows::Adl)]
     pub autoencoder_windows: AutoencoderWindows,
+
+    /// Also write the weights as OUT/arrays/NAME.npy, one per tensor.
+    #[arg(long)]
+    pub npy: bool,
 
     /// Replace an existing --out folder.
     #[arg(long)]
@@ -177,7 +187,9 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     let arch = args.network().architecture(set.window, set.channels);
     let (weights, summary) = match (&args.subject, &args.global) {
         (Some(subject), Some(global)) => {
-            run.manifest().add_input(global)?;
+            if global.is_file() {
+                run.manifest().add_input(global)?;
+            }
             let plan = Plan::new(set, &prep.d_train_subjects, args.autoencoder_windows);
             let Some(index) = plan.clients.iter().position(|c| &c.subject == subject) else {
                 let clients: Vec<&str> = plan.clients.iter().map(|c| c.subject.as_str()).collect();
@@ -188,10 +200,14 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
                     plan.excluded.join(" ")
                 );
             };
-            let bytes = std::fs::read(global)
-                .with_context(|| format!("cannot read {}", global.display()))?;
-            let what = global.display().to_string();
-            let global_weights = model::autoencoder_from_safetensors(&arch, &bytes, &what)?;
+            let global_weights = if global.is_dir() {
+                model::autoencoder_from_npy_dir(&arch, global)?
+            } else {
+                let bytes = std::fs::read(global)
+                    .with_context(|| format!("cannot read {}", global.display()))?;
+                let what = global.display().to_string();
+                model::autoencoder_from_safetensors(&arch, &bytes, &what)?
+            };
             let at = ClientRound {
                 client: index,
                 round: args.round,
@@ -225,6 +241,11 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
         ),
     };
     run.write("autoencoder.safetensors", &model::to_safetensors(&weights)?)?;
+    if args.npy {
+        for (name, bytes) in model::to_npy(&weights)? {
+            run.write(&format!("arrays/{name}"), &bytes)?;
+        }
+    }
     let dir = run.commit()?;
     ctx.info(format!("wrote {}", dir.display()));
     ctx.print_summary(

@@ -80,6 +80,58 @@ pub fn autoencoder_from_safetensors(
     from_safetensors(&init_autoencoder(arch, &mut rng), bytes, what)
 }
 
+/// Autoencoder weights of `arch` from a folder of `.npy` files, one per tensor named as in the
+/// safetensors files (`lstm0.w_ih.npy`, …): `np.save` output, little-endian f32, C order — what
+/// a Flower ClientApp writes out of the arrays it is handed.
+pub fn autoencoder_from_npy_dir(arch: &Architecture, dir: &Path) -> Result<Params, FlError> {
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
+    let template = init_autoencoder(arch, &mut rng);
+    let mut out = Params::empty();
+    for (name, shape) in template.names.iter().zip(&template.shapes) {
+        let path = dir.join(format!("{name}.npy"));
+        let bad = |why: String| FlError::Model(format!("{}: {why}", path.display()));
+        let bytes = std::fs::read(&path).map_err(|e| bad(format!("tensor {name}: {e}")))?;
+        let npy = npyz::NpyFile::new(&bytes[..]).map_err(|e| bad(e.to_string()))?;
+        let dims: Vec<usize> = npy.shape().iter().map(|&d| d as usize).collect();
+        if dims != *shape {
+            return Err(bad(format!(
+                "tensor {name} has shape {dims:?}, expected {shape:?}"
+            )));
+        }
+        if npy.order() != npyz::Order::C {
+            return Err(bad(format!(
+                "tensor {name} is in Fortran order, expected C"
+            )));
+        }
+        let values = npy
+            .into_vec::<f32>()
+            .map_err(|e| bad(format!("tensor {name} is not float32: {e}")))?;
+        out.push(name.clone(), shape.clone(), values);
+    }
+    Ok(out)
+}
+
+/// Each tensor of `params` as `.npy` bytes (little-endian f32, C order), by name.
+pub fn to_npy(params: &Params) -> Result<Vec<(String, Vec<u8>)>, FlError> {
+    use npyz::WriterBuilder;
+    let mut out = Vec::new();
+    for ((name, shape), values) in params.names.iter().zip(&params.shapes).zip(&params.values) {
+        let mut bytes = Vec::new();
+        let dims: Vec<u64> = shape.iter().map(|&d| d as u64).collect();
+        let mut w = npyz::WriteOptions::new()
+            .default_dtype()
+            .shape(&dims)
+            .writer(&mut bytes)
+            .begin_nd()
+            .map_err(|e| FlError::Model(format!("{name}.npy: {e}")))?;
+        w.extend(values.iter().copied())
+            .and_then(|()| w.finish())
+            .map_err(|e| FlError::Model(format!("{name}.npy: {e}")))?;
+        out.push((format!("{name}.npy"), bytes));
+    }
+    Ok(out)
+}
+
 /// An earlier run's detector: its config and weights.
 #[derive(Debug, Clone)]
 pub struct SavedModel {

@@ -84,13 +84,13 @@ impl Params {
         self.values.iter().map(Vec::len).sum()
     }
 
-    fn push(&mut self, name: String, shape: Vec<usize>, values: Vec<f32>) {
+    pub(crate) fn push(&mut self, name: String, shape: Vec<usize>, values: Vec<f32>) {
         self.names.push(name);
         self.shapes.push(shape);
         self.values.push(values);
     }
 
-    fn empty() -> Self {
+    pub(crate) fn empty() -> Self {
         Self {
             names: vec![],
             shapes: vec![],
