@@ -7,24 +7,14 @@ use std::path::Path;
 
 use falltool::fl::{Split, WindowSet};
 
-use crate::common::{CliTest, assert_success, read_json, shared};
+use crate::common::{CliTest, assert_success, prep_subset, read_json, shared};
 
 fn windows(path: &Path) -> WindowSet {
     falltool::formats::windows::read(path, None).unwrap().set
 }
 
 fn prep_authors(t: &CliTest) -> std::path::PathBuf {
-    let out = t.path("prep");
-    let o = t
-        .cmd()
-        .args(["sisfall-prep", "--quiet", "--preset", "authors", "--input"])
-        .arg(shared("data/sisfall/subset"))
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert_success(&o);
-    out
+    prep_subset(t, "authors", "prep")
 }
 
 fn fl_sim(t: &CliTest, prep: &Path, out: &str, extra: &[&str]) -> serde_json::Value {
@@ -262,4 +252,63 @@ fn a_prep_folder_without_the_authors_split_is_warned_about() {
         stderr.contains("--preset authors on data split \"subjects\""),
         "{stderr}"
     );
+}
+
+#[test]
+fn classifier_and_reuse_flags_refuse_what_cannot_work() {
+    let t = CliTest::new();
+    let prep = prep_authors(&t);
+    let fails = |extra: &[&str], needle: &str| {
+        let o = t
+            .cmd()
+            .args(["fl-sim", "--quiet", "--data"])
+            .arg(&prep)
+            .args(["--out", "bad", "--quick"])
+            .args(extra)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "{extra:?}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(needle), "{extra:?}: {err}");
+        assert!(!t.path("bad").exists());
+    };
+    // L is one subject (SE06) here.
+    fails(
+        &["--validation-subjects", "1"],
+        "--validation-subjects 1 leaves no subject of L's 1",
+    );
+    fails(
+        &["--validation-subjects", "1", "--patience", "0"],
+        "--patience",
+    );
+    fails(
+        &["--threshold", "1.5"],
+        "--threshold 1.5 must be a probability",
+    );
+    // A model trained on 40-row windows cannot evaluate 20-row ones.
+    fl_sim(&t, &prep, "run", &[]);
+    let short = t.path("short");
+    let o = t
+        .cmd()
+        .args(["sisfall-prep", "--quiet", "--window", "20", "--input"])
+        .arg(shared("data/sisfall/subset"))
+        .arg("--out")
+        .arg(&short)
+        .output()
+        .unwrap();
+    assert_success(&o);
+    let o = t
+        .cmd()
+        .args(["fl-sim", "--quiet", "--data"])
+        .arg(&short)
+        .args(["--out", "bad", "--evaluate-model", "run"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("was trained on windows of 40×6 values") && err.contains("has 20×6"),
+        "{err}"
+    );
+    assert!(!t.path("bad").exists());
 }

@@ -90,6 +90,21 @@ pub fn stdout_json(output: &std::process::Output) -> serde_json::Value {
     })
 }
 
+/// `sisfall-prep --preset PRESET` of the real two-subject subset (SA01, SE06) into `out`.
+pub fn prep_subset(t: &CliTest, preset: &str, out: &str) -> PathBuf {
+    let dir = t.path(out);
+    let o = t
+        .cmd()
+        .args(["sisfall-prep", "--quiet", "--preset", preset, "--input"])
+        .arg(shared("data/sisfall/subset"))
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert_success(&o);
+    dir
+}
+
 /// Fails with the command's stderr unless it exited 0.
 pub fn assert_success(output: &std::process::Output) {
     assert!(

@@ -3,20 +3,34 @@
 
 use std::path::Path;
 
-use crate::common::{CliTest, assert_success, read_json, shared};
+use crate::common::{CliTest, assert_success, prep_subset, read_json};
 
 fn prep(t: &CliTest) -> std::path::PathBuf {
-    let out = t.path("prep");
-    let o = t
-        .cmd()
-        .args(["sisfall-prep", "--quiet", "--preset", "paper", "--input"])
-        .arg(shared("data/sisfall/subset"))
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert_success(&o);
-    out
+    prep_subset(t, "paper", "prep")
+}
+
+/// One local round of `client` from `global`, into `out` (plus `extra` flags).
+fn round(
+    t: &CliTest,
+    prep: &Path,
+    client: &str,
+    global: &str,
+    round: &str,
+    out: &str,
+    extra: &[&str],
+) {
+    let mut args = vec![
+        "--subject",
+        client,
+        "--global",
+        global,
+        "--round",
+        round,
+        "--out",
+        out,
+    ];
+    args.extend_from_slice(extra);
+    assert_success(&local(t, prep, &args));
 }
 
 fn local(t: &CliTest, prep: &Path, args: &[&str]) -> std::process::Output {
@@ -46,34 +60,24 @@ fn two_local_rounds_give_fl_sims_global_weights_bit_for_bit() {
         .to_string();
 
     assert_success(&local(&t, &prep, &["--init", "--out", "r0"]));
-    assert_success(&local(
+    round(
         &t,
         &prep,
-        &[
-            "--subject",
-            &client,
-            "--global",
-            "r0/autoencoder.safetensors",
-            "--round",
-            "1",
-            "--out",
-            "r1",
-        ],
-    ));
-    assert_success(&local(
+        &client,
+        "r0/autoencoder.safetensors",
+        "1",
+        "r1",
+        &[],
+    );
+    round(
         &t,
         &prep,
-        &[
-            "--subject",
-            &client,
-            "--global",
-            "r1/autoencoder.safetensors",
-            "--round",
-            "2",
-            "--out",
-            "r2",
-        ],
-    ));
+        &client,
+        "r1/autoencoder.safetensors",
+        "2",
+        "r2",
+        &[],
+    );
     // One client: FedAvg of its update is the update itself, exactly.
     assert_eq!(
         std::fs::read(t.path("r2/autoencoder.safetensors")).unwrap(),
@@ -91,21 +95,15 @@ fn two_local_rounds_give_fl_sims_global_weights_bit_for_bit() {
     assert_success(&local(&t, &prep, &["--init", "--npy", "--out", "r0npy"]));
     let arrays = t.path("r0npy/arrays");
     assert_eq!(std::fs::read_dir(&arrays).unwrap().count(), 11);
-    assert_success(&local(
+    round(
         &t,
         &prep,
-        &[
-            "--subject",
-            &client,
-            "--global",
-            arrays.to_str().unwrap(),
-            "--round",
-            "1",
-            "--npy",
-            "--out",
-            "r1npy",
-        ],
-    ));
+        &client,
+        arrays.to_str().unwrap(),
+        "1",
+        "r1npy",
+        &["--npy"],
+    );
     assert_eq!(
         std::fs::read(t.path("r1npy/autoencoder.safetensors")).unwrap(),
         std::fs::read(t.path("r1/autoencoder.safetensors")).unwrap()
@@ -120,20 +118,15 @@ fn two_local_rounds_give_fl_sims_global_weights_bit_for_bit() {
     );
     assert_eq!(npy.len(), 128 + 256 * 6 * 4);
     // Round 1 from the same weights with another round number draws other batches.
-    assert_success(&local(
+    round(
         &t,
         &prep,
-        &[
-            "--subject",
-            &client,
-            "--global",
-            "r1/autoencoder.safetensors",
-            "--round",
-            "3",
-            "--out",
-            "r3",
-        ],
-    ));
+        &client,
+        "r1/autoencoder.safetensors",
+        "3",
+        "r3",
+        &[],
+    );
     assert_ne!(
         std::fs::read(t.path("r3/autoencoder.safetensors")).unwrap(),
         std::fs::read(t.path("r2/autoencoder.safetensors")).unwrap()

@@ -64,6 +64,9 @@ Examples:
   falltool fl-sim --data authors-prep/ --out theirs/ --preset authors   # their effective model
   falltool fl-sim --data prep/ --out fl-half/ --client-fraction 0.5 --dropout-rate 0.1";
 
+/// Rows and channels of a window.
+type WindowShape = (usize, usize);
+
 /// A set of network and training settings.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -276,13 +279,15 @@ impl Args {
         Ok(self)
     }
 
-    /// Takes the mode and networks of the model an earlier run saved, if one is reused.
-    fn reusing(mut self) -> Result<(Self, Start)> {
+    /// Takes the mode and networks of the model an earlier run saved, if one is reused; also
+    /// returns the window shape it was trained on.
+    fn reusing(mut self) -> Result<(Self, Start, Option<WindowShape>)> {
         let Some(dir) = self.evaluate_model.clone().or(self.autoencoder.clone()) else {
-            return Ok((self, Start::Fresh));
+            return Ok((self, Start::Fresh, None));
         };
         let saved = SavedModel::load(&dir)?;
         let arch = &saved.config.architecture;
+        let shape = Some((arch.window, arch.channels));
         self.mode = match saved.config.mode.as_str() {
             "cl" => Mode::Cl,
             _ => Mode::Fl,
@@ -297,9 +302,9 @@ impl Args {
                 classifier: saved.classifier,
                 standardizer: saved.config.latent_standardization,
             };
-            return Ok((self, start));
+            return Ok((self, start, shape));
         }
-        Ok((self, Start::Autoencoder(saved.autoencoder)))
+        Ok((self, Start::Autoencoder(saved.autoencoder), shape))
     }
 
     /// The networks the resolved flags ask for.
@@ -424,6 +429,21 @@ fn check_data(args: &Args, prep: &PrepFolder, plan: &Plan, ctx: &RunContext) -> 
             windows_path.display()
         );
     }
+    if args.patience == Some(0) {
+        bail!("--patience must be at least 1 epoch");
+    }
+    let l_subjects: std::collections::BTreeSet<&str> = plan
+        .labeled
+        .iter()
+        .map(|&i| set.meta[i].subject.as_str())
+        .collect();
+    if args.validation_subjects >= l_subjects.len().max(1) && args.validation_subjects > 0 {
+        bail!(
+            "--validation-subjects {} leaves no subject of L's {} to train the classifier",
+            args.validation_subjects,
+            l_subjects.len()
+        );
+    }
     if let Some(a) = &prep.fall_trials
         && (a.window, a.channels) != (set.window, set.channels)
     {
@@ -447,7 +467,7 @@ fn check_data(args: &Args, prep: &PrepFolder, plan: &Plan, ctx: &RunContext) -> 
 }
 
 pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
-    let (args, start) = args.reusing()?;
+    let (args, start, reused_shape) = args.reusing()?;
     let args = args.resolved()?;
     let cfg = args.sim_config(start)?;
     let mut run = RunOutput::create(&args.out, args.force, "fl-sim", &args, Some(args.seed))?;
@@ -469,6 +489,18 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     let training = args.autoencoder_windows.unwrap_or(AutoencoderWindows::Adl);
     let plan = Plan::new(set, &prep.d_train_subjects, training);
     check_data(&args, &prep, &plan, ctx)?;
+    if let Some((window, channels)) = reused_shape
+        && (window, channels) != (set.window, set.channels)
+    {
+        let dir = args.evaluate_model.as_ref().or(args.autoencoder.as_ref());
+        bail!(
+            "{} was trained on windows of {window}×{channels} values; {} has {}×{}",
+            dir.map_or(String::new(), |d| d.display().to_string()),
+            args.data.join("windows.parquet").display(),
+            set.window,
+            set.channels
+        );
+    }
     ctx.info(format!(
         "fl-sim {}: {} clients, {} D_train ADL windows, {} L windows, {} D windows",
         args.mode.as_str(),

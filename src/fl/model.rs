@@ -141,6 +141,31 @@ pub struct SavedModel {
 }
 
 impl SavedModel {
+    /// A model from its config and the bytes of its two safetensors files.
+    pub fn from_parts(
+        config: ModelConfig,
+        autoencoder: &[u8],
+        classifier: &[u8],
+    ) -> Result<Self, FlError> {
+        let arch = &config.architecture;
+        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
+        let autoencoder = from_safetensors(
+            &init_autoencoder(arch, &mut rng),
+            autoencoder,
+            "autoencoder.safetensors",
+        )?;
+        let classifier = from_safetensors(
+            &init_classifier(arch, &mut rng),
+            classifier,
+            "classifier.safetensors",
+        )?;
+        Ok(Self {
+            config,
+            autoencoder,
+            classifier,
+        })
+    }
+
     /// Reads `dir/config.json` and its two weight files; `dir` is a model folder or an fl-sim
     /// output folder holding one (`dir/model`).
     pub fn load(dir: &Path) -> anyhow::Result<Self> {
@@ -163,25 +188,12 @@ impl SavedModel {
                 config.format
             );
         }
-        let arch = &config.architecture;
-        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
-        let autoencoder = from_safetensors(
-            &init_autoencoder(arch, &mut rng),
-            &read("autoencoder.safetensors")?,
-            "autoencoder.safetensors",
-        )
-        .with_context(|| format!("invalid model in {}", dir.display()))?;
-        let classifier = from_safetensors(
-            &init_classifier(arch, &mut rng),
-            &read("classifier.safetensors")?,
-            "classifier.safetensors",
-        )
-        .with_context(|| format!("invalid model in {}", dir.display()))?;
-        Ok(Self {
+        Self::from_parts(
             config,
-            autoencoder,
-            classifier,
-        })
+            &read("autoencoder.safetensors")?,
+            &read("classifier.safetensors")?,
+        )
+        .with_context(|| format!("invalid model in {}", dir.display()))
     }
 }
 
@@ -206,35 +218,22 @@ impl FallDetector {
         autoencoder: &[u8],
         classifier: &[u8],
     ) -> Result<Self, FlError> {
-        let arch = &config.architecture;
-        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
-        let ae = from_safetensors(
-            &init_autoencoder(arch, &mut rng),
-            autoencoder,
-            "autoencoder.safetensors",
-        )?;
-        let clf = from_safetensors(
-            &init_classifier(arch, &mut rng),
-            classifier,
-            "classifier.safetensors",
-        )?;
-        Ok(Self {
-            encoder: Autoencoder::new(arch, &ae, &Device::Cpu)?,
-            classifier: Classifier::new(arch, &clf, &Device::Cpu)?,
-            config,
-        })
+        Self::from_saved(SavedModel::from_parts(config, autoencoder, classifier)?)
     }
 
-    /// Loads `dir/config.json`, `dir/autoencoder.safetensors`, `dir/classifier.safetensors`
-    /// (the `model/` folder fl-sim writes).
-    pub fn load(dir: &Path) -> anyhow::Result<Self> {
-        let saved = SavedModel::load(dir)?;
+    fn from_saved(saved: SavedModel) -> Result<Self, FlError> {
         let arch = &saved.config.architecture;
         Ok(Self {
             encoder: Autoencoder::new(arch, &saved.autoencoder, &Device::Cpu)?,
             classifier: Classifier::new(arch, &saved.classifier, &Device::Cpu)?,
             config: saved.config,
         })
+    }
+
+    /// Loads `dir/config.json`, `dir/autoencoder.safetensors`, `dir/classifier.safetensors`
+    /// (the `model/` folder fl-sim writes).
+    pub fn load(dir: &Path) -> anyhow::Result<Self> {
+        Ok(Self::from_saved(SavedModel::load(dir)?)?)
     }
 
     /// Values per window (`window × channels`).

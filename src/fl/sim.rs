@@ -431,18 +431,20 @@ fn d_streams<'a>(
                 continue;
             }
             let key = (m.subject.as_str(), m.activity.as_str(), m.trial.as_str());
-            let owned = (m.subject.clone(), m.activity.clone(), m.trial.clone());
             streams
                 .entry(key)
-                .or_insert_with(|| TrialStream {
-                    subject: &m.subject,
-                    age_group: &m.age_group,
-                    activity: &m.activity,
-                    trial: &m.trial,
-                    impact_s: is_fall_file
-                        .then(|| prep.impacts.get(&owned).copied().unwrap_or(f64::NAN)),
-                    duration_s: prep.durations.get(&owned).copied().unwrap_or(0.0),
-                    windows: Vec::new(),
+                .or_insert_with(|| {
+                    let owned = (m.subject.clone(), m.activity.clone(), m.trial.clone());
+                    TrialStream {
+                        subject: &m.subject,
+                        age_group: &m.age_group,
+                        activity: &m.activity,
+                        trial: &m.trial,
+                        impact_s: is_fall_file
+                            .then(|| prep.impacts.get(&owned).copied().unwrap_or(f64::NAN)),
+                        duration_s: prep.durations.get(&owned).copied().unwrap_or(0.0),
+                        windows: Vec::new(),
+                    }
                 })
                 .windows
                 .push((m.start_row, prob(is_fall_file, i)));
@@ -496,13 +498,11 @@ fn stream_d(
     };
     let fall_idx = falls.select(|m| m.split != Split::Labeled);
     let fall_prob = detector.fall_probabilities(falls, &fall_idx, pool)?;
-    let at = |list: &[usize]| -> BTreeMap<usize, usize> {
-        list.iter().enumerate().map(|(k, &i)| (i, k)).collect()
-    };
-    let (d_pos, fall_pos) = (at(&plan.d_all), at(&fall_idx));
+    let d_prob = by_window(&plan.d_all, d_prob, prep.set.len(), f32::NAN);
+    let fall_prob = by_window(&fall_idx, &fall_prob, falls.len(), f32::NAN);
     let streams = d_streams(&prep.set, falls, prep, |in_falls, i| match in_falls {
-        true => fall_prob[fall_pos[&i]],
-        false => d_prob[d_pos[&i]],
+        true => fall_prob[i],
+        false => d_prob[i],
     });
     let settings = StreamSettings {
         debounce,
@@ -510,6 +510,16 @@ fn stream_d(
         window: prep.set.window,
     };
     Ok(Some(stream::evaluate(&streams, &settings)))
+}
+
+/// `values[k]` (one per window `idx[k]`) placed at index `idx[k]` of a vector of `len`, the
+/// rest `fill`: a window's value by its index in the set.
+fn by_window<T: Copy>(idx: &[usize], values: &[T], len: usize, fill: T) -> Vec<T> {
+    let mut out = vec![fill; len];
+    for (&i, &v) in idx.iter().zip(values) {
+        out[i] = v;
+    }
+    out
 }
 
 /// The rate of the windows' series (sisfall-prep's preprocessing chain, `rate_hz`).
@@ -675,13 +685,8 @@ pub fn simulate(
         }
         None => None,
     };
-    let pos: BTreeMap<usize, usize> = plan
-        .d_all
-        .iter()
-        .enumerate()
-        .map(|(k, &i)| (i, k))
-        .collect();
-    let d_test_pred: Vec<u8> = plan.d_test.iter().map(|i| d_pred[pos[i]]).collect();
+    let pred_of = by_window(&plan.d_all, &d_pred, set.len(), 0);
+    let d_test_pred: Vec<u8> = plan.d_test.iter().map(|&i| pred_of[i]).collect();
     let d_test = evaluate(set, &plan.d_test, &d_test_pred, durations);
     let metrics = MetricsDoc {
         mode: cfg.mode,

@@ -78,8 +78,8 @@ pub struct Latency {
 }
 
 impl Latency {
-    /// Linear-interpolated percentiles as numpy's default computes them (its `_lerp` takes the
-    /// upper neighbour's side past the midpoint); NaN for no value.
+    /// Mean, max and linear-interpolated percentiles ([`crate::stats::percentile`], numpy's
+    /// default); NaN for no value.
     fn of(values: &mut [f64]) -> Self {
         if values.is_empty() {
             return Self {
@@ -90,19 +90,11 @@ impl Latency {
             };
         }
         values.sort_by(f64::total_cmp);
-        let pct = |q: f64| {
-            let pos = q * (values.len() - 1) as f64;
-            let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
-            let (a, b, t) = (values[lo], values[hi], pos - lo as f64);
-            match t >= 0.5 {
-                true => b - (b - a) * (1.0 - t),
-                false => a + (b - a) * t,
-            }
-        };
+        let pct = |q: f64| crate::stats::percentile(values, q);
         Self {
             mean: values.iter().sum::<f64>() / values.len() as f64,
-            median: pct(0.5),
-            p90: pct(0.9),
+            median: pct(50.0),
+            p90: pct(90.0),
             max: values[values.len() - 1],
         }
     }
@@ -235,11 +227,7 @@ pub fn evaluate(streams: &[TrialStream<'_>], s: &StreamSettings) -> StreamEvalua
 
 /// events.csv: one row per trial.
 pub fn events_csv(outcomes: &[TrialOutcome]) -> Result<Vec<u8>, csv::Error> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    for o in outcomes {
-        w.serialize(o)?;
-    }
-    w.into_inner().map_err(|e| e.into_error().into())
+    crate::formats::csv_serialized(outcomes)
 }
 
 #[cfg(test)]

@@ -27,6 +27,17 @@ where
 }
 
 /// [`csv_bytes`] as text (cells are strings, so the bytes are UTF-8).
+/// Rows serialised by serde as CSV with a header (the struct's field names), in memory.
+pub fn csv_serialized<T: serde::Serialize>(
+    rows: impl IntoIterator<Item = T>,
+) -> Result<Vec<u8>, csv::Error> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for row in rows {
+        w.serialize(row)?;
+    }
+    w.into_inner().map_err(|e| e.into_error().into())
+}
+
 pub fn csv_text<R, C>(rows: impl IntoIterator<Item = R>) -> String
 where
     R: IntoIterator<Item = C>,

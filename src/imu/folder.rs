@@ -114,11 +114,7 @@ pub fn read_scaler(path: &Path) -> Result<(MinMaxScaler, serde_json::Value), Fol
 
 /// trials.csv, one [`TrialRow`] per trial.
 pub fn trials_csv(rows: &[TrialRow]) -> Result<Vec<u8>, csv::Error> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    for r in rows {
-        w.serialize(r)?;
-    }
-    w.into_inner().map_err(|e| e.into_error().into())
+    crate::formats::csv_serialized(rows)
 }
 
 /// Recording length in seconds per (subject, activity, trial).
