@@ -224,6 +224,27 @@ fn fl_sim_preset_trains_their_effective_model_and_evaluates_the_stream() {
     );
     assert_eq!(retrained["d"], m["d"]);
     assert!(retrained["rounds"].as_array().unwrap().is_empty());
+
+    // Bare weights (a safetensors file, as a Flower run's arrays are too) of the architecture
+    // the flags describe: the same classifier, bit for bit.
+    let bare = fl_sim(
+        &t,
+        &prep,
+        "bare",
+        &[
+            "--preset",
+            "authors",
+            "--autoencoder",
+            t.path("run/model/autoencoder.safetensors")
+                .to_str()
+                .unwrap(),
+        ],
+    );
+    assert_eq!(bare["d"], m["d"]);
+    assert_eq!(
+        std::fs::read(t.path("bare/model/classifier.safetensors")).unwrap(),
+        std::fs::read(t.path("run/model/classifier.safetensors")).unwrap()
+    );
 }
 
 #[test]
@@ -311,4 +332,25 @@ fn classifier_and_reuse_flags_refuse_what_cannot_work() {
         "{err}"
     );
     assert!(!t.path("bad").exists());
+    // A model folder brings its architecture; bare weights must fit the flags'.
+    fails(
+        &[
+            "--autoencoder",
+            t.path("run").to_str().unwrap(),
+            "--lstm-units",
+            "32",
+        ],
+        "its architecture is the folder's",
+    );
+    let weights = t.path("run/model/autoencoder.safetensors");
+    fails(
+        &[
+            "--autoencoder",
+            weights.to_str().unwrap(),
+            "--lstm-units",
+            "32",
+        ],
+        "does not fit the architecture of --lstm-units 32 --latent-units 32",
+    );
+    fails(&["--proximal-mu=-1"], "--proximal-mu -1 must be");
 }

@@ -197,3 +197,85 @@ fn a_wrong_subject_or_architecture_is_a_clear_error() {
     assert!(err.contains("dense.b.npy: tensor dense.b"), "{err}");
     assert!(!t.path("x").exists() && !t.path("y").exists() && !t.path("z").exists());
 }
+
+#[test]
+fn evaluate_measures_the_global_weights_on_the_clients_windows() {
+    use falltool::fl::sim::{AutoencoderWindows, Plan};
+    use falltool::fl::{PrepFolder, model, train};
+
+    let t = CliTest::new();
+    let prep = prep(&t);
+    assert_success(&local(&t, &prep, &["--init", "--out", "r0"]));
+    let trained = ["--local-epochs", "3"];
+    round(
+        &t,
+        &prep,
+        "SE06",
+        "r0/autoencoder.safetensors",
+        "1",
+        "r1",
+        &trained,
+    );
+    for (weights, out) in [("r0", "e0"), ("r1", "e1")] {
+        let global = format!("{weights}/autoencoder.safetensors");
+        let args = [
+            "--subject",
+            "SE06",
+            "--global",
+            &global,
+            "--evaluate",
+            "--out",
+            out,
+        ];
+        assert_success(&local(&t, &prep, &args));
+    }
+    let (e0, e1) = (
+        read_json(&t.path("e0/evaluation.json")),
+        read_json(&t.path("e1/evaluation.json")),
+    );
+    let update = read_json(&t.path("r1/update.json"));
+    assert_eq!(e0["num_examples"], update["num_examples"]);
+    assert_eq!(e0["subject"], "SE06");
+    let (before, after) = (
+        e0["reconstruction_mse"].as_f64().unwrap(),
+        e1["reconstruction_mse"].as_f64().unwrap(),
+    );
+    assert!(
+        after < before,
+        "three local epochs did not lower the MSE: {before} -> {after}"
+    );
+    assert!(!t.path("e0/autoencoder.safetensors").exists());
+
+    // The client's ADL windows of D_train, without dropout: the library's measure exactly.
+    let data = PrepFolder::read(&prep).unwrap();
+    let plan = Plan::new(&data.set, &data.d_train_subjects, AutoencoderWindows::Adl);
+    let arch: falltool::fl::Architecture =
+        serde_json::from_value(e0["architecture"].clone()).unwrap();
+    let weights = model::autoencoder_from_path(&arch, &t.path("r0/autoencoder.safetensors"));
+    let windows = &plan
+        .clients
+        .iter()
+        .find(|c| c.subject == "SE06")
+        .unwrap()
+        .windows;
+    let mse = train::reconstruction_mse(&arch, &weights.unwrap(), &data.set, windows).unwrap();
+    assert_eq!(mse, before);
+
+    // Evaluating takes no training flags that would be ignored.
+    let o = local(
+        &t,
+        &prep,
+        &[
+            "--subject",
+            "SE06",
+            "--global",
+            "r0/autoencoder.safetensors",
+            "--evaluate",
+            "--proximal-mu",
+            "0.1",
+            "--out",
+            "e2",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(2));
+}

@@ -9,6 +9,7 @@ mod conventions;
 mod eval_vision;
 mod fl_sim;
 mod fl_train_local;
+mod flower;
 mod generated;
 mod heatmap;
 mod pipeline_run;

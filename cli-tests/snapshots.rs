@@ -282,5 +282,12 @@ fn fl_sim_quick_json() {
         .output()
         .unwrap();
     assert!(fl.status.success(), "{}", stderr(&fl));
-    settings(&t).bind(|| insta::assert_snapshot!("fl_sim_quick_json", stdout(&fl)));
+    // Training losses sum float32 products in the order gemm picks for the CPU (AVX-512 or
+    // AVX2): their last digits differ between machines, the counts and metrics do not.
+    let mut s = settings(&t);
+    s.add_filter(
+        r#""(mean_client_loss|loss)": -?[0-9][0-9.eE+-]*"#,
+        r#""$1": [LOSS]"#,
+    );
+    s.bind(|| insta::assert_snapshot!("fl_sim_quick_json", stdout(&fl)));
 }

@@ -360,7 +360,7 @@ _falltool() {
             return 0
             ;;
         falltool__subcmd__fl__subcmd__sim)
-            opts="-q -h -V --data --out --mode --preset --l2 --lstm-units --latent-units --classifier-units --autoencoder-windows --rounds --epochs --local-epochs --client-fraction --dropout-rate --batch-size --learning-rate --classifier-epochs --classifier-batch-size --classifier-learning-rate --seed --threads --validation-subjects --patience --class-weight --standardize-latents --autoencoder --evaluate-model --k --n --threshold --refractory-s --quick --force --json --quiet --help --version"
+            opts="-q -h -V --data --out --mode --preset --l2 --lstm-units --latent-units --classifier-units --autoencoder-windows --rounds --epochs --local-epochs --client-fraction --dropout-rate --proximal-mu --batch-size --learning-rate --classifier-epochs --classifier-batch-size --classifier-learning-rate --seed --threads --validation-subjects --patience --class-weight --standardize-latents --autoencoder --evaluate-model --k --n --threshold --refractory-s --quick --force --json --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -419,6 +419,10 @@ _falltool() {
                     return 0
                     ;;
                 --dropout-rate)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --proximal-mu)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
@@ -494,7 +498,7 @@ _falltool() {
             return 0
             ;;
         falltool__subcmd__fl__subcmd__train__subcmd__local)
-            opts="-q -h -V --data --subject --global --round --init --out --local-epochs --batch-size --learning-rate --seed --l2 --lstm-units --latent-units --autoencoder-windows --npy --force --json --quiet --help --version"
+            opts="-q -h -V --data --subject --global --round --init --evaluate --out --local-epochs --batch-size --learning-rate --seed --l2 --lstm-units --latent-units --proximal-mu --autoencoder-windows --npy --force --json --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -545,6 +549,10 @@ _falltool() {
                     return 0
                     ;;
                 --latent-units)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --proximal-mu)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;

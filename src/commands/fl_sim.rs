@@ -8,7 +8,6 @@ use serde::Serialize;
 
 use super::debounce_args::DebounceArgs;
 use super::{FileDoc, Outcome, RunContext};
-use crate::fl::PrepFolder;
 use crate::fl::metrics::Prf;
 use crate::fl::model;
 use crate::fl::model::SavedModel;
@@ -17,6 +16,7 @@ use crate::fl::sim::{
 };
 use crate::fl::stream;
 use crate::fl::train::{ClassWeight, FlConfig, TrainConfig};
+use crate::fl::{PrepFolder, WindowSet};
 use crate::io::{RunOutput, progress_bar};
 
 pub const FILES: &[FileDoc] = &[
@@ -66,6 +66,53 @@ Examples:
 
 /// Rows and channels of a window.
 type WindowShape = (usize, usize);
+
+/// What a run takes from earlier training (--autoencoder, --evaluate-model).
+enum Reuse {
+    Nothing,
+    /// A saved model folder, what it gives and the window shape it was trained on.
+    Saved(PathBuf, Box<Start>, WindowShape),
+    /// Bare autoencoder weights of the flags' architecture: a folder of NAME.npy (a Flower
+    /// run's global weights) or a safetensors file.
+    Weights(PathBuf),
+}
+
+impl Reuse {
+    /// Where the run starts on `set`'s windows, the reused files recorded in `run`'s manifest.
+    fn start(self, cfg: &SimConfig, set: &WindowSet, run: &mut RunOutput) -> Result<Start> {
+        match self {
+            Reuse::Nothing => Ok(Start::Fresh),
+            Reuse::Saved(dir, start, (window, channels)) => {
+                if (window, channels) != (set.window, set.channels) {
+                    bail!(
+                        "{} was trained on windows of {window}×{channels} values; --data has \
+                         {}×{}",
+                        dir.display(),
+                        set.window,
+                        set.channels
+                    );
+                }
+                Ok(*start)
+            }
+            Reuse::Weights(path) => {
+                let arch = cfg.network.architecture(set.window, set.channels);
+                let weights = model::autoencoder_from_path(&arch, &path).with_context(|| {
+                    format!(
+                        "--autoencoder {} does not fit the architecture of --lstm-units {} \
+                         --latent-units {}",
+                        path.display(),
+                        cfg.network.lstm_units,
+                        cfg.network.latent_units
+                    )
+                })?;
+                for file in model::autoencoder_files(&arch, &path) {
+                    run.manifest().add_input(&file)?;
+                }
+                Ok(Start::Autoencoder(weights))
+            }
+        }
+    }
+}
 
 /// A set of network and training settings.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
@@ -156,6 +203,11 @@ pub struct Args {
     #[arg(long, default_value_t = 0.0)]
     pub dropout_rate: f64,
 
+    /// FedProx: each client adds μ/2 · ‖w − w_global‖² to its local loss (0: FedAvg, the
+    /// paper).
+    #[arg(long, default_value_t = 0.0, value_name = "MU")]
+    pub proximal_mu: f64,
+
     /// Autoencoder minibatch size [default: 256].
     #[arg(long)]
     pub batch_size: Option<usize>,
@@ -204,10 +256,11 @@ pub struct Args {
     #[arg(long)]
     pub standardize_latents: bool,
 
-    /// Take the autoencoder of an earlier run's model folder (or fl-sim output folder) instead
-    /// of training one; train the classifier on it. Its architecture (LSTM sizes, L2) and mode
-    /// are the folder's.
-    #[arg(long, value_name = "DIR", conflicts_with_all = ["lstm_units", "latent_units", "l2", "evaluate_model"])]
+    /// Take this autoencoder instead of training one; train the classifier on it. PATH is an
+    /// earlier run's model folder (or fl-sim output folder), whose architecture (LSTM sizes,
+    /// L2) and mode are the folder's; or bare weights of the architecture the flags describe:
+    /// a folder of NAME.npy files (a Flower run's global weights) or a safetensors file.
+    #[arg(long, value_name = "PATH", conflicts_with = "evaluate_model")]
     pub autoencoder: Option<PathBuf>,
 
     /// Train nothing: evaluate an earlier run's whole model (autoencoder and classifier) on
@@ -241,6 +294,12 @@ impl Args {
             bail!(
                 "--client-fraction {} must be in (0, 1]",
                 self.client_fraction
+            );
+        }
+        if !(self.proximal_mu.is_finite() && self.proximal_mu >= 0.0) {
+            bail!(
+                "--proximal-mu {} must be a finite number ≥ 0",
+                self.proximal_mu
             );
         }
         if !(0.0..1.0).contains(&self.dropout_rate) {
@@ -279,15 +338,27 @@ impl Args {
         Ok(self)
     }
 
-    /// Takes the mode and networks of the model an earlier run saved, if one is reused; also
-    /// returns the window shape it was trained on.
-    fn reusing(mut self) -> Result<(Self, Start, Option<WindowShape>)> {
-        let Some(dir) = self.evaluate_model.clone().or(self.autoencoder.clone()) else {
-            return Ok((self, Start::Fresh, None));
+    /// What --autoencoder or --evaluate-model reuse; a saved model's mode and networks
+    /// replace the flags'.
+    fn reusing(mut self) -> Result<(Self, Reuse)> {
+        let Some(path) = self.evaluate_model.clone().or(self.autoencoder.clone()) else {
+            return Ok((self, Reuse::Nothing));
         };
-        let saved = SavedModel::load(&dir)?;
+        let is_model_folder =
+            path.join("config.json").is_file() || path.join("model/config.json").is_file();
+        if self.evaluate_model.is_none() && !is_model_folder {
+            return Ok((self, Reuse::Weights(path)));
+        }
+        if self.lstm_units.is_some() || self.latent_units.is_some() || self.l2.is_some() {
+            bail!(
+                "{} is a model folder: its architecture is the folder's (--lstm-units, \
+                 --latent-units and --l2 describe bare autoencoder weights only)",
+                path.display()
+            );
+        }
+        let saved = SavedModel::load(&path)?;
         let arch = &saved.config.architecture;
-        let shape = Some((arch.window, arch.channels));
+        let shape = (arch.window, arch.channels);
         self.mode = match saved.config.mode.as_str() {
             "cl" => Mode::Cl,
             _ => Mode::Fl,
@@ -302,9 +373,10 @@ impl Args {
                 classifier: saved.classifier,
                 standardizer: saved.config.latent_standardization,
             };
-            return Ok((self, start, shape));
+            return Ok((self, Reuse::Saved(path, Box::new(start), shape)));
         }
-        Ok((self, Start::Autoencoder(saved.autoencoder), shape))
+        let start = Box::new(Start::Autoencoder(saved.autoencoder));
+        Ok((self, Reuse::Saved(path, start, shape)))
     }
 
     /// The networks the resolved flags ask for.
@@ -318,12 +390,13 @@ impl Args {
         }
     }
 
-    fn sim_config(&self, start: Start) -> Result<SimConfig> {
+    /// The run's configuration; it starts fresh until [`Reuse::start`] says otherwise.
+    fn sim_config(&self) -> Result<SimConfig> {
         let debounce = self.debounce.config()?;
         Ok(SimConfig {
             mode: self.mode,
             network: self.network(),
-            start,
+            start: Start::Fresh,
             validation_subjects: self.validation_subjects,
             standardize_latents: self.standardize_latents,
             debounce,
@@ -334,6 +407,7 @@ impl Args {
                 local_epochs: self.local_epochs,
                 client_fraction: self.client_fraction,
                 dropout_rate: self.dropout_rate,
+                proximal_mu: self.proximal_mu,
             },
             train: TrainConfig {
                 batch_size: self.batch_size.unwrap_or(256),
@@ -467,9 +541,9 @@ fn check_data(args: &Args, prep: &PrepFolder, plan: &Plan, ctx: &RunContext) -> 
 }
 
 pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
-    let (args, start, reused_shape) = args.reusing()?;
+    let (args, reuse) = args.reusing()?;
     let args = args.resolved()?;
-    let cfg = args.sim_config(start)?;
+    let mut cfg = args.sim_config()?;
     let mut run = RunOutput::create(&args.out, args.force, "fl-sim", &args, Some(args.seed))?;
     for file in PrepFolder::files(&args.data)? {
         run.manifest().add_input(&file)?;
@@ -489,18 +563,7 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     let training = args.autoencoder_windows.unwrap_or(AutoencoderWindows::Adl);
     let plan = Plan::new(set, &prep.d_train_subjects, training);
     check_data(&args, &prep, &plan, ctx)?;
-    if let Some((window, channels)) = reused_shape
-        && (window, channels) != (set.window, set.channels)
-    {
-        let dir = args.evaluate_model.as_ref().or(args.autoencoder.as_ref());
-        bail!(
-            "{} was trained on windows of {window}×{channels} values; {} has {}×{}",
-            dir.map_or(String::new(), |d| d.display().to_string()),
-            args.data.join("windows.parquet").display(),
-            set.window,
-            set.channels
-        );
-    }
+    cfg.start = reuse.start(&cfg, set, &mut run)?;
     ctx.info(format!(
         "fl-sim {}: {} clients, {} D_train ADL windows, {} L windows, {} D windows",
         args.mode.as_str(),

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use serde::Serialize;
 
 use super::{FileDoc, Outcome, RunContext};
@@ -39,6 +39,12 @@ pub const FILES: &[FileDoc] = &[
                weight), train_loss (the last local epoch's mean loss) and the architecture.",
     },
     FileDoc {
+        path: "OUT/evaluation.json (--evaluate)",
+        what: "subject, client_index, round, num_examples and reconstruction_mse: the mean \
+               squared reconstruction error of the --global weights on the client's windows \
+               (no dropout), what a Flower evaluate message asks for.",
+    },
+    FileDoc {
         path: "OUT/manifest.json",
         what: "Tool version, every parameter, input sizes and SHA-256, seed, times.",
     },
@@ -48,13 +54,16 @@ const AFTER_HELP: &str = "\
 Examples:
   falltool fl-train-local --data prep/ --init --out round0/
   falltool fl-train-local --data prep/ --subject SA02 --global round0/autoencoder.safetensors \\
-      --round 1 --out sa02-r1/";
+      --round 1 --out sa02-r1/
+  falltool fl-train-local --data prep/ --subject SA02 --global sa02-r1/arrays --evaluate \\
+      --out sa02-eval/";
 
 /// Train one FL client for one round, exactly as fl-sim trains it: --local-epochs epochs on
 /// --subject's D_train ADL windows from the --global weights, a fresh Adam, and the random
 /// stream fl-sim gives that client in that round (seeded by --seed, --round and the client's
 /// index among fl-sim's clients). FedAvg of such updates, weighted by num_examples, is fl-sim's
-/// round. --init writes the global weights fl-sim starts from instead.
+/// round. --init writes the global weights fl-sim starts from instead; --evaluate only
+/// measures the --global weights' reconstruction error on the client's windows.
 #[derive(Debug, Clone, clap::Args, Serialize)]
 #[command(after_help = AFTER_HELP)]
 pub struct Args {
@@ -76,8 +85,12 @@ pub struct Args {
     pub round: usize,
 
     /// Write the initial global weights (fl-sim's, for --seed) instead of training.
-    #[arg(long, conflicts_with_all = ["subject", "global"])]
+    #[arg(long, conflicts_with_all = ["subject", "global", "evaluate"])]
     pub init: bool,
+
+    /// Train nothing: write the --global weights' reconstruction MSE on the client's windows.
+    #[arg(long, conflicts_with_all = ["npy", "proximal_mu"])]
+    pub evaluate: bool,
 
     /// Output folder.
     #[arg(long, value_name = "DIR")]
@@ -111,6 +124,10 @@ pub struct Args {
     #[arg(long, default_value_t = 32, value_name = "N")]
     pub latent_units: usize,
 
+    /// FedProx's μ: add μ/2 · ‖w − w_global‖² to the local loss (0: FedAvg).
+    #[arg(long, default_value_t = 0.0, value_name = "MU")]
+    pub proximal_mu: f64,
+
     /// Which D_train windows train: adl or all.
     #[arg(long, value_enum, default_value_t = AutoencoderWindows::Adl)]
     pub autoencoder_windows: AutoencoderWindows,
@@ -122,6 +139,17 @@ pub struct Args {
     /// Replace an existing --out folder.
     #[arg(long)]
     pub force: bool,
+}
+
+/// evaluation.json.
+#[derive(Debug, Serialize)]
+struct Evaluation<'a> {
+    subject: &'a str,
+    client_index: usize,
+    round: usize,
+    num_examples: usize,
+    reconstruction_mse: f64,
+    architecture: &'a crate::fl::Architecture,
 }
 
 /// update.json.
@@ -143,6 +171,12 @@ impl Args {
         }
         if !(self.l2.is_finite() && self.l2 >= 0.0) {
             bail!("--l2 {} must be a finite number ≥ 0", self.l2);
+        }
+        if !(self.proximal_mu.is_finite() && self.proximal_mu >= 0.0) {
+            bail!(
+                "--proximal-mu {} must be a finite number ≥ 0",
+                self.proximal_mu
+            );
         }
         if !self.init && self.round == 0 {
             bail!("--round counts from 1");
@@ -185,64 +219,90 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     let prep = PrepFolder::read(&args.data)?;
     let set = &prep.set;
     let arch = args.network().architecture(set.window, set.channels);
-    let (weights, summary) = match (&args.subject, &args.global) {
-        (Some(subject), Some(global)) => {
-            if global.is_file() {
-                run.manifest().add_input(global)?;
-            }
-            let plan = Plan::new(set, &prep.d_train_subjects, args.autoencoder_windows);
-            let Some(index) = plan.clients.iter().position(|c| &c.subject == subject) else {
-                let clients: Vec<&str> = plan.clients.iter().map(|c| c.subject.as_str()).collect();
-                bail!(
-                    "{subject} is not a client of {} (clients: {}; excluded: {})",
-                    args.data.display(),
-                    clients.join(" "),
-                    plan.excluded.join(" ")
-                );
-            };
-            let global_weights = if global.is_dir() {
-                model::autoencoder_from_npy_dir(&arch, global)?
-            } else {
-                let bytes = std::fs::read(global)
-                    .with_context(|| format!("cannot read {}", global.display()))?;
-                let what = global.display().to_string();
-                model::autoencoder_from_safetensors(&arch, &bytes, &what)?
-            };
-            let at = ClientRound {
-                client: index,
-                round: args.round,
-                local_epochs: args.local_epochs,
-            };
-            let windows = &plan.clients[index].windows;
-            let (updated, n, loss) =
-                train::client_update(&arch, &train_cfg, set, windows, &global_weights, at)?;
-            let update = Update {
+    let (Some(subject), Some(global)) = (&args.subject, &args.global) else {
+        let weights = train::initial_autoencoder(&arch, args.seed);
+        let summary = format!(
+            "fl-train-local: initial global weights for seed {}\n",
+            args.seed
+        );
+        return finish(run, &args, &weights, &summary, ctx);
+    };
+    let global_weights = model::autoencoder_from_path(&arch, global)?;
+    for file in model::autoencoder_files(&arch, global) {
+        run.manifest().add_input(&file)?;
+    }
+    let plan = Plan::new(set, &prep.d_train_subjects, args.autoencoder_windows);
+    let Some(index) = plan.clients.iter().position(|c| &c.subject == subject) else {
+        let clients: Vec<&str> = plan.clients.iter().map(|c| c.subject.as_str()).collect();
+        bail!(
+            "{subject} is not a client of {} (clients: {}; without training windows: {})",
+            args.data.display(),
+            clients.join(" "),
+            plan.excluded.join(" ")
+        );
+    };
+    let windows = &plan.clients[index].windows;
+    if args.evaluate {
+        let mse = train::reconstruction_mse(&arch, &global_weights, set, windows)?;
+        run.write_json(
+            "evaluation.json",
+            &Evaluation {
                 subject,
                 client_index: index,
                 round: args.round,
-                num_examples: n,
-                train_loss: loss,
-                seed: args.seed,
+                num_examples: windows.len(),
+                reconstruction_mse: mse,
                 architecture: &arch,
-            };
-            run.write_json("update.json", &update)?;
-            let summary = format!(
-                "fl-train-local: {subject} (client {index}), round {}: {n} windows, loss {loss:.6}\n",
-                args.round
-            );
-            (updated, summary)
-        }
-        _ => (
-            train::initial_autoencoder(&arch, args.seed),
-            format!(
-                "fl-train-local: initial global weights for seed {}\n",
-                args.seed
-            ),
-        ),
+            },
+        )?;
+        let dir = run.commit()?;
+        let summary = format!(
+            "fl-train-local: {subject} (client {index}): reconstruction MSE {mse:.6} on {} windows\n",
+            windows.len()
+        );
+        ctx.info(format!("wrote {}", dir.display()));
+        ctx.print_summary(
+            &serde_json::json!({"out": dir, "summary": summary.trim()}),
+            &summary,
+        )?;
+        return Ok(Outcome::Success);
+    }
+    let at = ClientRound {
+        client: index,
+        round: args.round,
+        local_epochs: args.local_epochs,
+        proximal_mu: args.proximal_mu,
     };
-    run.write("autoencoder.safetensors", &model::to_safetensors(&weights)?)?;
+    let (updated, n, loss) =
+        train::client_update(&arch, &train_cfg, set, windows, &global_weights, at)?;
+    let update = Update {
+        subject,
+        client_index: index,
+        round: args.round,
+        num_examples: n,
+        train_loss: loss,
+        seed: args.seed,
+        architecture: &arch,
+    };
+    run.write_json("update.json", &update)?;
+    let summary = format!(
+        "fl-train-local: {subject} (client {index}), round {}: {n} windows, loss {loss:.6}\n",
+        args.round
+    );
+    finish(run, &args, &updated, &summary, ctx)
+}
+
+/// Writes `weights` (and their .npy copies with --npy), commits the run and prints `summary`.
+fn finish(
+    mut run: RunOutput,
+    args: &Args,
+    weights: &crate::fl::Params,
+    summary: &str,
+    ctx: &RunContext,
+) -> Result<Outcome> {
+    run.write("autoencoder.safetensors", &model::to_safetensors(weights)?)?;
     if args.npy {
-        for (name, bytes) in model::to_npy(&weights)? {
+        for (name, bytes) in model::to_npy(weights)? {
             run.write(&format!("arrays/{name}"), &bytes)?;
         }
     }
@@ -250,7 +310,7 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     ctx.info(format!("wrote {}", dir.display()));
     ctx.print_summary(
         &serde_json::json!({"out": dir, "summary": summary.trim()}),
-        &summary,
+        summary,
     )?;
     Ok(Outcome::Success)
 }

@@ -111,6 +111,29 @@ pub fn autoencoder_from_npy_dir(arch: &Architecture, dir: &Path) -> Result<Param
     Ok(out)
 }
 
+/// Autoencoder weights of `arch` from `path`: a safetensors file, or a folder of `NAME.npy`
+/// files ([`autoencoder_from_npy_dir`]).
+pub fn autoencoder_from_path(arch: &Architecture, path: &Path) -> Result<Params, FlError> {
+    if path.is_dir() {
+        return autoencoder_from_npy_dir(arch, path);
+    }
+    let bytes = std::fs::read(path)
+        .map_err(|e| FlError::Model(format!("cannot read {}: {e}", path.display())))?;
+    autoencoder_from_safetensors(arch, &bytes, &path.display().to_string())
+}
+
+/// The files [`autoencoder_from_path`] reads for `arch` (for a run's manifest).
+pub fn autoencoder_files(arch: &Architecture, path: &Path) -> Vec<std::path::PathBuf> {
+    if !path.is_dir() {
+        return vec![path.to_path_buf()];
+    }
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
+    let template = init_autoencoder(arch, &mut rng);
+    (template.names.iter())
+        .map(|name| path.join(format!("{name}.npy")))
+        .collect()
+}
+
 /// Each tensor of `params` as `.npy` bytes (little-endian f32, C order), by name.
 pub fn to_npy(params: &Params) -> Result<Vec<(String, Vec<u8>)>, FlError> {
     use npyz::WriterBuilder;

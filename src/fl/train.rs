@@ -70,6 +70,8 @@ pub struct FlConfig {
     pub client_fraction: f64,
     /// Probability that a selected client fails during a round (its update is lost).
     pub dropout_rate: f64,
+    /// FedProx's μ: each client adds μ/2 · ‖w − w_global‖² to its loss (0: plain FedAvg).
+    pub proximal_mu: f64,
 }
 
 /// One edge client: a D_train subject and its ADL windows.
@@ -172,6 +174,8 @@ pub struct AutoencoderTrainer {
     model: Autoencoder,
     opt: AdamW,
     dev: Device,
+    /// FedProx: μ and the weights the round started from.
+    proximal: Option<(f64, Vec<Tensor>)>,
 }
 
 impl AutoencoderTrainer {
@@ -184,7 +188,46 @@ impl AutoencoderTrainer {
         let dev = Device::Cpu;
         let model = Autoencoder::new(arch, params, &dev)?.with_threads(threads);
         let opt = adam(model.vars(), lr)?;
-        Ok(Self { model, opt, dev })
+        Ok(Self {
+            model,
+            opt,
+            dev,
+            proximal: None,
+        })
+    }
+
+    /// Adds FedProx's proximal term μ/2 · ‖w − w₀‖² to the loss, w₀ the current weights
+    /// (the round's global model); μ = 0 leaves the loss as it is.
+    pub fn with_proximal_term(mut self, mu: f64) -> candle_core::Result<Self> {
+        if mu != 0.0 {
+            let vars = self.model.vars();
+            let anchor = vars.iter().map(|v| v.as_tensor().copy());
+            self.proximal = Some((mu, anchor.collect::<candle_core::Result<_>>()?));
+        }
+        Ok(self)
+    }
+
+    /// One optimiser step on `loss`; FedProx's term enters as its gradient μ·(w − w₀) added to
+    /// each variable's, and its value μ/2·‖w − w₀‖² is returned to add to the reported loss.
+    fn step(&mut self, loss: &Tensor) -> candle_core::Result<f64> {
+        let Some((mu, anchor)) = &self.proximal else {
+            self.opt.backward_step(loss)?;
+            return Ok(0.0);
+        };
+        let mut grads = loss.backward()?;
+        let mut sq = 0f64;
+        for (var, w0) in self.model.vars().iter().zip(anchor) {
+            let diff = (var.as_tensor().detach() - w0)?;
+            sq += f64::from(diff.sqr()?.sum_all()?.to_scalar::<f32>()?);
+            let prox = (diff * *mu)?;
+            let grad = match grads.remove(var.as_tensor()) {
+                Some(g) => (g + prox)?,
+                None => prox,
+            };
+            grads.insert(var.as_tensor(), grad);
+        }
+        self.opt.step(&grads)?;
+        Ok(mu / 2.0 * sq)
     }
 
     /// One epoch over `windows` (shuffled), minibatches of `batch`; returns the mean loss.
@@ -207,8 +250,8 @@ impl AutoencoderTrainer {
             let recon = self.model.forward(&x, Some(rng))?;
             let mse = (recon - &x)?.sqr()?.mean_all()?;
             let loss = (mse + self.model.l2_penalty()?)?;
-            self.opt.backward_step(&loss)?;
-            total += f64::from(loss.to_scalar::<f32>()?) * chunk.len() as f64;
+            let proximal = self.step(&loss)?;
+            total += (f64::from(loss.to_scalar::<f32>()?) + proximal) * chunk.len() as f64;
             n += chunk.len();
         }
         Ok(if n == 0 { 0.0 } else { total / n as f64 })
@@ -340,6 +383,7 @@ pub fn run_fl(
                         client: c,
                         round,
                         local_epochs: fl.local_epochs,
+                        proximal_mu: fl.proximal_mu,
                     };
                     client_update(arch, train, set, &clients[c].windows, &global, update)
                 })
@@ -391,6 +435,8 @@ pub struct ClientRound {
     pub client: usize,
     pub round: usize,
     pub local_epochs: usize,
+    /// FedProx's μ (0: FedAvg's plain local loss).
+    pub proximal_mu: f64,
 }
 
 /// One client's local step of an FL round: `local_epochs` epochs on its `windows` from the
@@ -407,7 +453,8 @@ pub fn client_update(
 ) -> candle_core::Result<(Params, usize, f64)> {
     let parts = [2, at.round as u64, at.client as u64];
     let mut rng = ChaCha8Rng::seed_from_u64(sub_seed(train.seed, &parts));
-    let mut t = AutoencoderTrainer::new(arch, global, train.learning_rate, 1)?;
+    let mut t = AutoencoderTrainer::new(arch, global, train.learning_rate, 1)?
+        .with_proximal_term(at.proximal_mu)?;
     let mut loss = 0.0;
     for _ in 0..at.local_epochs {
         loss = t.epoch(set, windows, train.batch_size, &mut rng)?;
@@ -644,6 +691,7 @@ mod tests {
             local_epochs: 1,
             client_fraction: 0.5,
             dropout_rate: 0.5,
+            proximal_mu: 0.0,
         };
         let (s1, v1) = select_clients(10, &cfg, 3, 1);
         let (s2, v2) = select_clients(10, &cfg, 3, 1);
@@ -661,8 +709,8 @@ mod tests {
         );
     }
 
-    #[test]
-    fn local_training_lowers_the_loss() {
+    /// A small autoencoder, 32 smooth windows and its initial weights.
+    fn toy_problem() -> (Architecture, WindowSet, Vec<usize>, Params) {
         let arch = Architecture {
             window: 8,
             channels: 6,
@@ -697,6 +745,12 @@ mod tests {
         };
         let idx: Vec<usize> = (0..n).collect();
         let init = init_autoencoder(&arch, &mut ChaCha8Rng::seed_from_u64(1));
+        (arch, set, idx, init)
+    }
+
+    #[test]
+    fn local_training_lowers_the_loss() {
+        let (arch, set, idx, init) = toy_problem();
         let before = reconstruction_mse(&arch, &init, &set, &idx).unwrap();
         let mut t = AutoencoderTrainer::new(&arch, &init, 1e-2, 1).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(2);
@@ -705,5 +759,39 @@ mod tests {
         }
         let after = reconstruction_mse(&arch, &t.params().unwrap(), &set, &idx).unwrap();
         assert!(after < 0.5 * before, "{before} -> {after}");
+    }
+
+    /// Squared distance from `init` after five local epochs with FedProx's μ.
+    fn drift(mu: f64) -> (f64, Params) {
+        let (arch, set, idx, init) = toy_problem();
+        let mut t = AutoencoderTrainer::new(&arch, &init, 1e-2, 1)
+            .unwrap()
+            .with_proximal_term(mu)
+            .unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        for _ in 0..5 {
+            t.epoch(&set, &idx, 8, &mut rng).unwrap();
+        }
+        let p = t.params().unwrap();
+        let d = (p.values.iter().flatten())
+            .zip(init.values.iter().flatten())
+            .map(|(a, b)| f64::from(a - b).powi(2))
+            .sum();
+        (d, p)
+    }
+
+    #[test]
+    fn the_proximal_term_holds_a_client_near_the_global_weights() {
+        let (free, plain) = drift(0.0);
+        let (held, _) = drift(1000.0);
+        assert!(held < 0.25 * free, "μ = 1000 drifted {held}, μ = 0 {free}");
+        // μ = 0 adds nothing: the same bits as a trainer without the term.
+        let (arch, set, idx, init) = toy_problem();
+        let mut t = AutoencoderTrainer::new(&arch, &init, 1e-2, 1).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        for _ in 0..5 {
+            t.epoch(&set, &idx, 8, &mut rng).unwrap();
+        }
+        assert_eq!(t.params().unwrap().values, plain.values);
     }
 }

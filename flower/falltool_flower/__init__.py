@@ -1,0 +1,1 @@
+"""falltool's federated autoencoder training as a Flower App."""
