@@ -133,69 +133,47 @@ fn two_local_rounds_give_fl_sims_global_weights_bit_for_bit() {
     );
 }
 
+/// Runs fl-train-local with `args`, expecting exit 2, a message containing `needle` and no
+/// output folder `out`.
+fn fails(t: &CliTest, prep: &Path, args: &[&str], out: &str, needle: &str) {
+    let mut all = args.to_vec();
+    all.extend(["--out", out]);
+    let o = local(t, prep, &all);
+    assert_eq!(o.status.code(), Some(2), "{args:?}");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains(needle), "{args:?}: {err}");
+    assert!(!t.path(out).exists());
+}
+
 #[test]
 fn a_wrong_subject_or_architecture_is_a_clear_error() {
     let t = CliTest::new();
     let prep = prep(&t);
     assert_success(&local(&t, &prep, &["--init", "--out", "r0"]));
-    let o = local(
-        &t,
-        &prep,
-        &[
-            "--subject",
-            "SA99",
-            "--global",
-            "r0/autoencoder.safetensors",
-            "--out",
-            "x",
-        ],
-    );
-    assert_eq!(o.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(
-        err.contains("SA99 is not a client of") && err.contains("clients: "),
-        "{err}"
-    );
-    let o = local(
-        &t,
-        &prep,
-        &[
-            // SE06 is the subset's one D_train client (SA01 is L).
-            "--subject",
-            "SE06",
-            "--global",
-            "r0/autoencoder.safetensors",
-            "--lstm-units",
-            "32",
-            "--out",
-            "y",
-        ],
-    );
-    assert_eq!(o.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(
-        err.contains("tensor lstm0.w_ih has shape [256, 6], expected [128, 6]"),
-        "{err}"
-    );
+    let safetensors = ["--global", "r0/autoencoder.safetensors"];
+    let args = [&["--subject", "SA99"][..], &safetensors].concat();
+    fails(&t, &prep, &args, "x", "SA99 is not a client of");
+    fails(&t, &prep, &args, "x", "clients: SE06");
+    // SE06 is the subset's one D_train client (SA01 is L).
+    let args = [
+        &["--subject", "SE06", "--lstm-units", "32"][..],
+        &safetensors,
+    ]
+    .concat();
+    let needle = "tensor lstm0.w_ih has shape [256, 6], expected [128, 6]";
+    fails(&t, &prep, &args, "y", needle);
     // A .npy folder with a tensor missing names it.
     assert_success(&local(&t, &prep, &["--init", "--npy", "--out", "r0npy"]));
     std::fs::remove_file(t.path("r0npy/arrays/dense.b.npy")).unwrap();
-    let o = local(
-        &t,
-        &prep,
-        &[
-            "--subject",
-            "SE06",
-            "--global",
-            t.path("r0npy/arrays").to_str().unwrap(),
-            "--out",
-            "z",
-        ],
-    );
-    assert_eq!(o.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("dense.b.npy: tensor dense.b"), "{err}");
-    assert!(!t.path("x").exists() && !t.path("y").exists() && !t.path("z").exists());
+    let arrays = t.path("r0npy/arrays");
+    let args = ["--subject", "SE06", "--global", arrays.to_str().unwrap()];
+    fails(&t, &prep, &args, "z", "dense.b.npy: tensor dense.b");
+    // Evaluating takes no training flags that would be ignored.
+    let args = [
+        &["--subject", "SE06", "--evaluate", "--proximal-mu", "0.1"][..],
+        &safetensors,
+    ];
+    fails(&t, &prep, &args.concat(), "e", "cannot be used with");
 }
 
 #[test]
@@ -260,22 +238,4 @@ fn evaluate_measures_the_global_weights_on_the_clients_windows() {
         .windows;
     let mse = train::reconstruction_mse(&arch, &weights.unwrap(), &data.set, windows).unwrap();
     assert_eq!(mse, before);
-
-    // Evaluating takes no training flags that would be ignored.
-    let o = local(
-        &t,
-        &prep,
-        &[
-            "--subject",
-            "SE06",
-            "--global",
-            "r0/autoencoder.safetensors",
-            "--evaluate",
-            "--proximal-mu",
-            "0.1",
-            "--out",
-            "e2",
-        ],
-    );
-    assert_eq!(o.status.code(), Some(2));
 }

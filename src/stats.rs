@@ -1,5 +1,10 @@
 //! Descriptive statistics shared by several domains.
 
+/// `count / over`, NaN when there is nothing to divide by (a rate that is undefined, not 0).
+pub fn rate(count: f64, over: f64) -> f64 {
+    if over > 0.0 { count / over } else { f64::NAN }
+}
+
 /// Percentile `q` in [0, 100] of sorted data with linear interpolation between closest ranks
 /// (numpy's default `method="linear"`).
 pub fn percentile(sorted: &[f64], q: f64) -> f64 {

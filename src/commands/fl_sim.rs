@@ -105,7 +105,7 @@ impl Reuse {
                         cfg.network.latent_units
                     )
                 })?;
-                for file in model::autoencoder_files(&arch, &path) {
+                for file in model::autoencoder_files(&path, &weights) {
                     run.manifest().add_input(&file)?;
                 }
                 Ok(Start::Autoencoder(weights))
@@ -344,9 +344,7 @@ impl Args {
         let Some(path) = self.evaluate_model.clone().or(self.autoencoder.clone()) else {
             return Ok((self, Reuse::Nothing));
         };
-        let is_model_folder =
-            path.join("config.json").is_file() || path.join("model/config.json").is_file();
-        if self.evaluate_model.is_none() && !is_model_folder {
+        if self.evaluate_model.is_none() && SavedModel::folder(&path).is_none() {
             return Ok((self, Reuse::Weights(path)));
         }
         if self.lstm_units.is_some() || self.latent_units.is_some() || self.l2.is_some() {

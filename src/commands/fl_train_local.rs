@@ -55,8 +55,8 @@ Examples:
   falltool fl-train-local --data prep/ --init --out round0/
   falltool fl-train-local --data prep/ --subject SA02 --global round0/autoencoder.safetensors \\
       --round 1 --out sa02-r1/
-  falltool fl-train-local --data prep/ --subject SA02 --global sa02-r1/arrays --evaluate \\
-      --out sa02-eval/";
+  falltool fl-train-local --data prep/ --subject SA02 --global sa02-r1/autoencoder.safetensors \\
+      --evaluate --out sa02-eval/";
 
 /// Train one FL client for one round, exactly as fl-sim trains it: --local-epochs epochs on
 /// --subject's D_train ADL windows from the --global weights, a fresh Adam, and the random
@@ -216,7 +216,7 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     for file in PrepFolder::files(&args.data)? {
         run.manifest().add_input(&file)?;
     }
-    let prep = PrepFolder::read(&args.data)?;
+    let prep = PrepFolder::read_for_training(&args.data)?;
     let set = &prep.set;
     let arch = args.network().architecture(set.window, set.channels);
     let (Some(subject), Some(global)) = (&args.subject, &args.global) else {
@@ -228,7 +228,7 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
         return finish(run, &args, &weights, &summary, ctx);
     };
     let global_weights = model::autoencoder_from_path(&arch, global)?;
-    for file in model::autoencoder_files(&arch, global) {
+    for file in model::autoencoder_files(global, &global_weights) {
         run.manifest().add_input(&file)?;
     }
     let plan = Plan::new(set, &prep.d_train_subjects, args.autoencoder_windows);
@@ -255,17 +255,11 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
                 architecture: &arch,
             },
         )?;
-        let dir = run.commit()?;
         let summary = format!(
             "fl-train-local: {subject} (client {index}): reconstruction MSE {mse:.6} on {} windows\n",
             windows.len()
         );
-        ctx.info(format!("wrote {}", dir.display()));
-        ctx.print_summary(
-            &serde_json::json!({"out": dir, "summary": summary.trim()}),
-            &summary,
-        )?;
-        return Ok(Outcome::Success);
+        return report(run, &summary, ctx);
     }
     let at = ClientRound {
         client: index,
@@ -292,7 +286,7 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     finish(run, &args, &updated, &summary, ctx)
 }
 
-/// Writes `weights` (and their .npy copies with --npy), commits the run and prints `summary`.
+/// Writes `weights` (and their .npy copies with --npy), then [`report`]s.
 fn finish(
     mut run: RunOutput,
     args: &Args,
@@ -306,6 +300,11 @@ fn finish(
             run.write(&format!("arrays/{name}"), &bytes)?;
         }
     }
+    report(run, summary, ctx)
+}
+
+/// Commits the run and prints `summary`.
+fn report(run: RunOutput, summary: &str, ctx: &RunContext) -> Result<Outcome> {
     let dir = run.commit()?;
     ctx.info(format!("wrote {}", dir.display()));
     ctx.print_summary(

@@ -125,7 +125,18 @@ impl PrepFolder {
         Ok(files)
     }
 
+    /// The whole folder, fall_trials.parquet (fl-sim's streaming evaluation) included.
     pub fn read(dir: &Path) -> Result<Self, PrepError> {
+        Self::read_with(dir, true)
+    }
+
+    /// The folder without fall_trials.parquet, which only streaming evaluation reads (a third
+    /// of the Parquet decoding an FL client step would otherwise do).
+    pub fn read_for_training(dir: &Path) -> Result<Self, PrepError> {
+        Self::read_with(dir, false)
+    }
+
+    fn read_with(dir: &Path, with_fall_trials: bool) -> Result<Self, PrepError> {
         let [windows_p, scaler_p, manifest_p, trials_p] = Self::files(dir)?;
         let prep_manifest = folder::read_json(&manifest_p)?;
         // The effective chain that sisfall-prep recorded, which pipeline-run applies to a
@@ -139,7 +150,7 @@ impl PrepFolder {
         let windows = windows::read(&windows_p, declared_window(&prep_manifest))?;
         let trials = folder::read_trials(&trials_p)?;
         let fall_trials_p = dir.join("fall_trials.parquet");
-        let fall_trials = match fall_trials_p.is_file() {
+        let fall_trials = match with_fall_trials && fall_trials_p.is_file() {
             true => Some(windows::read(&fall_trials_p, declared_window(&prep_manifest))?.set),
             false => None,
         };

@@ -6,6 +6,8 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
+use crate::stats::rate;
+
 pub use crate::classification::{
     Prf, accuracy, confusion, macro_average, per_class, weighted_average,
 };
@@ -119,20 +121,12 @@ pub fn event_metrics(
     EventMetrics {
         fall_trials: falls,
         fall_trials_detected: detected,
-        event_sensitivity: if falls == 0 {
-            f64::NAN
-        } else {
-            detected as f64 / falls as f64
-        },
+        event_sensitivity: rate(detected as f64, falls as f64),
         adl_trials: adl,
         adl_hours: hours,
         false_positive_windows: fp,
         false_alarms: alarms,
-        false_alarms_per_hour: if hours > 0.0 {
-            alarms as f64 / hours
-        } else {
-            f64::NAN
-        },
+        false_alarms_per_hour: rate(alarms as f64, hours),
     }
 }
 

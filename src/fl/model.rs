@@ -76,16 +76,21 @@ pub fn autoencoder_from_safetensors(
     bytes: &[u8],
     what: &str,
 ) -> Result<Params, FlError> {
+    from_safetensors(&autoencoder_template(arch), bytes, what)
+}
+
+/// The names and shapes `arch`'s autoencoder has (with throwaway values), to check weights
+/// read from a file against.
+fn autoencoder_template(arch: &Architecture) -> Params {
     let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
-    from_safetensors(&init_autoencoder(arch, &mut rng), bytes, what)
+    init_autoencoder(arch, &mut rng)
 }
 
 /// Autoencoder weights of `arch` from a folder of `.npy` files, one per tensor named as in the
 /// safetensors files (`lstm0.w_ih.npy`, …): `np.save` output, little-endian f32, C order — what
 /// a Flower ClientApp writes out of the arrays it is handed.
 pub fn autoencoder_from_npy_dir(arch: &Architecture, dir: &Path) -> Result<Params, FlError> {
-    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
-    let template = init_autoencoder(arch, &mut rng);
+    let template = autoencoder_template(arch);
     let mut out = Params::empty();
     for (name, shape) in template.names.iter().zip(&template.shapes) {
         let path = dir.join(format!("{name}.npy"));
@@ -122,14 +127,12 @@ pub fn autoencoder_from_path(arch: &Architecture, path: &Path) -> Result<Params,
     autoencoder_from_safetensors(arch, &bytes, &path.display().to_string())
 }
 
-/// The files [`autoencoder_from_path`] reads for `arch` (for a run's manifest).
-pub fn autoencoder_files(arch: &Architecture, path: &Path) -> Vec<std::path::PathBuf> {
+/// The files [`autoencoder_from_path`] read `weights` from (for a run's manifest).
+pub fn autoencoder_files(path: &Path, weights: &Params) -> Vec<std::path::PathBuf> {
     if !path.is_dir() {
         return vec![path.to_path_buf()];
     }
-    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
-    let template = init_autoencoder(arch, &mut rng);
-    (template.names.iter())
+    (weights.names.iter())
         .map(|name| path.join(format!("{name}.npy")))
         .collect()
 }
@@ -191,12 +194,17 @@ impl SavedModel {
 
     /// Reads `dir/config.json` and its two weight files; `dir` is a model folder or an fl-sim
     /// output folder holding one (`dir/model`).
+    /// The model folder at `path`: `path` itself or, for an fl-sim output folder, `path/model`;
+    /// None when neither holds a config.json.
+    pub fn folder(path: &Path) -> Option<std::path::PathBuf> {
+        [path.join("model"), path.to_path_buf()]
+            .into_iter()
+            .find(|dir| dir.join("config.json").is_file())
+    }
+
     pub fn load(dir: &Path) -> anyhow::Result<Self> {
         use anyhow::Context;
-        let dir = match dir.join("model/config.json").is_file() {
-            true => dir.join("model"),
-            false => dir.to_path_buf(),
-        };
+        let dir = Self::folder(dir).unwrap_or_else(|| dir.to_path_buf());
         let read = |name: &str| {
             let p = dir.join(name);
             std::fs::read(&p).with_context(|| format!("cannot read {}", p.display()))

@@ -11,6 +11,7 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use crate::pipeline::{DebounceConfig, Debouncer};
+use crate::stats::rate;
 
 /// What replaying a stream needs besides the windows.
 #[derive(Debug, Clone, Copy, Serialize)]
@@ -184,21 +185,13 @@ pub fn summarize<'a>(outcomes: impl IntoIterator<Item = (&'a TrialOutcome, f64)>
     StreamMetrics {
         fall_trials: falls,
         fall_trials_detected: detected,
-        sensitivity: if falls == 0 {
-            f64::NAN
-        } else {
-            detected as f64 / falls as f64
-        },
+        sensitivity: rate(detected as f64, falls as f64),
         latency_s: Latency::of(&mut latencies),
         fall_trials_with_early_triggers: early,
         adl_trials: adl,
         adl_hours: hours,
         false_alarms: alarms,
-        false_alarms_per_hour: if hours > 0.0 {
-            alarms as f64 / hours
-        } else {
-            f64::NAN
-        },
+        false_alarms_per_hour: rate(alarms as f64, hours),
     }
 }
 

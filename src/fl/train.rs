@@ -200,34 +200,27 @@ impl AutoencoderTrainer {
     /// (the round's global model); μ = 0 leaves the loss as it is.
     pub fn with_proximal_term(mut self, mu: f64) -> candle_core::Result<Self> {
         if mu != 0.0 {
+            // `copy` is itself differentiated through: detached, w₀ is a constant.
             let vars = self.model.vars();
-            let anchor = vars.iter().map(|v| v.as_tensor().copy());
+            let anchor = vars
+                .iter()
+                .map(|v| v.as_tensor().copy().map(|t| t.detach()));
             self.proximal = Some((mu, anchor.collect::<candle_core::Result<_>>()?));
         }
         Ok(self)
     }
 
-    /// One optimiser step on `loss`; FedProx's term enters as its gradient μ·(w − w₀) added to
-    /// each variable's, and its value μ/2·‖w − w₀‖² is returned to add to the reported loss.
-    fn step(&mut self, loss: &Tensor) -> candle_core::Result<f64> {
+    /// The loss terms beside the reconstruction error: L2, and FedProx's if set.
+    fn penalty(&self) -> candle_core::Result<Tensor> {
+        let l2 = self.model.l2_penalty()?;
         let Some((mu, anchor)) = &self.proximal else {
-            self.opt.backward_step(loss)?;
-            return Ok(0.0);
+            return Ok(l2);
         };
-        let mut grads = loss.backward()?;
-        let mut sq = 0f64;
+        let mut sq = Tensor::zeros((), DType::F32, &self.dev)?;
         for (var, w0) in self.model.vars().iter().zip(anchor) {
-            let diff = (var.as_tensor().detach() - w0)?;
-            sq += f64::from(diff.sqr()?.sum_all()?.to_scalar::<f32>()?);
-            let prox = (diff * *mu)?;
-            let grad = match grads.remove(var.as_tensor()) {
-                Some(g) => (g + prox)?,
-                None => prox,
-            };
-            grads.insert(var.as_tensor(), grad);
+            sq = (sq + (var.as_tensor() - w0)?.sqr()?.sum_all()?)?;
         }
-        self.opt.step(&grads)?;
-        Ok(mu / 2.0 * sq)
+        l2 + (sq * (mu / 2.0))?
     }
 
     /// One epoch over `windows` (shuffled), minibatches of `batch`; returns the mean loss.
@@ -249,9 +242,9 @@ impl AutoencoderTrainer {
             )?;
             let recon = self.model.forward(&x, Some(rng))?;
             let mse = (recon - &x)?.sqr()?.mean_all()?;
-            let loss = (mse + self.model.l2_penalty()?)?;
-            let proximal = self.step(&loss)?;
-            total += (f64::from(loss.to_scalar::<f32>()?) + proximal) * chunk.len() as f64;
+            let loss = (mse + self.penalty()?)?;
+            self.opt.backward_step(&loss)?;
+            total += f64::from(loss.to_scalar::<f32>()?) * chunk.len() as f64;
             n += chunk.len();
         }
         Ok(if n == 0 { 0.0 } else { total / n as f64 })

@@ -26,7 +26,6 @@ where
     w.into_inner().expect("in-memory CSV")
 }
 
-/// [`csv_bytes`] as text (cells are strings, so the bytes are UTF-8).
 /// Rows serialised by serde as CSV with a header (the struct's field names), in memory.
 pub fn csv_serialized<T: serde::Serialize>(
     rows: impl IntoIterator<Item = T>,
@@ -38,6 +37,7 @@ pub fn csv_serialized<T: serde::Serialize>(
     w.into_inner().map_err(|e| e.into_error().into())
 }
 
+/// [`csv_bytes`] as text (cells are strings, so the bytes are UTF-8).
 pub fn csv_text<R, C>(rows: impl IntoIterator<Item = R>) -> String
 where
     R: IntoIterator<Item = C>,

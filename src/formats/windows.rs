@@ -408,7 +408,7 @@ pub fn read(path: &Path, declared: Option<usize>) -> Result<WindowsFile, Windows
             values.push(
                 v.copied()
                     .filter(|x| x.is_finite())
-                    .ok_or(WindowsError::NonFinite { path: p(), row })?,
+                    .ok_or_else(|| WindowsError::NonFinite { path: p(), row })?,
             );
         }
     }
@@ -439,7 +439,7 @@ pub fn read(path: &Path, declared: Option<usize>) -> Result<WindowsFile, Windows
             row: i,
             value: split[i].clone(),
         })?;
-        let label = rules::label(label[i]).ok_or(WindowsError::BadLabel {
+        let label = rules::label(label[i]).ok_or_else(|| WindowsError::BadLabel {
             path: p(),
             row: i,
             value: label[i],
