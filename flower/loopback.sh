@@ -7,7 +7,7 @@
 #   flower/loopback.sh --prep PREP --out OUT [--subjects "SA01 SE06"] [--rounds N]
 #                      [--strategy fedavg] [--run-config 'key=value …'] [--falltool BIN]
 #                      [--flwr-venv DIR] [--timeout SECONDS] [--initial-arrays DIR]
-#                      [--state-file] [--no-classifier] [--force]
+#                      [--seed N] [--state-file] [--no-classifier] [--force]
 #
 # PREP is sisfall-prep's output; the clients default to its D_train subjects. OUT gets
 #   OUT/init/        round 0's weights (falltool fl-train-local --init --npy), unless
