@@ -422,7 +422,8 @@ fn cl_mode_outputs_do_not_depend_on_threads() {
         &t,
         &data,
         "three",
-        &[&args[..], &["--threads", "3"]].concat(),
+        // At most the machine's CPUs (2 in CI): more are capped (see the next test).
+        &[&args[..], &["--threads", "2"]].concat(),
     );
     for f in [
         "metrics.json",
@@ -432,6 +433,20 @@ fn cl_mode_outputs_do_not_depend_on_threads() {
     ] {
         let one = std::fs::read(t.path(&format!("one/{f}"))).unwrap();
         let three = std::fs::read(t.path(&format!("three/{f}"))).unwrap();
-        assert!(one == three, "{f} differs between --threads 1 and 3");
+        assert!(one == three, "{f} differs between --threads 1 and 2");
     }
+}
+
+#[test]
+fn a_thread_count_beyond_the_machine_is_capped_with_a_warning() {
+    let t = CliTest::new();
+    let data = Folder::default().write(&t.path("prep"));
+    let o = run_ok(&t, &data, "many", &["--quick", "--threads", "100000"]);
+    let cpus = std::thread::available_parallelism().unwrap().get();
+    let err = String::from_utf8_lossy(&o.stderr);
+    let expected = format!("--threads 100000 is more than the {cpus} CPUs");
+    assert!(err.contains(&expected), "{err}");
+    let manifest = read_json(&t.path("many/manifest.json"));
+    assert_eq!(manifest["details"]["threads"], cpus);
+    assert_eq!(manifest["parameters"]["threads"], cpus);
 }

@@ -100,7 +100,7 @@ complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l classifier-
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l classifier-batch-size -d 'Classifier minibatch size' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l classifier-learning-rate -d 'Classifier Adam learning rate' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l seed -d 'Seed for initialisation, shuffling, dropout masks and client selection' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l threads -d 'CPU threads: in fl mode clients of a round train in parallel, one thread each; in cl mode each batch\'s rows are split over the threads. Results do not depend on it' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l threads -d 'CPU threads: in fl mode clients of a round train in parallel, one thread each; in cl mode each batch\'s rows are split over the threads. Results do not depend on it; more than the machine\'s CPUs are capped with a warning' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l validation-subjects -d 'Hold this many subjects of L out of the classifier\'s training and validate on them each epoch; the epoch of lowest validation loss is kept (D\'s metrics for the last epoch are reported beside). 0: none (the paper)' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l patience -d 'With --validation-subjects: stop after this many epochs without improvement' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-sim" -l class-weight -d 'Class weights of the classifier\'s loss: none (the paper) or balanced (n / (2 n_c))' -r -f -a "none\t'Every window weighs 1 (the paper)'
@@ -208,7 +208,7 @@ complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and n
 complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l test-fraction -d 'Fraction of rows in the hold-out test part' -r
 complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l seed -d 'Seed for the split, the forest, boosting subsamples, the MLP and the GP subsets' -r
 complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l select -d 'Save this model instead of the best: MODEL or MODEL:FEATURES (e.g. random-forest:new)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l threads -d 'Worker threads for the parallel fits (default: all cores); results do not depend on it' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l threads -d 'Worker threads for the parallel fits (default: all cores, also the most it takes); results do not depend on it' -r
 complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l svr-c -d 'SVR regularisation C' -r
 complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l svr-epsilon -d 'SVR epsilon-tube width [m]' -r
 complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l svr-gamma -d 'SVR RBF gamma (default: \'scale\' = 1 / (features x input variance))' -r
@@ -282,7 +282,7 @@ complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l class-
 complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l names -d 'Class names, one per line, for models without Ultralytics `names` metadata' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l imgsz -d 'Input size for models with symbolic input dimensions' -r
 complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l runs -d 'Passes over the split for timing (detections come from the first)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l threads -d 'ONNX Runtime intra-op threads (0: its default)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l threads -d 'ONNX Runtime intra-op threads (0: its default; more than the CPUs are capped)' -r
 complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l limit -d 'Evaluate only the first N images of the split (sorted by path); with --multi-stage also of the train split' -r
 complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l train-split -d 'The train split for --multi-stage' -r
 complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -l seed -d 'Seed of the multi-stage classifiers' -r

@@ -31,9 +31,9 @@ fn main() -> ExitCode {
 fn process_settings(cli: &Cli) {
     if let Command::FlSim(_) | Command::FlTrainLocal(_) = cli.command {
         // candle's own matmuls (the dense layers) read RAYON_NUM_THREADS on every call; at
-        // fl-sim's (and fl-train-local's) sizes a second thread costs them more than it gains (measured), so they run
-        // on one, and --threads goes to the LSTM layers' batch rows (cl) or to the clients of a
-        // round (fl), on fl-sim's own pool.
+        // fl-sim's and fl-train-local's sizes a second thread costs them more than it gains
+        // (measured), so they run on one, and --threads goes to the LSTM layers' batch rows
+        // (cl) or to the clients of a round (fl), on fl-sim's own pool.
         // SAFETY: single-threaded here (no pool or worker has been started yet).
         unsafe { std::env::set_var("RAYON_NUM_THREADS", "1") };
         keep_freed_memory();

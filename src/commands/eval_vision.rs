@@ -174,7 +174,7 @@ pub struct Args {
     #[arg(long, default_value_t = 1)]
     pub runs: usize,
 
-    /// ONNX Runtime intra-op threads (0: its default).
+    /// ONNX Runtime intra-op threads (0: its default; more than the CPUs are capped).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
 
@@ -265,7 +265,8 @@ fn read_names_file(p: &Path) -> Result<Vec<String>> {
     Ok(names)
 }
 
-pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
+pub fn run(mut args: Args, ctx: &RunContext) -> Result<Outcome> {
+    args.threads = ctx.worker_threads("--threads", args.threads);
     let mut settings = Settings::from_args(&args)?;
     let mut run = RunOutput::create(&args.out, args.force, "eval-vision", &args, None)?;
     run.manifest().add_input(&args.data)?;

@@ -233,7 +233,8 @@ pub struct Args {
     pub seed: u64,
 
     /// CPU threads: in fl mode clients of a round train in parallel, one thread each; in cl
-    /// mode each batch's rows are split over the threads. Results do not depend on it.
+    /// mode each batch's rows are split over the threads. Results do not depend on it; more
+    /// than the machine's CPUs are capped with a warning.
     #[arg(long, default_value_t = 2)]
     pub threads: usize,
 
@@ -538,7 +539,8 @@ fn check_data(args: &Args, prep: &PrepFolder, plan: &Plan, ctx: &RunContext) -> 
     Ok(())
 }
 
-pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
+pub fn run(mut args: Args, ctx: &RunContext) -> Result<Outcome> {
+    args.threads = ctx.worker_threads("--threads", args.threads);
     let (args, reuse) = args.reusing()?;
     let args = args.resolved()?;
     let mut cfg = args.sim_config()?;

@@ -37,6 +37,20 @@ impl RunContext {
         eprintln!("warning: {message}");
     }
 
+    /// `requested` worker threads (a `flag`'s value), at most as many as the machine runs at
+    /// once: more only adds OS threads (results never depend on the count), so the excess is
+    /// dropped with a warning.
+    pub fn worker_threads(&self, flag: &str, requested: usize) -> usize {
+        let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
+        if requested <= cpus {
+            return requested;
+        }
+        self.warn(format!(
+            "{flag} {requested} is more than the {cpus} CPUs this process may use; using {cpus}"
+        ));
+        cpus
+    }
+
     /// Writes the run's summary on stdout: `json` with `--json`, otherwise `table`.
     pub fn print_summary<T: serde::Serialize>(&self, json: &T, table: &str) -> anyhow::Result<()> {
         let mut out = std::io::stdout().lock();

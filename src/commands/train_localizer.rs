@@ -180,7 +180,8 @@ pub struct Args {
     #[arg(long, value_name = "MODEL[:FEATURES]")]
     pub select: Option<String>,
 
-    /// Worker threads for the parallel fits (default: all cores); results do not depend on it.
+    /// Worker threads for the parallel fits (default: all cores, also the most it takes);
+    /// results do not depend on it.
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
 
@@ -389,8 +390,9 @@ fn read_input(
 }
 
 pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
+    let threads = args.threads.map(|t| ctx.worker_threads("--threads", t));
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(args.threads.unwrap_or(0))
+        .num_threads(threads.unwrap_or(0))
         .build()
         .context("cannot start worker threads")?;
     pool.install(|| match (&args.action, &args.predict, &args.model) {
