@@ -286,11 +286,13 @@ fn npy_values(bytes: &[u8]) -> Vec<u32> {
         .collect()
 }
 
-/// The pid of a running `falltool fl-train-local` training `subject` in `round` (not
-/// evaluating), found in /proc.
-fn training_process(subject: &str, round: usize) -> Option<i32> {
+/// The pid of a running `falltool fl-train-local` on `prep` training `subject` in `round` (not
+/// evaluating), found in /proc. Matching `prep`, this test's own folder, leaves alone the
+/// fl-train-local processes of tests running beside it.
+fn training_process(prep: &Path, subject: &str, round: usize) -> Option<i32> {
     let want = [
         "fl-train-local".to_string(),
+        format!("--data\0{}\0", prep.display()),
         format!("--subject\0{subject}\0"),
         format!("--round\0{round}\0"),
     ];
@@ -323,7 +325,7 @@ fn a_client_killed_mid_round_fails_that_round_and_flower_averages_the_others() {
         .unwrap();
     let deadline = Instant::now() + Duration::from_secs(300);
     let victim = loop {
-        if let Some(pid) = training_process("SE06", 1) {
+        if let Some(pid) = training_process(&prep, "SE06", 1) {
             break pid;
         }
         if Instant::now() > deadline || script.try_wait().unwrap().is_some() {
