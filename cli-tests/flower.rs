@@ -17,7 +17,7 @@ use crate::common::{
 };
 
 /// The venv `.ci/setup` installs flwr 1.42.0 into (`FALLTOOL_FLWR_VENV` overrides it).
-fn flwr_venv() -> Option<PathBuf> {
+pub(crate) fn flwr_venv() -> Option<PathBuf> {
     let venv = std::env::var_os("FALLTOOL_FLWR_VENV")
         .filter(|v| !v.is_empty())
         .map_or_else(|| PathBuf::from("/var/tmp/venv-flwr"), PathBuf::from);
@@ -28,12 +28,12 @@ fn flwr_venv() -> Option<PathBuf> {
     )
 }
 
-fn falltool_bin() -> PathBuf {
+pub(crate) fn falltool_bin() -> PathBuf {
     assert_cmd::cargo::cargo_bin("falltool")
 }
 
 /// The subset, window-level split: SA01 and SE06 are both FL clients.
-fn prep(t: &CliTest) -> PathBuf {
+pub(crate) fn prep(t: &CliTest) -> PathBuf {
     let o = t
         .cmd()
         .args(["sisfall-prep", "--quiet", "--split", "windows", "--input"])
@@ -46,7 +46,7 @@ fn prep(t: &CliTest) -> PathBuf {
 }
 
 /// `flower/loopback.sh` for `rounds` rounds into `out`, in a clean environment.
-fn loopback(t: &CliTest, venv: &Path, prep: &Path, out: &str, rounds: usize) -> Command {
+pub(crate) fn loopback(t: &CliTest, venv: &Path, prep: &Path, out: &str, rounds: usize) -> Command {
     let mut cmd = Command::new(repo().join("flower/loopback.sh"));
     cmd.env_clear()
         .env("PATH", "/usr/local/bin:/usr/bin:/bin")
@@ -71,7 +71,7 @@ fn loopback(t: &CliTest, venv: &Path, prep: &Path, out: &str, rounds: usize) -> 
 }
 
 /// What a script's failure should show: its stderr and the federation's logs.
-fn explain(out: &Output, logs: &Path) -> String {
+pub(crate) fn explain(out: &Output, logs: &Path) -> String {
     let mut text = String::from_utf8_lossy(&out.stderr).into_owned();
     for entry in std::fs::read_dir(logs).into_iter().flatten().flatten() {
         let log = std::fs::read_to_string(entry.path()).unwrap_or_default();
@@ -111,7 +111,7 @@ fn client_step_with(
 }
 
 /// The clients' updates of `round` from Flower's previous global weights, recomputed.
-fn recomputed_updates(
+pub(crate) fn recomputed_updates(
     t: &CliTest,
     prep: &Path,
     flower: &Path,
@@ -139,7 +139,7 @@ fn architecture(update: &Value) -> Architecture {
 /// Flower's global weights against fl-sim's FedAvg (`fedavg`, f64 sums) of the same client
 /// updates, per element within 2·ε_f32·Σ wᵢ|xᵢ|; and bit for bit against Flower's own float32
 /// arithmetic, Σ xᵢ·f32(nᵢ/N) added in reply order (some order of the clients).
-fn assert_flower_fedavg(global: &Params, updates: &[(Params, usize)]) {
+pub(crate) fn assert_flower_fedavg(global: &Params, updates: &[(Params, usize)]) {
     let total: usize = updates.iter().map(|(_, n)| n).sum();
     let weights: Vec<f64> = updates
         .iter()

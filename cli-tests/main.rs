@@ -7,6 +7,7 @@ mod combine_reliability;
 mod common;
 mod conventions;
 mod eval_vision;
+mod fl_client;
 mod fl_sim;
 mod fl_train_local;
 mod flower;

@@ -9,10 +9,11 @@ use std::path::Path;
 
 use crate::common::{CliTest, repo, shared};
 
-const SUBCOMMANDS: [&str; 10] = [
+const SUBCOMMANDS: [&str; 11] = [
     "sisfall-prep",
     "fl-sim",
     "fl-train-local",
+    "fl-client",
     "bag-to-fingerprint",
     "heatmap",
     "train-localizer",

@@ -25,6 +25,9 @@ _falltool() {
             falltool,eval-vision)
                 cmd="falltool__subcmd__eval__subcmd__vision"
                 ;;
+            falltool,fl-client)
+                cmd="falltool__subcmd__fl__subcmd__client"
+                ;;
             falltool,fl-sim)
                 cmd="falltool__subcmd__fl__subcmd__sim"
                 ;;
@@ -57,6 +60,9 @@ _falltool() {
                 ;;
             falltool__subcmd__help,eval-vision)
                 cmd="falltool__subcmd__help__subcmd__eval__subcmd__vision"
+                ;;
+            falltool__subcmd__help,fl-client)
+                cmd="falltool__subcmd__help__subcmd__fl__subcmd__client"
                 ;;
             falltool__subcmd__help,fl-sim)
                 cmd="falltool__subcmd__help__subcmd__fl__subcmd__sim"
@@ -104,7 +110,7 @@ _falltool() {
 
     case "${cmd}" in
         falltool)
-            opts="-q -h -V --json --quiet --help --version sisfall-prep fl-sim fl-train-local bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision pipeline-run combine-reliability help"
+            opts="-q -h -V --json --quiet --help --version sisfall-prep fl-sim fl-train-local fl-client bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision pipeline-run combine-reliability help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 1 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -349,6 +355,56 @@ _falltool() {
                     return 0
                     ;;
                 --seed)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                *)
+                    COMPREPLY=()
+                    ;;
+            esac
+            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+            return 0
+            ;;
+        falltool__subcmd__fl__subcmd__client)
+            opts="-q -h -V --superlink --insecure --root-certificates --key --data --subject --max-rounds --exit-when-run-finished --heartbeat-interval --max-wait --out --force --json --quiet --help --version"
+            if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
+                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+                return 0
+            fi
+            case "${prev}" in
+                --superlink)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --root-certificates)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --key)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --data)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --subject)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --max-rounds)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --heartbeat-interval)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --max-wait)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --out)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
@@ -626,7 +682,7 @@ _falltool() {
             return 0
             ;;
         falltool__subcmd__help)
-            opts="sisfall-prep fl-sim fl-train-local bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision pipeline-run combine-reliability help"
+            opts="sisfall-prep fl-sim fl-train-local fl-client bag-to-fingerprint heatmap train-localizer yolo-convert eval-vision pipeline-run combine-reliability help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -668,6 +724,20 @@ _falltool() {
             return 0
             ;;
         falltool__subcmd__help__subcmd__eval__subcmd__vision)
+            opts=""
+            if [[ ${cur} == -* || ${COMP_CWORD} -eq 3 ]] ; then
+                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+                return 0
+            fi
+            case "${prev}" in
+                *)
+                    COMPREPLY=()
+                    ;;
+            esac
+            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+            return 0
+            ;;
+        falltool__subcmd__help__subcmd__fl__subcmd__client)
             opts=""
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 3 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )

@@ -8,22 +8,26 @@
 #                      [--strategy fedavg] [--run-config 'key=value …'] [--falltool BIN]
 #                      [--flwr-venv DIR] [--timeout SECONDS] [--initial-arrays DIR]
 #                      [--seed N] [--state-file] [--no-classifier] [--force]
+#                      [--native "SA01 …" | --native all]
 #
-# PREP is sisfall-prep's output; the clients default to its D_train subjects. OUT gets
+# PREP is sisfall-prep's output; the clients default to its D_train subjects. The --native
+# subjects join as `falltool fl-client`, the Rust SuperNode (no Python on that node); the others
+# as flwr's Python SuperNode running the falltool ClientApp. OUT gets
 #   OUT/init/        round 0's weights (falltool fl-train-local --init --npy), unless
 #                    --initial-arrays names a folder of NAME.npy to start from (an earlier
 #                    run's OUT/flower/global, to go on training)
 #   OUT/flower/      the ServerApp's run: rounds/NNN/NAME.npy, global/, history.json, run.json
 #   OUT/detector/    fl-sim's run on OUT/flower/global: metrics.json and the model/ folder that
 #                    pipeline-run loads
-#   OUT/logs/        superlink.log, supernode-SUBJECT.log, flwr-run.log (and with --state-file
+#   OUT/native/SUBJECT/  a native node's messages.json and manifest (with --native)
+#   OUT/logs/        superlink.log, supernode-SUBJECT.log, flwr-run.log, flwr-ls.json (and with --state-file
 #                    the SuperLink's SQLite state: a SuperLink that dies during the run is then
 #                    restarted on the same port and state)
 # Exit status: 0 when the federation and the classifier finished, 2 otherwise.
 set -euo pipefail
 
 here=$(cd "$(dirname "$0")" && pwd)
-prep="" out="" subjects="" initial="" state_file=0 rounds=3 strategy=fedavg extra_config="" falltool="" force=0
+prep="" out="" subjects="" native="" initial="" state_file=0 rounds=3 strategy=fedavg extra_config="" falltool="" force=0
 venv=${FALLTOOL_FLWR_VENV:-/var/tmp/venv-flwr} limit=3600 classifier=1 seed=42
 die() { echo "loopback.sh: error: $*" >&2; exit 2; }
 while [ $# -gt 0 ]; do
@@ -31,6 +35,7 @@ while [ $# -gt 0 ]; do
         --prep) prep=$2; shift 2 ;;
         --out) out=$2; shift 2 ;;
         --subjects) subjects=$2; shift 2 ;;
+        --native) native=$2; shift 2 ;;
         --rounds) rounds=$2; shift 2 ;;
         --strategy) strategy=$2; shift 2 ;;
         --run-config) extra_config=$2; shift 2 ;;
@@ -68,6 +73,11 @@ if [ -z "$subjects" ]; then
 fi
 read -r -a clients <<<"$subjects"
 [ ${#clients[@]} -gt 0 ] || die "no clients"
+[ "$native" = all ] && native=$subjects
+is_native() { case " $native " in *" $1 "*) return 0 ;; esac; return 1; }
+for subject in $native; do
+    case " $subjects " in *" $subject "*) ;; *) die "--native $subject is not one of the clients ($subjects)" ;; esac
+done
 
 # The SuperLink and SuperNodes start flower-superexec and the apps from the venv's bin.
 export PATH="$venv/bin:$PATH" FLWR_TELEMETRY_ENABLED=0 FLWR_HOME
@@ -165,13 +175,28 @@ start_superlink() {
 start_superlink
 for i in "${!clients[@]}"; do
     subject=${clients[$i]}
-    timeout "$limit" "$venv/bin/flower-supernode" --insecure --superlink "127.0.0.1:$superlink_port" \
-        --host 127.0.0.1 --port "${ports[$((i + 1))]}" \
-        --node-config "data=\"$prep\" subject=\"$subject\" falltool=\"$falltool\"" \
-        >"$out/logs/supernode-$subject.log" 2>&1 &
+    if is_native "$subject"; then
+        # The native node keeps its key with the logs, and leaves when the run has finished.
+        mkdir -p "$out/native"
+        timeout "$limit" "$falltool" fl-client --superlink "127.0.0.1:$superlink_port" --insecure \
+            --key "$out/logs/node-$subject.pem" --data "$prep" --subject "$subject" \
+            --heartbeat-interval 10 --exit-when-run-finished --out "$out/native/$subject" \
+            >"$out/logs/supernode-$subject.log" 2>&1 &
+    else
+        timeout "$limit" "$venv/bin/flower-supernode" --insecure --superlink "127.0.0.1:$superlink_port" \
+            --host 127.0.0.1 --port "${ports[$((i + 1))]}" \
+            --node-config "data=\"$prep\" subject=\"$subject\" falltool=\"$falltool\"" \
+            >"$out/logs/supernode-$subject.log" 2>&1 &
+    fi
     pids+=($!)
 done
 for i in "${!clients[@]}"; do
+    # A native node listens on no port of its own: it only has to be alive.
+    if is_native "${clients[$i]}"; then
+        kill -0 "${pids[$((i + 1))]}" 2>/dev/null ||
+            die "the fl-client of ${clients[$i]} exited; see $out/logs/supernode-${clients[$i]}.log"
+        continue
+    fi
     wait_for_port "${ports[$((i + 1))]}" "${pids[$((i + 1))]}" "the SuperNode of ${clients[$i]}" \
         "$out/logs/supernode-${clients[$i]}.log"
 done
@@ -205,9 +230,20 @@ while :; do
     sleep 1
 done
 "$venv/bin/flwr" log "$run_id" loopback --show >"$out/logs/flwr-run.log" 2>&1 || true
+# The run as the SuperLink saw it (status, times, its own count of the bytes on the wire).
+"$venv/bin/flwr" ls loopback --run-id "$run_id" --format json >"$out/logs/flwr-ls.json" 2>/dev/null || true
 [ "$status" = finished:completed ] || die "run $run_id ended $status; see $out/logs/flwr-run.log"
 [ -f "$out/flower/run.json" ] || die "the ServerApp wrote no $out/flower/run.json; see $out/logs/flwr-run.log"
 echo "loopback.sh: $rounds Flower rounds in $((SECONDS - started)) s; global weights in $out/flower/global" >&2
+# Native nodes leave by themselves once the run has finished; each must have answered cleanly.
+for i in "${!clients[@]}"; do
+    is_native "${clients[$i]}" || continue
+    pid=${pids[$((i + 1))]}
+    for _ in $(seq 300); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
+    code=0
+    wait "$pid" || code=$?
+    [ "$code" = 0 ] || die "the fl-client of ${clients[$i]} exited $code; see $out/logs/supernode-${clients[$i]}.log"
+done
 
 if [ "$classifier" = 1 ]; then
     "$falltool" fl-sim --data "$prep" --autoencoder "$out/flower/global" \

@@ -29,7 +29,20 @@ fn main() -> ExitCode {
 /// Environment and allocator settings: process-wide, so made here, before any thread starts,
 /// rather than by the library.
 fn process_settings(cli: &Cli) {
-    if let Command::FlSim(_) | Command::FlTrainLocal(_) = cli.command {
+    if let Command::FlClient(_) = cli.command {
+        // A node interrupted by Ctrl-C or a service manager finishes the message in hand, then
+        // deactivates instead of leaving the SuperLink to time it out.
+        extern "C" fn leave(_: libc::c_int) {
+            falltool::commands::fl_client::INTERRUPTED
+                .store(true, std::sync::atomic::Ordering::SeqCst);
+        }
+        // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
+        unsafe {
+            libc::signal(libc::SIGINT, leave as *const () as libc::sighandler_t);
+            libc::signal(libc::SIGTERM, leave as *const () as libc::sighandler_t);
+        }
+    }
+    if let Command::FlSim(_) | Command::FlTrainLocal(_) | Command::FlClient(_) = cli.command {
         // candle's own matmuls (the dense layers) read RAYON_NUM_THREADS on every call; at
         // fl-sim's and fl-train-local's sizes a second thread costs them more than it gains
         // (measured), so they run on one, and --threads goes to the LSTM layers' batch rows

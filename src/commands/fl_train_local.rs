@@ -3,14 +3,14 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Result, bail};
+use anyhow::{Result, anyhow, bail};
 use serde::Serialize;
 
 use super::{FileDoc, Outcome, RunContext};
 use crate::fl::PrepFolder;
+use crate::fl::client::{LocalClient, LocalSettings};
 use crate::fl::model;
-use crate::fl::sim::{AutoencoderWindows, Network, Plan};
-use crate::fl::train::{self, ClassWeight, ClientRound, TrainConfig};
+use crate::fl::sim::{AutoencoderWindows, Network};
 use crate::io::RunOutput;
 
 pub const FILES: &[FileDoc] = &[
@@ -165,13 +165,21 @@ struct Update<'a> {
 }
 
 impl Args {
-    fn train_config(&self) -> Result<TrainConfig> {
-        if self.batch_size == 0 || self.lstm_units == 0 || self.latent_units == 0 {
-            bail!("--batch-size, --lstm-units and --latent-units must be positive");
-        }
-        if !(self.l2.is_finite() && self.l2 >= 0.0) {
-            bail!("--l2 {} must be a finite number ≥ 0", self.l2);
-        }
+    fn settings(&self) -> Result<LocalSettings> {
+        let settings = LocalSettings {
+            network: Network {
+                lstm_units: self.lstm_units,
+                latent_units: self.latent_units,
+                l2: self.l2,
+                ..Network::falltool()
+            },
+            autoencoder_windows: self.autoencoder_windows,
+            local_epochs: self.local_epochs,
+            batch_size: self.batch_size,
+            learning_rate: self.learning_rate,
+            seed: self.seed,
+        };
+        settings.validate().map_err(|why| anyhow!("--{why}"))?;
         if !(self.proximal_mu.is_finite() && self.proximal_mu >= 0.0) {
             bail!(
                 "--proximal-mu {} must be a finite number ≥ 0",
@@ -181,31 +189,12 @@ impl Args {
         if !self.init && self.round == 0 {
             bail!("--round counts from 1");
         }
-        Ok(TrainConfig {
-            batch_size: self.batch_size,
-            learning_rate: self.learning_rate,
-            classifier_batch_size: 1,
-            classifier_learning_rate: 0.0,
-            classifier_epochs: 0,
-            seed: self.seed,
-            threads: 1,
-            class_weight: ClassWeight::None,
-            patience: None,
-        })
-    }
-
-    fn network(&self) -> Network {
-        Network {
-            lstm_units: self.lstm_units,
-            latent_units: self.latent_units,
-            l2: self.l2,
-            ..Network::falltool()
-        }
+        Ok(settings)
     }
 }
 
 pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
-    let train_cfg = args.train_config()?;
+    let settings = args.settings()?;
     let mut run = RunOutput::create(
         &args.out,
         args.force,
@@ -216,74 +205,59 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     for file in PrepFolder::files(&args.data)? {
         run.manifest().add_input(&file)?;
     }
-    let prep = PrepFolder::read_for_training(&args.data)?;
-    let set = &prep.set;
-    let arch = args.network().architecture(set.window, set.channels);
     let (Some(subject), Some(global)) = (&args.subject, &args.global) else {
-        let weights = train::initial_autoencoder(&arch, args.seed);
+        let weights = LocalClient::initial_weights(&args.data, &settings)?;
         let summary = format!(
             "fl-train-local: initial global weights for seed {}\n",
             args.seed
         );
         return finish(run, &args, &weights, &summary, ctx);
     };
-    let global_weights = model::autoencoder_from_path(&arch, global)?;
+    let client = LocalClient::open(&args.data, subject, &settings)?;
+    let arch = client.architecture();
+    let global_weights = model::autoencoder_from_path(arch, global)?;
     for file in model::autoencoder_files(global, &global_weights) {
         run.manifest().add_input(&file)?;
     }
-    let plan = Plan::new(set, &prep.d_train_subjects, args.autoencoder_windows);
-    let Some(index) = plan.clients.iter().position(|c| &c.subject == subject) else {
-        let clients: Vec<&str> = plan.clients.iter().map(|c| c.subject.as_str()).collect();
-        bail!(
-            "{subject} is not a client of {} (clients: {}; without training windows: {})",
-            args.data.display(),
-            clients.join(" "),
-            plan.excluded.join(" ")
-        );
-    };
-    let windows = &plan.clients[index].windows;
+    let index = client.index();
     if args.evaluate {
-        let mse = train::reconstruction_mse(&arch, &global_weights, set, windows)?;
+        let mse = client.evaluate(&global_weights)?;
+        let n = client.num_windows();
         run.write_json(
             "evaluation.json",
             &Evaluation {
                 subject,
                 client_index: index,
                 round: args.round,
-                num_examples: windows.len(),
+                num_examples: n,
                 reconstruction_mse: mse,
-                architecture: &arch,
+                architecture: arch,
             },
         )?;
         let summary = format!(
-            "fl-train-local: {subject} (client {index}): reconstruction MSE {mse:.6} on {} windows\n",
-            windows.len()
+            "fl-train-local: {subject} (client {index}): reconstruction MSE {mse:.6} on {n} windows\n"
         );
         return report(run, &summary, ctx);
     }
-    let at = ClientRound {
-        client: index,
-        round: args.round,
-        local_epochs: args.local_epochs,
-        proximal_mu: args.proximal_mu,
-    };
-    let (updated, n, loss) =
-        train::client_update(&arch, &train_cfg, set, windows, &global_weights, at)?;
-    let update = Update {
-        subject,
-        client_index: index,
-        round: args.round,
-        num_examples: n,
-        train_loss: loss,
-        seed: args.seed,
-        architecture: &arch,
-    };
-    run.write_json("update.json", &update)?;
+    let update = client.train(&settings, &global_weights, args.round, args.proximal_mu)?;
+    let (n, loss) = (update.num_examples, update.train_loss);
+    run.write_json(
+        "update.json",
+        &Update {
+            subject,
+            client_index: index,
+            round: args.round,
+            num_examples: n,
+            train_loss: loss,
+            seed: args.seed,
+            architecture: arch,
+        },
+    )?;
     let summary = format!(
         "fl-train-local: {subject} (client {index}), round {}: {n} windows, loss {loss:.6}\n",
         args.round
     );
-    finish(run, &args, &updated, &summary, ctx)
+    finish(run, &args, &update.weights, &summary, ctx)
 }
 
 /// Writes `weights` (and their .npy copies with --npy), then [`report`]s.

@@ -5,6 +5,7 @@ pub mod bag_to_fingerprint;
 pub mod combine_reliability;
 mod debounce_args;
 pub mod eval_vision;
+pub mod fl_client;
 pub mod fl_sim;
 pub mod fl_train_local;
 pub mod heatmap;
@@ -88,6 +89,7 @@ pub fn files_doc(subcommand: &str) -> &'static [FileDoc] {
         "combine-reliability" => combine_reliability::FILES,
         "fl-sim" => fl_sim::FILES,
         "fl-train-local" => fl_train_local::FILES,
+        "fl-client" => fl_client::FILES,
         "eval-vision" => eval_vision::FILES,
         "yolo-convert" => yolo_convert::FILES,
         "heatmap" => heatmap::FILES,

@@ -3,7 +3,9 @@
 //! centrally, then a classifier on its frozen encoder trained on the cloud's labelled set L.
 
 pub mod cell;
+pub mod client;
 pub mod data;
+pub mod flower;
 pub mod metrics;
 pub mod model;
 pub mod nn;

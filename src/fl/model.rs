@@ -96,24 +96,59 @@ pub fn autoencoder_from_npy_dir(arch: &Architecture, dir: &Path) -> Result<Param
         let path = dir.join(format!("{name}.npy"));
         let bad = |why: String| FlError::Model(format!("{}: {why}", path.display()));
         let bytes = std::fs::read(&path).map_err(|e| bad(format!("tensor {name}: {e}")))?;
-        let npy = npyz::NpyFile::new(&bytes[..]).map_err(|e| bad(e.to_string()))?;
-        let dims: Vec<usize> = npy.shape().iter().map(|&d| d as usize).collect();
-        if dims != *shape {
-            return Err(bad(format!(
-                "tensor {name} has shape {dims:?}, expected {shape:?}"
-            )));
-        }
-        if npy.order() != npyz::Order::C {
-            return Err(bad(format!(
-                "tensor {name} is in Fortran order, expected C"
-            )));
-        }
-        let values = npy
-            .into_vec::<f32>()
-            .map_err(|e| bad(format!("tensor {name} is not float32: {e}")))?;
+        let values = npy_f32(name, &bytes, shape).map_err(bad)?;
         out.push(name.clone(), shape.clone(), values);
     }
     Ok(out)
+}
+
+/// Autoencoder weights of `arch` from named `np.save` arrays (a Flower message's), in any
+/// order; every tensor of `arch` must be there with its shape, and nothing else.
+pub fn autoencoder_from_npy_bytes(
+    arch: &Architecture,
+    arrays: &[(&str, &[u8])],
+    source: &str,
+) -> Result<Params, FlError> {
+    let template = autoencoder_template(arch);
+    let bad = |why: String| {
+        FlError::Model(format!(
+            "{source}: {why} (the architecture: {} LSTM units, {} latent units)",
+            arch.encoder_units[0],
+            arch.latent_units()
+        ))
+    };
+    if let Some((extra, _)) = arrays
+        .iter()
+        .find(|(n, _)| !template.names.iter().any(|t| t == n))
+    {
+        return Err(bad(format!(
+            "tensor {extra} is not one of the autoencoder's"
+        )));
+    }
+    let mut out = Params::empty();
+    for (name, shape) in template.names.iter().zip(&template.shapes) {
+        let (_, bytes) = (arrays.iter().find(|(n, _)| n == name))
+            .ok_or_else(|| bad(format!("tensor {name} is missing")))?;
+        let values = npy_f32(name, bytes, shape).map_err(bad)?;
+        out.push(name.clone(), shape.clone(), values);
+    }
+    Ok(out)
+}
+
+/// One tensor's `.npy` bytes, checked to be `shape`, C order and float32.
+fn npy_f32(name: &str, bytes: &[u8], shape: &[usize]) -> Result<Vec<f32>, String> {
+    let npy = npyz::NpyFile::new(bytes).map_err(|e| format!("tensor {name}: {e}"))?;
+    let dims: Vec<usize> = npy.shape().iter().map(|&d| d as usize).collect();
+    if dims != shape {
+        return Err(format!(
+            "tensor {name} has shape {dims:?}, expected {shape:?}"
+        ));
+    }
+    if npy.order() != npyz::Order::C {
+        return Err(format!("tensor {name} is in Fortran order, expected C"));
+    }
+    npy.into_vec::<f32>()
+        .map_err(|e| format!("tensor {name} is not float32: {e}"))
 }
 
 /// Autoencoder weights of `arch` from `path`: a safetensors file, or a folder of `NAME.npy`
@@ -137,25 +172,44 @@ pub fn autoencoder_files(path: &Path, weights: &Params) -> Vec<std::path::PathBu
         .collect()
 }
 
-/// Each tensor of `params` as `.npy` bytes (little-endian f32, C order), by name.
+/// Each tensor of `params` as `.npy` bytes (little-endian f32, C order), by name: byte for byte
+/// what `np.save` writes, so a reply built from them equals one a Python ClientApp builds.
 pub fn to_npy(params: &Params) -> Result<Vec<(String, Vec<u8>)>, FlError> {
-    use npyz::WriterBuilder;
     let mut out = Vec::new();
     for ((name, shape), values) in params.names.iter().zip(&params.shapes).zip(&params.values) {
-        let mut bytes = Vec::new();
-        let dims: Vec<u64> = shape.iter().map(|&d| d as u64).collect();
-        let mut w = npyz::WriteOptions::new()
-            .default_dtype()
-            .shape(&dims)
-            .writer(&mut bytes)
-            .begin_nd()
-            .map_err(|e| FlError::Model(format!("{name}.npy: {e}")))?;
-        w.extend(values.iter().copied())
-            .and_then(|()| w.finish())
-            .map_err(|e| FlError::Model(format!("{name}.npy: {e}")))?;
+        let mut bytes = npy_header_f32(shape);
+        bytes.reserve(values.len() * 4);
+        for v in values {
+            bytes.extend_from_slice(&v.to_le_bytes());
+        }
         out.push((format!("{name}.npy"), bytes));
     }
     Ok(out)
+}
+
+/// numpy's `.npy` header (format 1.0) for a C-order little-endian float32 array of `shape`:
+/// its dict in key order, the shape as Python's tuple repr, numpy's growth padding for the
+/// first axis (`GROWTH_AXIS_MAX_DIGITS` 21), then spaces and a newline to a 64-byte boundary.
+fn npy_header_f32(shape: &[usize]) -> Vec<u8> {
+    let dims: Vec<String> = shape.iter().map(usize::to_string).collect();
+    let tuple = match dims.as_slice() {
+        [] => "()".to_string(),
+        [one] => format!("({one},)"),
+        many => format!("({})", many.join(", ")),
+    };
+    let mut dict = format!("{{'descr': '<f4', 'fortran_order': False, 'shape': {tuple}, }}");
+    if let Some(first) = dims.first() {
+        dict.push_str(&" ".repeat(21usize.saturating_sub(first.len())));
+    }
+    // magic (6) + version (2) + header length (2) + dict + padding + newline ≡ 0 (mod 64),
+    // with 1 to 64 spaces (numpy pads a whole 64 when already aligned).
+    let unpadded = 10 + dict.len() + 1;
+    dict.push_str(&" ".repeat(64 - unpadded % 64));
+    dict.push('\n');
+    let mut bytes = b"\x93NUMPY\x01\x00".to_vec();
+    bytes.extend_from_slice(&(dict.len() as u16).to_le_bytes());
+    bytes.extend_from_slice(dict.as_bytes());
+    bytes
 }
 
 /// An earlier run's detector: its config and weights.

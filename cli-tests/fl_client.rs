@@ -1,0 +1,555 @@
+//! `falltool fl-client`, the native Flower SuperNode, against flwr 1.42.0's real SuperLink:
+//! a federation of native clients and a mixed one (a Python SuperNode beside a native node)
+//! under stock FedAvg, checked against fl-sim's FedAvg of recomputed updates; and what a node
+//! is told when its clock is skewed, the SuperLink is gone or runs another Flower release.
+
+use std::io::{Read as _, Write as _};
+use std::net::TcpListener;
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use falltool::fl::flower::FLWR_VERSION;
+use falltool::fl::model::autoencoder_from_npy_dir;
+use serde_json::Value;
+
+use crate::common::{CliTest, read_json, repo};
+use crate::flower::{assert_flower_fedavg, explain, flwr_venv, loopback, prep, recomputed_updates};
+
+/// The checks both federations share: two rounds, both clients in each, Flower's global
+/// weights fl-sim's FedAvg of the clients' recomputed updates; `native` the subjects whose
+/// node was fl-client, each having answered every message of its run.
+fn assert_federation(t: &CliTest, prep: &Path, native: &[&str]) {
+    let flower = t.path("fed/flower");
+    let history = read_json(&flower.join("history.json"));
+    let history = history.as_array().unwrap();
+    assert_eq!(history.len(), 2);
+    for round in 1..=2 {
+        let entry = &history[round - 1];
+        let clients = entry["train"]["clients"].as_array().unwrap();
+        let subjects: Vec<&str> = (clients.iter())
+            .map(|c| c["subject"].as_str().unwrap())
+            .collect();
+        assert_eq!(subjects, ["SA01", "SE06"], "round {round}");
+        assert_eq!(entry["train"]["failed"], Value::Array(vec![]));
+        let mse = entry["evaluate_metrics"]["reconstruction-mse"]
+            .as_f64()
+            .unwrap();
+        assert!(mse.is_finite() && mse > 0.0, "round {round}: {mse}");
+        let (arch, updates) = recomputed_updates(t, prep, &flower, round, &[]);
+        for (client, (_, n)) in clients.iter().zip(&updates) {
+            assert_eq!(client["num-examples"], *n);
+        }
+        let global = autoencoder_from_npy_dir(&arch, &flower.join(format!("rounds/{round:03}")));
+        assert_flower_fedavg(&global.unwrap(), &updates);
+    }
+    for subject in ["SA01", "SE06"] {
+        let record = t.path(&format!("fed/native/{subject}"));
+        let log = std::fs::read_to_string(t.path(&format!("fed/logs/supernode-{subject}.log")));
+        let log = log.unwrap();
+        if !native.contains(&subject) {
+            assert!(!record.exists(), "{subject} was not to be native");
+            continue;
+        }
+        assert!(log.contains(&format!("(flwr {FLWR_VERSION})")), "{log}");
+        let messages = read_json(&record.join("messages.json"));
+        let messages = messages.as_array().unwrap();
+        // The round is the config record's server-round (Flower's strategies leave the group
+        // id empty).
+        let kinds: Vec<(u64, &str)> = (messages.iter())
+            .map(|m| {
+                (
+                    m["report"]["round"].as_u64().unwrap(),
+                    m["message_type"].as_str().unwrap(),
+                )
+            })
+            .collect();
+        let expected = [(1, "train"), (1, "evaluate"), (2, "train"), (2, "evaluate")];
+        assert_eq!(kinds, expected, "{subject}");
+        for m in messages {
+            assert_eq!(m["error"], Value::Null, "{m}");
+            assert_eq!(m["report"]["subject"], subject);
+            assert!(m["bytes_pulled"].as_u64().unwrap() > 0, "{m}");
+        }
+        // A train reply carries the whole autoencoder back; an evaluate reply only metrics.
+        assert!(
+            messages[0]["bytes_pushed"].as_u64().unwrap() > 100_000,
+            "{}",
+            messages[0]
+        );
+        assert!(
+            messages[1]["bytes_pushed"].as_u64().unwrap() < 2_000,
+            "{}",
+            messages[1]
+        );
+        let trained = &history[0]["train"]["clients"];
+        let mine = (trained.as_array().unwrap().iter()).find(|c| c["subject"] == subject);
+        assert_eq!(
+            mine.unwrap()["num-examples"],
+            messages[0]["report"]["num_examples"]
+        );
+        let manifest = read_json(&record.join("manifest.json"));
+        assert_eq!(
+            manifest["details"]["superlink_flwr"], FLWR_VERSION,
+            "{manifest}"
+        );
+    }
+}
+
+#[test]
+fn a_federation_of_native_fl_clients_computes_fl_sims_fedavg() {
+    let Some(venv) = flwr_venv() else { return };
+    let t = CliTest::new();
+    let prep = prep(&t);
+    let out = loopback(&t, &venv, &prep, "fed", 2)
+        .args(["--native", "all", "--no-classifier"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        explain(&out, &t.path("fed/logs"))
+    );
+    assert_federation(&t, &prep, &["SA01", "SE06"]);
+}
+
+#[test]
+fn a_python_supernode_and_a_native_fl_client_train_in_one_federation() {
+    let Some(venv) = flwr_venv() else { return };
+    let t = CliTest::new();
+    let prep = prep(&t);
+    let out = loopback(&t, &venv, &prep, "fed", 2)
+        .args(["--native", "SE06", "--no-classifier"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        explain(&out, &t.path("fed/logs"))
+    );
+    assert_federation(&t, &prep, &["SE06"]);
+}
+
+/// `fl-client` on `prep`'s SA01 against `address`, with an `extra` environment.
+fn fl_client(t: &CliTest, prep: &Path, address: &str, env: &[(&str, &str)]) -> assert_cmd::Command {
+    let mut cmd = t.cmd();
+    cmd.args([
+        "fl-client",
+        "--superlink",
+        address,
+        "--insecure",
+        "--key",
+        "node.pem",
+    ])
+    .arg("--data")
+    .arg(prep)
+    .args(["--subject", "SA01", "--max-wait", "3"]);
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    cmd
+}
+
+fn stderr(o: &std::process::Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A bare SuperLink on a free loopback port, stopped by its PID (and Flower's children, found
+/// by the port they were given) when dropped.
+struct Superlink {
+    child: Child,
+    port: u16,
+}
+
+impl Superlink {
+    fn start(t: &CliTest, venv: &Path) -> Self {
+        Self::start_with(t, venv, &["--insecure".into()])
+    }
+
+    /// With `security`: `--insecure`, or the TLS files.
+    fn start_with(t: &CliTest, venv: &Path, security: &[std::ffi::OsString]) -> Self {
+        let port = TcpListener::bind("127.0.0.1:0")
+            .unwrap()
+            .local_addr()
+            .unwrap()
+            .port();
+        let log = std::fs::File::create(t.path("superlink.log")).unwrap();
+        std::fs::create_dir_all(t.path("flwr-home")).unwrap();
+        let child = Command::new("timeout")
+            .arg("300")
+            .arg(venv.join("bin/flower-superlink"))
+            .args(security)
+            .args(["--host", "127.0.0.1", "--port", &port.to_string()])
+            .arg("--disable-runtime-dependency-installation")
+            .env("FLWR_HOME", t.path("flwr-home"))
+            .env("FLWR_TELEMETRY_ENABLED", "0")
+            .env(
+                "PATH",
+                format!("{}:/usr/bin:/bin", venv.join("bin").display()),
+            )
+            .stdout(Stdio::from(log.try_clone().unwrap()))
+            .stderr(Stdio::from(log))
+            .spawn()
+            .unwrap();
+        let deadline = Instant::now() + Duration::from_secs(60);
+        while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
+            assert!(
+                Instant::now() < deadline,
+                "the SuperLink did not open port {port}"
+            );
+            std::thread::sleep(Duration::from_millis(200));
+        }
+        Self { child, port }
+    }
+
+    fn address(&self) -> String {
+        format!("127.0.0.1:{}", self.port)
+    }
+}
+
+impl Drop for Superlink {
+    fn drop(&mut self) {
+        let needle = format!("127.0.0.1:{}", self.port);
+        let mut pids = vec![self.child.id() as i32];
+        for entry in std::fs::read_dir("/proc").into_iter().flatten().flatten() {
+            let Ok(pid) = entry.file_name().to_string_lossy().parse::<i32>() else {
+                continue;
+            };
+            let cmdline = std::fs::read(entry.path().join("cmdline")).unwrap_or_default();
+            let cmdline = String::from_utf8_lossy(&cmdline).replace('\0', " ");
+            if cmdline.contains(&needle) && cmdline.contains("flower") {
+                pids.push(pid);
+            }
+        }
+        for &pid in &pids {
+            // SAFETY: plain kill(2) of processes this test started.
+            unsafe { libc::kill(pid, libc::SIGTERM) };
+        }
+        let deadline = Instant::now() + Duration::from_secs(10);
+        while self.child.try_wait().unwrap().is_none() && Instant::now() < deadline {
+            std::thread::sleep(Duration::from_millis(100));
+        }
+        for &pid in &pids {
+            unsafe { libc::kill(pid, libc::SIGKILL) };
+        }
+        let _ = self.child.wait();
+    }
+}
+
+#[test]
+fn a_skewed_clock_is_named_when_the_superlink_refuses_the_signature() {
+    let Some(venv) = flwr_venv() else { return };
+    let t = CliTest::new();
+    let prep = prep(&t);
+    let superlink = Superlink::start(&t, &venv);
+    for (offset, word) in [("120", "ahead"), ("-400", "behind")] {
+        let env = [("FALLTOOL_FLOWER_CLOCK_OFFSET_S", offset)];
+        let o = fl_client(&t, &prep, &superlink.address(), &env)
+            .output()
+            .unwrap();
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(
+            err.contains("refused this node's signed request (register-node, HTTP 401)"),
+            "{err}"
+        );
+        let said = (err.split("clock is ").nth(1))
+            .and_then(|rest| rest.split(" s ").next())
+            .and_then(|n| n.parse::<f64>().ok());
+        let expected = offset.trim_start_matches('-').parse::<f64>().unwrap();
+        assert!(said.is_some_and(|s| (s - expected).abs() <= 2.0), "{err}");
+        assert!(err.contains(&format!(" s {word} ")), "{err}");
+    }
+    // The key fl-client created is a PKCS#8 P-384 key only its owner may read.
+    let pem = std::fs::read_to_string(t.path("node.pem")).unwrap();
+    assert!(pem.starts_with("-----BEGIN PRIVATE KEY-----"), "{pem}");
+    use std::os::unix::fs::PermissionsExt as _;
+    let mode = std::fs::metadata(t.path("node.pem"))
+        .unwrap()
+        .permissions()
+        .mode();
+    assert_eq!(mode & 0o077, 0, "{mode:o}");
+}
+
+#[test]
+fn a_superlink_that_is_not_there_is_retried_then_reported() {
+    let t = CliTest::new();
+    let prep = prep(&t);
+    let port = TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let address = format!("127.0.0.1:{port}");
+    let start = Instant::now();
+    let o = fl_client(&t, &prep, &address, &[]).output().unwrap();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains(&format!("the SuperLink at {address} did not answer for")),
+        "{err}"
+    );
+    // Retried (backoff 0.25 s, 0.5 s, 1 s, …) for about --max-wait 3 s, not forever.
+    let took = start.elapsed().as_secs_f64();
+    assert!((1.5..30.0).contains(&took), "{took} s");
+}
+
+#[test]
+fn a_superlink_of_another_flower_release_is_refused_by_name() {
+    let t = CliTest::new();
+    let prep = prep(&t);
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let address = listener.local_addr().unwrap().to_string();
+    // What a flwr 1.43 SuperLink's FastAPI serves at /openapi.json, in short.
+    let server = std::thread::spawn(move || {
+        let (mut stream, _) = listener.accept().unwrap();
+        let mut request = Vec::new();
+        let mut buf = [0u8; 1024];
+        while !request.windows(4).any(|w| w == b"\r\n\r\n") {
+            let n = stream.read(&mut buf).unwrap();
+            assert!(n > 0);
+            request.extend_from_slice(&buf[..n]);
+        }
+        let body = r#"{"openapi":"3.1.0","info":{"title":"SuperLink API","version":"1.43.0"}}"#;
+        let response = format!(
+            "HTTP/1.1 200 OK\r\ncontent-type: application/json\r\ncontent-length: {}\r\nconnection: close\r\n\r\n{body}",
+            body.len()
+        );
+        stream.write_all(response.as_bytes()).unwrap();
+        String::from_utf8_lossy(&request).into_owned()
+    });
+    let o = fl_client(&t, &prep, &address, &[]).output().unwrap();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains(&format!("the SuperLink at {address} runs flwr 1.43.0")),
+        "{err}"
+    );
+    assert!(
+        err.contains(&format!("speaks the Fleet API of flwr {FLWR_VERSION}")),
+        "{err}"
+    );
+    let request = server.join().unwrap();
+    assert!(
+        request.starts_with("GET /openapi.json HTTP/1.1"),
+        "{request}"
+    );
+}
+
+#[test]
+fn the_flower_release_ci_installs_is_the_one_the_protocol_module_was_generated_from() {
+    let setup = std::fs::read_to_string(repo().join(".ci/setup")).unwrap();
+    assert!(
+        setup.contains(&format!("flwr=={FLWR_VERSION}")),
+        ".ci/setup pins another flwr"
+    );
+    assert!(setup.contains(&format!("Flower version: {FLWR_VERSION}")));
+    let app = std::fs::read_to_string(repo().join("flower/pyproject.toml")).unwrap();
+    assert!(
+        app.contains(&format!("\"flwr=={FLWR_VERSION}\"")),
+        "flower/pyproject.toml"
+    );
+    let generated = std::fs::read_to_string(repo().join("src/fl/flower/proto.rs")).unwrap();
+    let header = generated.lines().next().unwrap();
+    assert!(
+        header.ends_with(&format!("flwr {FLWR_VERSION}")),
+        "{header}"
+    );
+    let golden = read_json(&repo().join("cli-tests/fixtures/flower_objects.json"));
+    assert_eq!(golden["flwr"], FLWR_VERSION);
+    let Some(venv) = flwr_venv() else { return };
+    let o = Command::new(venv.join("bin/flwr"))
+        .arg("--version")
+        .output()
+        .unwrap();
+    let installed = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(installed.trim(), format!("Flower version: {FLWR_VERSION}"));
+}
+
+#[test]
+fn weights_of_another_architecture_are_an_error_reply_naming_the_tensor() {
+    let Some(venv) = flwr_venv() else { return };
+    let t = CliTest::new();
+    let prep = prep(&t);
+    // Round 0 for 16-unit LSTMs, while the run config keeps the app's 64.
+    let o = t
+        .cmd()
+        .args([
+            "fl-train-local",
+            "--quiet",
+            "--init",
+            "--npy",
+            "--lstm-units",
+            "16",
+            "--data",
+        ])
+        .arg(&prep)
+        .args(["--out", "small"])
+        .output()
+        .unwrap();
+    crate::common::assert_success(&o);
+    let out = loopback(&t, &venv, &prep, "fed", 1)
+        .args(["--native", "all", "--no-classifier", "--initial-arrays"])
+        .arg(t.path("small/arrays"))
+        .output()
+        .unwrap();
+    let why = explain(&out, &t.path("fed/logs"));
+    assert_eq!(out.status.code(), Some(2), "{why}");
+    let expected = "tensor lstm0.w_ih has shape [64, 6], expected [256, 6]";
+    for subject in ["SA01", "SE06"] {
+        let log = std::fs::read_to_string(t.path(&format!("fed/logs/supernode-{subject}.log")));
+        let log = log.unwrap();
+        assert!(
+            log.contains("train: replied with an error: model: the message's arrays: "),
+            "{log}"
+        );
+        assert!(log.contains(expected), "{log}");
+    }
+    // The ServerApp stopped, naming the nodes' reasons.
+    let run_log = std::fs::read_to_string(t.path("fed/logs/flwr-run.log")).unwrap();
+    assert!(run_log.contains(expected), "{run_log}");
+}
+
+/// A CA and a certificate for 127.0.0.1 it signed (openssl), in `t`'s folder.
+fn certificates(t: &CliTest) {
+    let run = |args: &[&str]| {
+        let o = Command::new("openssl")
+            .args(args)
+            .current_dir(t.path(""))
+            .stdin(Stdio::null())
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "openssl {args:?}: {}", stderr(&o));
+    };
+    let ec = [
+        "-newkey",
+        "ec",
+        "-pkeyopt",
+        "ec_paramgen_curve:prime256v1",
+        "-nodes",
+    ];
+    let days = ["-days", "2"];
+    run(&[
+        &["req", "-x509"][..],
+        &ec,
+        &[
+            "-keyout",
+            "ca.key",
+            "-out",
+            "ca.crt",
+            "-subj",
+            "/CN=falltool test CA",
+        ],
+        &days,
+    ]
+    .concat());
+    run(&[
+        &["req"][..],
+        &ec,
+        &[
+            "-keyout",
+            "server.key",
+            "-out",
+            "server.csr",
+            "-subj",
+            "/CN=127.0.0.1",
+        ],
+    ]
+    .concat());
+    std::fs::write(
+        t.path("server.ext"),
+        "subjectAltName=IP:127.0.0.1\nbasicConstraints=CA:FALSE\nextendedKeyUsage=serverAuth\n",
+    )
+    .unwrap();
+    run(&[
+        &[
+            "x509",
+            "-req",
+            "-in",
+            "server.csr",
+            "-CA",
+            "ca.crt",
+            "-CAkey",
+            "ca.key",
+        ][..],
+        &[
+            "-CAcreateserial",
+            "-out",
+            "server.crt",
+            "-extfile",
+            "server.ext",
+        ],
+        &days,
+    ]
+    .concat());
+}
+
+#[test]
+fn over_tls_a_node_activates_then_leaves_cleanly_on_sigterm() {
+    if !cfg!(feature = "flower-tls") {
+        return;
+    }
+    let Some(venv) = flwr_venv() else { return };
+    let t = CliTest::new();
+    let prep = prep(&t);
+    certificates(&t);
+    let tls: Vec<std::ffi::OsString> = [
+        ("--ssl-ca-certfile", "ca.crt"),
+        ("--ssl-certfile", "server.crt"),
+        ("--ssl-keyfile", "server.key"),
+    ]
+    .iter()
+    .flat_map(|(flag, file)| [flag.into(), t.path(file).into()])
+    .collect();
+    let superlink = Superlink::start_with(&t, &venv, &tls);
+    let mut node = Command::new(crate::flower::falltool_bin())
+        .args(["fl-client", "--json", "--superlink", &superlink.address()])
+        .arg("--root-certificates")
+        .arg(t.path("ca.crt"))
+        .arg("--key")
+        .arg(t.path("node.pem"))
+        .arg("--data")
+        .arg(&prep)
+        .args(["--subject", "SA01"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait for the node to say it is active, then ask it to leave.
+    let mut err = node.stderr.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    let reader = std::thread::spawn(move || {
+        let mut text = String::new();
+        let mut buf = [0u8; 256];
+        while let Ok(n) = err.read(&mut buf) {
+            if n == 0 {
+                break;
+            }
+            text.push_str(&String::from_utf8_lossy(&buf[..n]));
+            if text.contains("fl-client: node ") {
+                let _ = tx.send(());
+            }
+        }
+        text
+    });
+    let active = rx.recv_timeout(Duration::from_secs(60)).is_ok();
+    // SAFETY: kill(2) of the node this test started.
+    unsafe { libc::kill(node.id() as i32, libc::SIGTERM) };
+    let out = node.wait_with_output().unwrap();
+    let err = reader.join().unwrap();
+    assert!(active, "the node never activated: {err}");
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(err.contains(&format!("(flwr {FLWR_VERSION})")), "{err}");
+    assert!(
+        err.contains("interrupted: the node deactivated and left"),
+        "{err}"
+    );
+    let summary: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(summary["stopped"], "interrupted");
+    assert!(summary["node_id"].as_u64().unwrap() > 0);
+    // Every request went over TLS: a plain-HTTP node is not answered by this SuperLink.
+    let o = fl_client(&t, &prep, &superlink.address(), &[])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+}

@@ -1,0 +1,336 @@
+//! `falltool fl-client`: a native Flower SuperNode. It joins a flwr 1.42 SuperLink's Fleet API
+//! itself and answers train/evaluate messages with fl-train-local's numerics, so an edge device
+//! needs this binary and no Python.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use anyhow::{Context as _, Result, bail};
+use serde::Serialize;
+
+use super::{FileDoc, Outcome, RunContext};
+use crate::fl::PrepFolder;
+use crate::fl::flower::FLWR_VERSION;
+use crate::fl::flower::app::{FalltoolApp, StepReport};
+use crate::fl::flower::auth::NodeKey;
+use crate::fl::flower::fleet::{Connection, Fleet};
+use crate::fl::flower::objects::RecordDict;
+use crate::fl::flower::run_config::RunConfig;
+use crate::fl::flower::supernode::{Answered, ClientApp, Leave, NodeSettings, Stopped, SuperNode};
+use crate::io::RunOutput;
+
+/// Set by SIGINT/SIGTERM (installed in main): the node finishes the message in hand, then
+/// deactivates and leaves.
+pub static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+pub const FILES: &[FileDoc] = &[
+    FileDoc {
+        path: "DATA/windows.parquet, DATA/trials.csv, … (--data)",
+        what: "sisfall-prep's output; the node trains on --subject's D_train windows, exactly \
+               as fl-train-local and fl-sim train that client.",
+    },
+    FileDoc {
+        path: "NODE.pem (--key)",
+        what: "The node's P-384 private key (PKCS#8 or SEC1 PEM); the SuperLink knows the node by \
+               its public key. Created (mode 0600) when the file does not exist.",
+    },
+    FileDoc {
+        path: "OUT/messages.json (--out)",
+        what: "Every answered message: run, round (group id), type, subject, windows, loss or \
+               reconstruction MSE, or the error replied; seconds and bytes pulled and pushed.",
+    },
+    FileDoc {
+        path: "OUT/manifest.json (--out)",
+        what: "Tool version, every parameter, the SuperLink's flwr version, input SHA-256, times.",
+    },
+];
+
+const AFTER_HELP: &str = "\
+The run's settings (local-epochs, batch-size, learning-rate, seed, l2, lstm-units, latent-units, \
+autoencoder-windows, round-offset) come from the Flower App's run config (flower/pyproject.toml \
+and `flwr run --run-config`), as for the Python SuperNode. The Fleet API spoken is flwr \
+1.42's; a SuperLink of another minor release is refused by name.
+
+Examples:
+  flower-superlink --insecure --host 0.0.0.0 --port 9091   # the server (flwr 1.42)
+  falltool fl-client --superlink server:9091 --insecure --key sa01.pem \\
+      --data prep/ --subject SA01 --exit-when-run-finished";
+
+/// Join a Flower SuperLink as a SuperNode and train the paper's autoencoder on one subject's
+/// windows: register and activate the node's key, heartbeat, answer each train message with a
+/// local step (fl-train-local's) and each evaluate message with the reconstruction MSE.
+#[derive(Debug, Clone, clap::Args, Serialize)]
+#[command(after_help = AFTER_HELP)]
+pub struct Args {
+    /// The SuperLink, HOST:PORT: its one HTTP port (flower-superlink --host/--port), the
+    /// address a Python SuperNode's --superlink takes.
+    #[arg(long, value_name = "HOST:PORT")]
+    pub superlink: String,
+
+    /// Plain HTTP (a trusted network or loopback).
+    #[arg(long, required_unless_present = "root_certificates")]
+    pub insecure: bool,
+
+    /// TLS, trusting the CA certificates in this PEM file (cargo feature flower-tls).
+    #[arg(long, value_name = "PEM", conflicts_with = "insecure")]
+    pub root_certificates: Option<PathBuf>,
+
+    /// The node's private key (created when missing).
+    #[arg(long, value_name = "NODE.pem")]
+    pub key: PathBuf,
+
+    /// sisfall-prep output folder.
+    #[arg(long, value_name = "DIR")]
+    pub data: PathBuf,
+
+    /// The client: a D_train subject with training windows.
+    #[arg(long)]
+    pub subject: String,
+
+    /// Leave after answering this many train messages.
+    #[arg(long, value_name = "N")]
+    pub max_rounds: Option<usize>,
+
+    /// Leave when the run last answered has finished.
+    #[arg(long)]
+    pub exit_when_run_finished: bool,
+
+    /// Seconds between heartbeats (flwr accepts 10 to 1800).
+    #[arg(long, default_value_t = 30.0, value_name = "S")]
+    pub heartbeat_interval: f64,
+
+    /// Seconds an unreachable SuperLink is retried (with backoff) before giving up.
+    #[arg(long, default_value_t = 60.0, value_name = "S")]
+    pub max_wait: f64,
+
+    /// Write messages.json and a manifest here when the node leaves.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+
+    /// Replace an existing --out folder.
+    #[arg(long, requires = "out")]
+    pub force: bool,
+}
+
+/// The ClientApp this node runs: falltool's, one per run (each run has its own config).
+struct NativeApp<'a> {
+    data: &'a Path,
+    subject: &'a str,
+    runs: HashMap<u64, Result<FalltoolApp, String>>,
+}
+
+impl ClientApp for NativeApp<'_> {
+    type Report = StepReport;
+
+    fn handle(
+        &mut self,
+        run: u64,
+        config: &RunConfig,
+        message_type: &str,
+        content: &RecordDict,
+    ) -> Result<(RecordDict, StepReport), String> {
+        let (data, subject) = (self.data, self.subject);
+        let app = (self.runs.entry(run))
+            .or_insert_with(|| FalltoolApp::new(config, data, subject).map_err(|e| e.to_string()));
+        let app = app.as_ref().map_err(Clone::clone)?;
+        app.handle(message_type, content).map_err(|e| e.to_string())
+    }
+}
+
+#[derive(Debug, Serialize)]
+struct Summary<'a> {
+    superlink: &'a str,
+    superlink_flwr: &'a str,
+    protocol_flwr: &'a str,
+    node_id: u64,
+    subject: &'a str,
+    stopped: Stopped,
+    messages: &'a [Answered<StepReport>],
+    bytes_sent: u64,
+    bytes_received: u64,
+}
+
+impl Args {
+    fn node_settings(&self) -> Result<NodeSettings> {
+        if !(10.0..=1800.0).contains(&self.heartbeat_interval) {
+            bail!(
+                "--heartbeat-interval {} is outside the 10 to 1800 s flwr accepts",
+                self.heartbeat_interval
+            );
+        }
+        if !(self.max_wait.is_finite() && self.max_wait >= 0.0) {
+            bail!(
+                "--max-wait {} must be a number of seconds ≥ 0",
+                self.max_wait
+            );
+        }
+        if self.max_rounds == Some(0) {
+            bail!("--max-rounds counts train messages from 1");
+        }
+        Ok(NodeSettings {
+            heartbeat_interval: self.heartbeat_interval,
+            poll_interval: Duration::from_secs(1),
+            leave: Leave {
+                max_train_messages: self.max_rounds,
+                when_run_finished: self.exit_when_run_finished,
+            },
+        })
+    }
+
+    fn connection(&self) -> Result<Connection> {
+        let root_certificates =
+            match &self.root_certificates {
+                Some(path) => Some(std::fs::read(path).with_context(|| {
+                    format!("cannot read --root-certificates {}", path.display())
+                })?),
+                None => None,
+            };
+        // Only the tests set it: it shows what a node with a skewed clock is told.
+        let offset = std::env::var("FALLTOOL_FLOWER_CLOCK_OFFSET_S")
+            .ok()
+            .and_then(|s| s.parse::<i64>().ok())
+            .unwrap_or(0);
+        Ok(Connection {
+            address: self.superlink.clone(),
+            root_certificates,
+            max_wait: Duration::from_secs_f64(self.max_wait),
+            clock_offset: chrono::Duration::seconds(offset),
+        })
+    }
+}
+
+/// The node key at `path`, created (0600, atomically) when the file does not exist.
+fn node_key(path: &Path, ctx: &RunContext) -> Result<NodeKey> {
+    if path.exists() {
+        return Ok(NodeKey::read(path)?);
+    }
+    let key = NodeKey::generate()?;
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let mut file = tempfile::Builder::new()
+        .prefix(".falltool-key-")
+        .tempfile_in(dir)
+        .with_context(|| format!("cannot create the node key {}", path.display()))?;
+    std::io::Write::write_all(&mut file, key.private_pem()?.as_bytes())?;
+    // tempfile creates the file 0600; persist_noclobber never replaces a key created meanwhile.
+    file.persist_noclobber(path)
+        .with_context(|| format!("cannot create the node key {}", path.display()))?;
+    ctx.info(format!(
+        "created node key {} ({})",
+        path.display(),
+        key.fingerprint()
+    ));
+    Ok(key)
+}
+
+pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
+    let settings = args.node_settings()?;
+    let connection = args.connection()?;
+    let mut run = match &args.out {
+        Some(out) => {
+            let mut run = RunOutput::create(out, args.force, "fl-client", &args, None)?;
+            for file in PrepFolder::files(&args.data)? {
+                run.manifest().add_input(&file)?;
+            }
+            Some(run)
+        }
+        None => {
+            PrepFolder::files(&args.data)?;
+            None
+        }
+    };
+    let key = node_key(&args.key, ctx)?;
+    let fleet = Fleet::new(connection, key)?;
+    let theirs = fleet.check_version()?;
+    let mut node = SuperNode::connect(fleet, settings)?;
+    ctx.info(format!(
+        "fl-client: node {} on the SuperLink at {} (flwr {theirs}), client {}",
+        node.node_id(),
+        args.superlink,
+        args.subject
+    ));
+    let mut app = NativeApp {
+        data: &args.data,
+        subject: &args.subject,
+        runs: HashMap::new(),
+    };
+    let served = node.serve(&mut app, &INTERRUPTED, |m| ctx.info(describe(m)))?;
+    let (messages, stopped) = (served.answered, served.stopped);
+    let node_id = node.node_id();
+    let traffic = node.traffic();
+    drop(node);
+    let summary = Summary {
+        superlink: &args.superlink,
+        superlink_flwr: &theirs,
+        protocol_flwr: FLWR_VERSION,
+        node_id,
+        subject: &args.subject,
+        stopped,
+        messages: &messages,
+        bytes_sent: traffic.0,
+        bytes_received: traffic.1,
+    };
+    if let Some(mut run) = run.take() {
+        run.manifest().detail("superlink_flwr", &theirs);
+        run.write_json("messages.json", &messages)?;
+        let dir = run.commit()?;
+        ctx.info(format!("wrote {}", dir.display()));
+    }
+    let failed: Vec<&Answered<StepReport>> =
+        messages.iter().filter(|m| m.error.is_some()).collect();
+    let table = format!(
+        "fl-client: node {node_id} ({}) answered {} messages ({} with an error), {} B sent, {} B received; left: {}\n",
+        args.subject,
+        messages.len(),
+        failed.len(),
+        traffic.0,
+        traffic.1,
+        serde_json::to_value(stopped)?.as_str().unwrap_or_default()
+    );
+    ctx.print_summary(&summary, &table)?;
+    if INTERRUPTED.load(Ordering::SeqCst) {
+        ctx.warn("interrupted: the node deactivated and left");
+    }
+    Ok(match failed.first() {
+        None => Outcome::Success,
+        Some(first) => Outcome::CheckFailed(format!(
+            "{} of {} messages were answered with an error; the first ({} message of run {}): {}",
+            failed.len(),
+            messages.len(),
+            first.message_type,
+            first.run_id,
+            first.error.as_deref().unwrap_or_default()
+        )),
+    })
+}
+
+fn describe(m: &Answered<StepReport>) -> String {
+    let io = format!(
+        "{:.2} s, pulled {} B, pushed {} B",
+        m.seconds, m.bytes_pulled, m.bytes_pushed
+    );
+    let (run, kind) = (m.run_id, &m.message_type);
+    match (&m.report, &m.error) {
+        (Some(r), _) => format!(
+            "run {run} round {} {kind}: {} (client {}) {} windows, {} {:.6} ({io})",
+            r.round,
+            r.subject,
+            r.client_index,
+            r.num_examples,
+            if *kind == "train" {
+                "loss"
+            } else {
+                "reconstruction MSE"
+            },
+            r.loss
+        ),
+        (None, why) => format!(
+            "run {run} {kind}: replied with an error: {} ({io})",
+            why.as_deref().unwrap_or_default()
+        ),
+    }
+}

@@ -1,0 +1,219 @@
+//! falltool's ClientApp, natively: what `flower/falltool_flower/client_app.py` does with a
+//! message, without Python. A `train` message's `arrays` are the global weights and its
+//! `config` the round (`server-round`, plus the run config's `round-offset`) and FedProx's
+//! `proximal-mu`; the reply carries the updated `arrays`, `metrics` (`num-examples`,
+//! `train-loss`) and `client` (`subject`, `client-index`). An `evaluate` message replies with
+//! `metrics` (`num-examples`, `reconstruction-mse`) and `client`.
+
+use std::path::Path;
+
+use super::objects::{ArrayData, NUMPY_STYPE, Record, RecordDict, Value};
+use super::run_config::{RunConfig, RunConfigError};
+use crate::fl::client::{ClientError, LocalClient, LocalSettings};
+use crate::fl::model;
+use crate::fl::sim::{AutoencoderWindows, Network};
+use crate::fl::{FlError, Params};
+
+#[derive(Debug, thiserror::Error)]
+pub enum AppError {
+    #[error(transparent)]
+    Config(#[from] RunConfigError),
+    #[error("run config: {0}")]
+    Settings(String),
+    #[error(transparent)]
+    Client(#[from] ClientError),
+    #[error("the message has no {0:?} record")]
+    MissingRecord(&'static str),
+    #[error("config record key {key}: {why}")]
+    ConfigKey { key: &'static str, why: String },
+    #[error("array {name}: {why}")]
+    Array { name: String, why: String },
+    #[error(transparent)]
+    Fl(#[from] FlError),
+    #[error("this ClientApp answers train and evaluate messages, not {0:?}")]
+    MessageType(String),
+}
+
+/// The run config's client-side keys, as the Flower App's pyproject.toml names them.
+pub fn settings(config: &RunConfig) -> Result<LocalSettings, AppError> {
+    let windows = match config.str("autoencoder-windows")? {
+        "adl" => AutoencoderWindows::Adl,
+        "all" => AutoencoderWindows::All,
+        other => {
+            return Err(AppError::Settings(format!(
+                "autoencoder-windows {other:?} is neither adl nor all"
+            )));
+        }
+    };
+    let settings = LocalSettings {
+        network: Network {
+            lstm_units: config.usize("lstm-units")?,
+            latent_units: config.usize("latent-units")?,
+            l2: config.f64("l2")?,
+            ..Network::falltool()
+        },
+        autoencoder_windows: windows,
+        local_epochs: config.usize("local-epochs")?,
+        batch_size: config.usize("batch-size")?,
+        learning_rate: config.f64("learning-rate")?,
+        seed: config.u64("seed")?,
+    };
+    settings.validate().map_err(AppError::Settings)?;
+    Ok(settings)
+}
+
+/// What one handled message did, for the node's log and summary.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct StepReport {
+    pub round: usize,
+    pub subject: String,
+    pub client_index: usize,
+    pub num_examples: usize,
+    /// `train-loss` or `reconstruction-mse`.
+    pub loss: f64,
+}
+
+/// One run's client: the settings its config gives and the subject's windows.
+#[derive(Debug)]
+pub struct FalltoolApp {
+    settings: LocalSettings,
+    round_offset: usize,
+    client: LocalClient,
+}
+
+impl FalltoolApp {
+    pub fn new(config: &RunConfig, data: &Path, subject: &str) -> Result<Self, AppError> {
+        let settings = settings(config)?;
+        let round_offset = config.usize("round-offset")?;
+        let client = LocalClient::open(data, subject, &settings)?;
+        Ok(Self {
+            settings,
+            round_offset,
+            client,
+        })
+    }
+
+    pub fn handle(
+        &self,
+        message_type: &str,
+        content: &RecordDict,
+    ) -> Result<(RecordDict, StepReport), AppError> {
+        let config = content.values("config").unwrap_or(&[]);
+        let server_round = config_int(config, "server-round")?;
+        let round = server_round + self.round_offset;
+        let arrays = (content.arrays("arrays")).ok_or(AppError::MissingRecord("arrays"))?;
+        let names: Vec<&str> = arrays.iter().map(|(n, _)| n.as_str()).collect();
+        let global = self.global_weights(arrays)?;
+        let client = &self.client;
+        let who = Record::Configs(vec![
+            ("subject".into(), Value::Str(client.subject().to_string())),
+            ("client-index".into(), Value::Sint(client.index() as i64)),
+        ]);
+        let mut report = StepReport {
+            round,
+            subject: client.subject().to_string(),
+            client_index: client.index(),
+            num_examples: 0,
+            loss: f64::NAN,
+        };
+        match message_type {
+            "train" => {
+                let mu = match config.iter().find(|(k, _)| k == "proximal-mu") {
+                    Some((_, v)) => v.as_f64().ok_or_else(|| AppError::ConfigKey {
+                        key: "proximal-mu",
+                        why: format!("{v:?} is not a number"),
+                    })?,
+                    None => 0.0,
+                };
+                let update = client.train(&self.settings, &global, round, mu)?;
+                report.num_examples = update.num_examples;
+                report.loss = update.train_loss;
+                let arrays = reply_arrays(&update.weights, &names)?;
+                let metrics = Record::Metrics(vec![
+                    (
+                        "num-examples".into(),
+                        Value::Sint(update.num_examples as i64),
+                    ),
+                    ("train-loss".into(), Value::Double(update.train_loss)),
+                ]);
+                let reply = vec![
+                    ("arrays".into(), arrays),
+                    ("metrics".into(), metrics),
+                    ("client".into(), who),
+                ];
+                Ok((RecordDict(reply), report))
+            }
+            "evaluate" => {
+                let mse = client.evaluate(&global)?;
+                report.num_examples = client.num_windows();
+                report.loss = mse;
+                let metrics = Record::Metrics(vec![
+                    (
+                        "num-examples".into(),
+                        Value::Sint(client.num_windows() as i64),
+                    ),
+                    ("reconstruction-mse".into(), Value::Double(mse)),
+                ]);
+                let reply = vec![("metrics".into(), metrics), ("client".into(), who)];
+                Ok((RecordDict(reply), report))
+            }
+            other => Err(AppError::MessageType(other.to_string())),
+        }
+    }
+
+    /// The message's arrays as the client's architecture, every name and shape checked.
+    fn global_weights(&self, arrays: &[(String, ArrayData)]) -> Result<Params, AppError> {
+        for (name, a) in arrays {
+            if a.stype != NUMPY_STYPE {
+                return Err(AppError::Array {
+                    name: name.clone(),
+                    why: format!("stype {:?}, expected {NUMPY_STYPE:?}", a.stype),
+                });
+            }
+        }
+        let npy: Vec<(&str, &[u8])> = (arrays.iter())
+            .map(|(n, a)| (n.as_str(), a.data.as_slice()))
+            .collect();
+        let arch = self.client.architecture();
+        Ok(model::autoencoder_from_npy_bytes(
+            arch,
+            &npy,
+            "the message's arrays",
+        )?)
+    }
+}
+
+fn config_int(config: &[(String, Value)], key: &'static str) -> Result<usize, AppError> {
+    let (_, v) = (config.iter().find(|(k, _)| k == key)).ok_or(AppError::ConfigKey {
+        key,
+        why: "missing from the message's config record".into(),
+    })?;
+    (v.as_i64())
+        .and_then(|i| usize::try_from(i).ok())
+        .ok_or_else(|| AppError::ConfigKey {
+            key,
+            why: format!("{v:?} is not an integer ≥ 0"),
+        })
+}
+
+/// The updated weights as `np.save` arrays, in the order the message named them.
+fn reply_arrays(weights: &Params, names: &[&str]) -> Result<Record, AppError> {
+    let npy = model::to_npy(weights)?;
+    let mut out = Vec::new();
+    for name in names {
+        let file = format!("{name}.npy");
+        let i = (weights.names.iter().position(|n| n == name)).ok_or_else(|| AppError::Array {
+            name: name.to_string(),
+            why: "not a tensor of the autoencoder".into(),
+        })?;
+        let (_, bytes) = npy
+            .iter()
+            .find(|(f, _)| *f == file)
+            .expect("to_npy names every tensor");
+        out.push((
+            name.to_string(),
+            ArrayData::numpy_f32(&weights.shapes[i], bytes.clone()),
+        ));
+    }
+    Ok(Record::Arrays(out))
+}

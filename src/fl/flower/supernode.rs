@@ -1,0 +1,571 @@
+//! A Flower SuperNode's life, as flwr 1.42's `start_client_internal` over the HTTP Fleet API
+//! lives it: register the node's key (unless the SuperLink only takes pre-registered nodes), activate,
+//! heartbeat from its own thread, pull one message at a time with its object tree, answer it
+//! through a [`ClientApp`], push the reply and the objects the SuperLink lacks; deactivate (and
+//! unregister what it registered) on the way out.
+
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Condvar, Mutex};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use super::fleet::{Fleet, FleetError, code};
+use super::objects::{self, ObjectError, RecordDict, Store};
+use super::proto;
+use super::run_config::{RunConfig, RunConfigError};
+
+/// flwr's `ErrorCode.CLIENT_APP_RAISED_EXCEPTION`, sent when the app fails on a message.
+const CLIENT_APP_RAISED_EXCEPTION: i64 = 2;
+
+#[derive(Debug, thiserror::Error)]
+pub enum NodeError {
+    #[error(transparent)]
+    Fleet(#[from] FleetError),
+    #[error(
+        "the SuperLink at {address} accepts only SuperNodes registered beforehand (--enable-supernode-auth) and does not know this node's key {fingerprint}: register its public key first (`flwr supernode register PUBLIC_KEY.pem`), then start fl-client again"
+    )]
+    NotRegistered {
+        address: String,
+        fingerprint: String,
+    },
+    #[error("message {message}: {source}")]
+    Object {
+        message: String,
+        source: ObjectError,
+    },
+    #[error("message {message}: object {object} was never available ({tries} tries)")]
+    ObjectUnavailable {
+        message: String,
+        object: String,
+        tries: usize,
+    },
+    #[error("run {run}: {source}")]
+    RunConfig { run: u64, source: RunConfigError },
+    #[error("the SuperLink stopped accepting this node's heartbeat: {0}")]
+    Heartbeat(String),
+}
+
+/// What the node needs of the app that answers its messages.
+pub trait ClientApp {
+    /// Everything the app reports about one answered message.
+    type Report;
+    /// Answers `content`, a `message_type` message of the run whose config is `config`; an
+    /// error becomes an error reply (the ServerApp sees its text), not the node's end.
+    fn handle(
+        &mut self,
+        run: u64,
+        config: &RunConfig,
+        message_type: &str,
+        content: &RecordDict,
+    ) -> Result<(RecordDict, Self::Report), String>;
+}
+
+/// When the node leaves.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Leave {
+    /// After answering this many train messages.
+    pub max_train_messages: Option<usize>,
+    /// When the run it last answered has finished.
+    pub when_run_finished: bool,
+}
+
+#[derive(Debug, Clone)]
+pub struct NodeSettings {
+    /// Seconds between heartbeats the SuperLink is told to expect (flwr: 10–1800, default 30).
+    pub heartbeat_interval: f64,
+    /// Pause between pulls that find no message.
+    pub poll_interval: Duration,
+    pub leave: Leave,
+}
+
+/// One answered message.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Answered<R> {
+    pub run_id: u64,
+    pub group_id: String,
+    pub message_type: String,
+    /// The app's report, or (`error`) what the node replied instead.
+    pub report: Option<R>,
+    pub error: Option<String>,
+    /// From the pull of the message to its last pushed object.
+    pub seconds: f64,
+    /// Seconds the app itself took.
+    pub app_seconds: f64,
+    /// The message's objects pulled, and the reply's objects pushed (bytes of content).
+    pub bytes_pulled: usize,
+    pub bytes_pushed: usize,
+}
+
+/// Why the node stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Stopped {
+    MaxRounds,
+    RunFinished,
+    Interrupted,
+}
+
+/// What a node did before it left.
+#[derive(Debug, Clone)]
+pub struct Served<R> {
+    pub answered: Vec<Answered<R>>,
+    pub stopped: Stopped,
+}
+
+/// A message's content as received, and its objects' bytes.
+struct Received {
+    content: Result<RecordDict, proto::Error>,
+    bytes: usize,
+}
+
+/// An activated node; deactivates when dropped.
+pub struct SuperNode {
+    fleet: Arc<Fleet>,
+    node_id: u64,
+    self_registered: bool,
+    settings: NodeSettings,
+    heartbeat: Option<Heartbeat>,
+    runs: HashMap<u64, RunConfig>,
+}
+
+impl SuperNode {
+    /// Registers (where the SuperLink lets nodes register themselves) and activates the node,
+    /// then starts its heartbeat.
+    pub fn connect(fleet: Fleet, settings: NodeSettings) -> Result<Self, NodeError> {
+        let public_key = fleet.key().public_pem().to_vec();
+        let register = proto::RegisterNodeFleetRequest {
+            public_key: public_key.clone(),
+        };
+        let self_registered =
+            match fleet.call::<proto::RegisterNodeFleetResponse>("register-node", &register) {
+                Ok(_) => true,
+                // Registered earlier (this key's last run, or `flwr supernode register`).
+                Err(e) if e.code() == Some(code::PUBLIC_KEY_ALREADY_IN_USE) => false,
+                Err(e) if e.code() == Some(code::SUPERNODE_REGISTRATION_DISABLED) => false,
+                Err(e) => return Err(e.into()),
+            };
+        let activate = proto::ActivateNodeRequest {
+            public_key,
+            heartbeat_interval: settings.heartbeat_interval,
+        };
+        let node_id = match fleet.call::<proto::ActivateNodeResponse>("activate-node", &activate) {
+            Ok(r) => r.node_id,
+            Err(e) if e.code() == Some(code::NODE_ACTIVATION_FAILED) && !self_registered => {
+                return Err(NodeError::NotRegistered {
+                    address: fleet.address().to_string(),
+                    fingerprint: fleet.key().fingerprint(),
+                });
+            }
+            Err(e) => return Err(e.into()),
+        };
+        let fleet = Arc::new(fleet);
+        let heartbeat = Heartbeat::start(fleet.clone(), node_id, settings.heartbeat_interval);
+        Ok(Self {
+            fleet,
+            node_id,
+            self_registered,
+            settings,
+            heartbeat: Some(heartbeat),
+            runs: HashMap::new(),
+        })
+    }
+
+    pub fn node_id(&self) -> u64 {
+        self.node_id
+    }
+
+    /// Protobuf bytes sent and received so far (heartbeats included).
+    pub fn traffic(&self) -> (u64, u64) {
+        let t = &self.fleet.traffic;
+        (
+            t.sent.load(Ordering::Relaxed),
+            t.received.load(Ordering::Relaxed),
+        )
+    }
+
+    fn node(&self) -> Option<proto::Node> {
+        Some(proto::Node {
+            node_id: self.node_id,
+        })
+    }
+
+    /// Answers messages until a [`Leave`] condition holds or `stop` is set; `on_answer` sees
+    /// each answered message as it goes.
+    pub fn serve<A: ClientApp>(
+        &mut self,
+        app: &mut A,
+        stop: &AtomicBool,
+        mut on_answer: impl FnMut(&Answered<A::Report>),
+    ) -> Result<Served<A::Report>, NodeError> {
+        let mut answered = Vec::new();
+        let mut trained = 0;
+        let mut last_run: Option<u64> = None;
+        let mut last_status_check = Instant::now();
+        loop {
+            if stop.load(Ordering::SeqCst) {
+                return Ok(Served {
+                    answered,
+                    stopped: Stopped::Interrupted,
+                });
+            }
+            if let Some(why) = self.heartbeat.as_ref().and_then(Heartbeat::refused) {
+                return Err(NodeError::Heartbeat(why));
+            }
+            let pulled: proto::PullMessagesResponse = self.fleet.call(
+                "pull-messages",
+                &proto::PullMessagesRequest {
+                    node: self.node(),
+                    message_ids: Vec::new(),
+                },
+            )?;
+            let (Some(message), Some(tree)) = (
+                pulled.messages_list.into_iter().next(),
+                pulled.message_object_trees.into_iter().next(),
+            ) else {
+                let check_due = last_status_check.elapsed() >= Duration::from_secs(2);
+                if let (true, true, Some(run)) =
+                    (self.settings.leave.when_run_finished, check_due, last_run)
+                {
+                    last_status_check = Instant::now();
+                    if self.run_finished(run)? {
+                        return Ok(Served {
+                            answered,
+                            stopped: Stopped::RunFinished,
+                        });
+                    }
+                }
+                sleep_unless(stop, self.settings.poll_interval);
+                continue;
+            };
+            let start = Instant::now();
+            let metadata = message.metadata.unwrap_or_default();
+            let run = metadata.run_id;
+            let Some(config) = self.run_config(run)? else {
+                continue;
+            };
+            let Some(Received {
+                content,
+                bytes: bytes_pulled,
+            }) = self.receive(&metadata, &tree)?
+            else {
+                continue;
+            };
+            let app_start = Instant::now();
+            let result = match content {
+                Ok(content) => app.handle(run, &config, &metadata.message_type, &content),
+                Err(error) => Err(format!("the message carries an error: {}", error.reason)),
+            };
+            let app_seconds = app_start.elapsed().as_secs_f64();
+            let (reply, report, error) = match result {
+                Ok((content, report)) => (Ok(content), Some(report), None),
+                Err(why) => (
+                    Err(proto::Error {
+                        code: CLIENT_APP_RAISED_EXCEPTION,
+                        reason: why.clone(),
+                    }),
+                    None,
+                    Some(why),
+                ),
+            };
+            let bytes_pushed =
+                self.reply(&metadata, reply.as_ref().map_err(Clone::clone), app_seconds)?;
+            let entry = Answered {
+                run_id: run,
+                group_id: metadata.group_id.clone(),
+                message_type: metadata.message_type.clone(),
+                report,
+                error,
+                seconds: start.elapsed().as_secs_f64(),
+                app_seconds,
+                bytes_pulled,
+                bytes_pushed,
+            };
+            on_answer(&entry);
+            answered.push(entry);
+            last_run = Some(run);
+            last_status_check = Instant::now();
+            if metadata.message_type == "train" {
+                trained += 1;
+                if self
+                    .settings
+                    .leave
+                    .max_train_messages
+                    .is_some_and(|max| trained >= max)
+                {
+                    return Ok(Served {
+                        answered,
+                        stopped: Stopped::MaxRounds,
+                    });
+                }
+            }
+        }
+    }
+
+    /// The run's fused config, fetched once per run; None when the run is no longer running
+    /// (its message is dropped, as flwr's SuperNode drops it).
+    fn run_config(&mut self, run: u64) -> Result<Option<RunConfig>, NodeError> {
+        if let Some(c) = self.runs.get(&run) {
+            return Ok(Some(c.clone()));
+        }
+        let got = self.fleet.call::<proto::GetRunResponse>(
+            "get-run",
+            &proto::GetRunRequest {
+                node: self.node(),
+                run_id: run,
+            },
+        );
+        let info = match got {
+            Ok(r) => r.run.unwrap_or_default(),
+            Err(e) if e.code() == Some(code::RUN_STATUS_NOT_ALLOWED) => return Ok(None),
+            Err(e) => return Err(e.into()),
+        };
+        let fab: proto::GetFabResponse = self.fleet.call(
+            "get-fab",
+            &proto::GetFabRequest {
+                node: self.node(),
+                hash_str: info.fab_hash.clone(),
+                run_id: run,
+            },
+        )?;
+        let overrides = info.override_config.into_iter().collect();
+        let content = fab.fab.unwrap_or_default().content;
+        let config = RunConfig::fuse(&content, &overrides)
+            .map_err(|source| NodeError::RunConfig { run, source })?;
+        self.runs.insert(run, config.clone());
+        Ok(Some(config))
+    }
+
+    fn run_finished(&self, run: u64) -> Result<bool, NodeError> {
+        let got = self.fleet.call::<proto::GetRunResponse>(
+            "get-run",
+            &proto::GetRunRequest {
+                node: self.node(),
+                run_id: run,
+            },
+        );
+        match got {
+            Ok(r) => Ok(r
+                .run
+                .and_then(|r| r.status)
+                .is_some_and(|s| s.status == "finished")),
+            // GetRun of a finished run is refused with this code.
+            Err(e) if e.code() == Some(code::RUN_STATUS_NOT_ALLOWED) => Ok(true),
+            Err(e) => Err(e.into()),
+        }
+    }
+
+    /// Pulls every object of the message, checks and reads it, confirms receipt.
+    fn receive(
+        &self,
+        metadata: &proto::Metadata,
+        tree: &proto::ObjectTree,
+    ) -> Result<Option<Received>, NodeError> {
+        let run = metadata.run_id;
+        let message = metadata.message_id.clone();
+        let mut store = Store::new();
+        let mut bytes = 0;
+        for id in objects::tree_ids(tree) {
+            const TRIES: usize = 600;
+            let mut tries = 0;
+            loop {
+                let got: Result<proto::PullObjectResponse, _> = self.fleet.call(
+                    "pull-object",
+                    &proto::PullObjectRequest {
+                        node: self.node(),
+                        run_id: run,
+                        object_id: id.clone(),
+                    },
+                );
+                let got = match got {
+                    Ok(g) => g,
+                    Err(e) if e.code() == Some(code::RUN_STATUS_NOT_ALLOWED) => return Ok(None),
+                    Err(e) => return Err(e.into()),
+                };
+                tries += 1;
+                if got.object_found && got.object_available {
+                    bytes += got.object_content.len();
+                    store.insert(id.clone(), got.object_content);
+                    break;
+                }
+                if tries >= TRIES {
+                    return Err(NodeError::ObjectUnavailable {
+                        message,
+                        object: id,
+                        tries,
+                    });
+                }
+                std::thread::sleep(Duration::from_millis(100));
+            }
+        }
+        let inflated =
+            objects::inflate_message(&store, &message).map_err(|source| NodeError::Object {
+                message: message.clone(),
+                source,
+            })?;
+        let confirmed = self.fleet.call::<proto::ConfirmMessageReceivedResponse>(
+            "confirm-message-received",
+            &proto::ConfirmMessageReceivedRequest {
+                node: self.node(),
+                run_id: run,
+                message_object_id: message,
+            },
+        );
+        match confirmed {
+            Ok(_) => Ok(Some(Received {
+                content: inflated.content,
+                bytes,
+            })),
+            Err(e) if e.code() == Some(code::RUN_STATUS_NOT_ALLOWED) => Ok(None),
+            Err(e) => Err(e.into()),
+        }
+    }
+
+    /// Pushes the reply to `to` and the objects the SuperLink asks for; returns their bytes.
+    fn reply(
+        &self,
+        to: &proto::Metadata,
+        content: Result<&RecordDict, proto::Error>,
+        app_seconds: f64,
+    ) -> Result<usize, NodeError> {
+        let now = chrono::Utc::now().timestamp_micros() as f64 / 1e6;
+        let metadata = proto::Metadata {
+            run_id: to.run_id,
+            message_id: String::new(),
+            src_node_id: self.node_id,
+            dst_node_id: to.src_node_id,
+            reply_to_message_id: to.message_id.clone(),
+            group_id: to.group_id.clone(),
+            // What the message has left: a reply may not outlive it.
+            ttl: to.created_at + to.ttl - now,
+            message_type: to.message_type.clone(),
+            created_at: now,
+            src_task_id: to.dst_task_id,
+            dst_task_id: to.src_task_id,
+        };
+        let error = content.as_ref().err().cloned();
+        // The message goes without its content, which follows as objects.
+        let content_stub = error.is_none().then(proto::RecordDict::default);
+        let (metadata, deflated) = objects::deflate_message(metadata, content);
+        let pushed: proto::PushMessagesResponse = self.fleet.call(
+            "push-messages",
+            &proto::PushMessagesRequest {
+                node: self.node(),
+                messages_list: vec![proto::Message {
+                    metadata: Some(metadata),
+                    content: content_stub,
+                    error,
+                }],
+                message_object_trees: vec![deflated.tree.clone()],
+                clientapp_runtime_list: vec![app_seconds],
+            },
+        )?;
+        let mut bytes = 0;
+        for object in &deflated.objects {
+            if !pushed.objects_to_push.contains(&object.id) {
+                continue;
+            }
+            bytes += object.content.len();
+            self.fleet.call::<proto::PushObjectResponse>(
+                "push-object",
+                &proto::PushObjectRequest {
+                    node: self.node(),
+                    run_id: to.run_id,
+                    object_id: object.id.clone(),
+                    object_content: object.content.clone(),
+                    session_id: pushed.session_id.clone(),
+                },
+            )?;
+        }
+        Ok(bytes)
+    }
+}
+
+impl Drop for SuperNode {
+    fn drop(&mut self) {
+        if let Some(h) = self.heartbeat.take() {
+            h.stop();
+        }
+        let node_id = self.node_id;
+        let _ = (self.fleet).call_once::<proto::DeactivateNodeResponse>(
+            "deactivate-node",
+            &proto::DeactivateNodeRequest { node_id },
+        );
+        if self.self_registered {
+            let _ = (self.fleet).call_once::<proto::UnregisterNodeFleetResponse>(
+                "unregister-node",
+                &proto::UnregisterNodeFleetRequest { node_id },
+            );
+        }
+    }
+}
+
+fn sleep_unless(stop: &AtomicBool, pause: Duration) {
+    let until = Instant::now() + pause;
+    while Instant::now() < until && !stop.load(Ordering::SeqCst) {
+        std::thread::sleep(Duration::from_millis(50).min(until - Instant::now()));
+    }
+}
+
+/// The heartbeat thread: a beat every 0.8 interval (flwr's multiplier), so training never
+/// delays one; a refused beat (the SuperLink no longer knows the node) is kept for the main
+/// loop, an unreachable SuperLink is the main loop's to notice.
+struct Heartbeat {
+    stop: Arc<(Mutex<bool>, Condvar)>,
+    refused: Arc<Mutex<Option<String>>>,
+    handle: JoinHandle<()>,
+}
+
+impl Heartbeat {
+    fn start(fleet: Arc<Fleet>, node_id: u64, interval: f64) -> Self {
+        let stop = Arc::new((Mutex::new(false), Condvar::new()));
+        let refused = Arc::new(Mutex::new(None));
+        let (stop2, refused2) = (stop.clone(), refused.clone());
+        let every = Duration::from_secs_f64(interval * 0.8);
+        let handle = std::thread::spawn(move || {
+            let (lock, cvar) = &*stop2;
+            let mut stopped = lock.lock().unwrap_or_else(|e| e.into_inner());
+            loop {
+                let (guard, _) =
+                    (cvar.wait_timeout(stopped, every)).unwrap_or_else(|e| e.into_inner());
+                stopped = guard;
+                if *stopped {
+                    return;
+                }
+                let beat = fleet.call_once::<proto::SendNodeHeartbeatResponse>(
+                    "send-node-heartbeat",
+                    &proto::SendNodeHeartbeatRequest {
+                        node: Some(proto::Node { node_id }),
+                        heartbeat_interval: interval,
+                    },
+                );
+                let why = match beat {
+                    Ok(r) if r.success => continue,
+                    Ok(_) => "the SuperLink does not recognise this node".to_string(),
+                    Err(e @ FleetError::Refused { .. }) => e.to_string(),
+                    Err(_) => continue,
+                };
+                *refused2.lock().unwrap_or_else(|e| e.into_inner()) = Some(why);
+            }
+        });
+        Self {
+            stop,
+            refused,
+            handle,
+        }
+    }
+
+    fn refused(&self) -> Option<String> {
+        self.refused
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .clone()
+    }
+
+    fn stop(self) {
+        let (lock, cvar) = &*self.stop;
+        *lock.lock().unwrap_or_else(|e| e.into_inner()) = true;
+        cvar.notify_all();
+        let _ = self.handle.join();
+    }
+}
