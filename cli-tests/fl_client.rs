@@ -159,6 +159,8 @@ fn stderr(o: &std::process::Output) -> String {
 struct Superlink {
     child: Child,
     port: u16,
+    venv: std::path::PathBuf,
+    home: std::path::PathBuf,
 }
 
 impl Superlink {
@@ -199,7 +201,43 @@ impl Superlink {
             );
             std::thread::sleep(Duration::from_millis(200));
         }
-        Self { child, port }
+        // The flwr CLI's connection to this SuperLink's Control API (same port).
+        let security = match security.iter().position(|a| a == "--ssl-ca-certfile") {
+            Some(i) => format!("root-certificates = {:?}", security[i + 1]),
+            None => "insecure = true".to_string(),
+        };
+        let config = format!(
+            "[superlink]\ndefault = \"test\"\n[superlink.test]\naddress = \"127.0.0.1:{port}\"\n{security}\n"
+        );
+        std::fs::write(t.path("flwr-home/config.toml"), config).unwrap();
+        Self {
+            child,
+            port,
+            venv: venv.to_path_buf(),
+            home: t.path("flwr-home"),
+        }
+    }
+
+    /// `flwr supernode list`: each node's id and status, as the SuperLink sees it.
+    fn nodes(&self) -> Vec<(u64, String)> {
+        let o = Command::new(self.venv.join("bin/flwr"))
+            .args(["supernode", "list", "test", "--format", "json"])
+            .env("FLWR_HOME", &self.home)
+            .output()
+            .unwrap();
+        let listing: Value = serde_json::from_slice(&o.stdout).unwrap_or_else(|e| {
+            panic!(
+                "flwr supernode list: {e}: {}{}",
+                String::from_utf8_lossy(&o.stdout),
+                stderr(&o)
+            )
+        });
+        (listing["nodes"].as_array().unwrap().iter())
+            .map(|n| {
+                let id = n["node-id"].as_str().unwrap().parse().unwrap();
+                (id, n["status"].as_str().unwrap().to_string())
+            })
+            .collect()
     }
 
     fn address(&self) -> String {
@@ -485,7 +523,7 @@ fn certificates(t: &CliTest) {
 }
 
 #[test]
-fn over_tls_a_node_activates_then_leaves_cleanly_on_sigterm() {
+fn over_tls_a_node_stays_online_by_its_heartbeat_and_leaves_cleanly_on_sigterm() {
     if !cfg!(feature = "flower-tls") {
         return;
     }
@@ -502,20 +540,60 @@ fn over_tls_a_node_activates_then_leaves_cleanly_on_sigterm() {
     .flat_map(|(flag, file)| [flag.into(), t.path(file).into()])
     .collect();
     let superlink = Superlink::start_with(&t, &venv, &tls);
+    let ca = t.path("ca.crt").display().to_string();
+    let extra = [
+        "--json",
+        "--root-certificates",
+        &ca,
+        "--heartbeat-interval",
+        "10",
+    ];
+    let (node, reader) = active_node(&prep, &t.path("node.pem"), &superlink.address(), &extra);
+    // Without a beat the SuperLink marks a node offline two intervals (20 s) after the last.
+    std::thread::sleep(Duration::from_secs(25));
+    let online_after_25_s = superlink.nodes();
+    // SAFETY: kill(2) of the node this test started.
+    unsafe { libc::kill(node.id() as i32, libc::SIGTERM) };
+    let out = node.wait_with_output().unwrap();
+    let err = reader.join().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(err.contains(&format!("(flwr {FLWR_VERSION})")), "{err}");
+    assert!(
+        err.contains("interrupted: the node deactivated and left"),
+        "{err}"
+    );
+    let summary: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(summary["stopped"], "interrupted");
+    let node_id = summary["node_id"].as_u64().unwrap();
+    assert_eq!(online_after_25_s, [(node_id, "online".to_string())]);
+    // Leaving deactivated the node and removed the registration it made.
+    assert_eq!(superlink.nodes(), [(node_id, "unregistered".to_string())]);
+    // Every request went over TLS: a plain-HTTP node is not answered by this SuperLink.
+    let o = fl_client(&t, &prep, &superlink.address(), &[])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+}
+
+/// Spawns fl-client on `prep`'s SA01 against `address` and waits until it says it is active;
+/// returns the child and a thread collecting the rest of its stderr.
+fn active_node(
+    prep: &Path,
+    key: &Path,
+    address: &str,
+    extra: &[&str],
+) -> (Child, std::thread::JoinHandle<String>) {
     let mut node = Command::new(crate::flower::falltool_bin())
-        .args(["fl-client", "--json", "--superlink", &superlink.address()])
-        .arg("--root-certificates")
-        .arg(t.path("ca.crt"))
-        .arg("--key")
-        .arg(t.path("node.pem"))
+        .args(["fl-client", "--superlink", address, "--key"])
+        .arg(key)
         .arg("--data")
-        .arg(&prep)
+        .arg(prep)
         .args(["--subject", "SA01"])
+        .args(extra)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    // Wait for the node to say it is active, then ask it to leave.
     let mut err = node.stderr.take().unwrap();
     let (tx, rx) = std::sync::mpsc::channel();
     let reader = std::thread::spawn(move || {
@@ -532,24 +610,41 @@ fn over_tls_a_node_activates_then_leaves_cleanly_on_sigterm() {
         }
         text
     });
-    let active = rx.recv_timeout(Duration::from_secs(60)).is_ok();
-    // SAFETY: kill(2) of the node this test started.
-    unsafe { libc::kill(node.id() as i32, libc::SIGTERM) };
-    let out = node.wait_with_output().unwrap();
+    if rx.recv_timeout(Duration::from_secs(60)).is_err() {
+        let _ = node.kill();
+        panic!("the node never activated: {}", reader.join().unwrap());
+    }
+    (node, reader)
+}
+
+#[test]
+fn a_superlink_that_vanishes_under_a_waiting_node_is_retried_then_reported() {
+    let Some(venv) = flwr_venv() else { return };
+    let t = CliTest::new();
+    let prep = prep(&t);
+    let superlink = Superlink::start(&t, &venv);
+    let address = superlink.address();
+    let extra = ["--insecure", "--max-wait", "4"];
+    let (mut node, reader) = active_node(&prep, &t.path("node.pem"), &address, &extra);
+    let gone = Instant::now();
+    drop(superlink);
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let status = loop {
+        if let Some(status) = node.try_wait().unwrap() {
+            break status;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "the node outlived its SuperLink by 60 s"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    let took = gone.elapsed().as_secs_f64();
     let err = reader.join().unwrap();
-    assert!(active, "the node never activated: {err}");
-    assert_eq!(out.status.code(), Some(0), "{err}");
-    assert!(err.contains(&format!("(flwr {FLWR_VERSION})")), "{err}");
+    assert_eq!(status.code(), Some(2), "{err}");
     assert!(
-        err.contains("interrupted: the node deactivated and left"),
+        err.contains(&format!("the SuperLink at {address} did not answer for")),
         "{err}"
     );
-    let summary: Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(summary["stopped"], "interrupted");
-    assert!(summary["node_id"].as_u64().unwrap() > 0);
-    // Every request went over TLS: a plain-HTTP node is not answered by this SuperLink.
-    let o = fl_client(&t, &prep, &superlink.address(), &[])
-        .output()
-        .unwrap();
-    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!((2.0..30.0).contains(&took), "{took} s: {err}");
 }

@@ -394,3 +394,26 @@ fn rssi_globs_and_missing_spellings_are_shared_with_train_localizer() {
     assert_eq!(s["anchors"][0]["samples_missing"], 1);
     assert_eq!(s["anchors"][1]["samples_missing"], 1);
 }
+
+#[test]
+fn a_panel_too_large_to_draw_is_exit_2_naming_the_flag_not_a_panic() {
+    let t = CliTest::new();
+    let o = t
+        .cmd()
+        .args(["heatmap", "--fingerprint"])
+        .arg(calib_table())
+        .args(["--x-col", "x", "--y-col", "y", "--rssi-cols", "rssi_*"])
+        .arg("--map")
+        .arg(calib_map())
+        .args(["--size", "4000000000", "--out", "hm"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("at most 16384 a side (a smaller --size"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(!t.path("hm").exists());
+}

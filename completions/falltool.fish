@@ -142,7 +142,7 @@ complete -c falltool -n "__fish_falltool_using_subcommand fl-train-local" -l jso
 complete -c falltool -n "__fish_falltool_using_subcommand fl-train-local" -s q -l quiet -d 'No progress bars or informational messages on stderr (warnings and errors remain)'
 complete -c falltool -n "__fish_falltool_using_subcommand fl-train-local" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c falltool -n "__fish_falltool_using_subcommand fl-train-local" -s V -l version -d 'Print version'
-complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l superlink -d 'The SuperLink\'s Fleet API, HOST:PORT (flower-superlink --fleet-api-type http)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l superlink -d 'The SuperLink, HOST:PORT: its one HTTP port (flower-superlink --host/--port), the address a Python SuperNode\'s --superlink takes' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l root-certificates -d 'TLS, trusting the CA certificates in this PEM file (cargo feature flower-tls)' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l key -d 'The node\'s private key (created when missing)' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l data -d 'sisfall-prep output folder' -r -F

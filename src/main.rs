@@ -29,6 +29,9 @@ fn main() -> ExitCode {
 /// Environment and allocator settings: process-wide, so made here, before any thread starts,
 /// rather than by the library.
 fn process_settings(cli: &Cli) {
+    if !matches!(cli.command, Command::FlClient(_)) {
+        remove_staging_on_signals();
+    }
     if let Command::FlClient(_) = cli.command {
         // A node interrupted by Ctrl-C or a service manager finishes the message in hand, then
         // deactivates instead of leaving the SuperLink to time it out.
@@ -62,5 +65,44 @@ fn keep_freed_memory() {
     unsafe {
         libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
         libc::mallopt(libc::M_TRIM_THRESHOLD, 1 << 30);
+    }
+}
+
+/// Ctrl-C and SIGTERM remove the staging folders of the outputs being written, then exit
+/// 130 / 143 as a shell reports them: the handler only writes the signal's number to a pipe
+/// (async-signal-safe); a thread does the removal.
+fn remove_staging_on_signals() {
+    use std::sync::atomic::{AtomicI32, Ordering};
+    static WRITE_END: AtomicI32 = AtomicI32::new(-1);
+    extern "C" fn on_signal(signal: libc::c_int) {
+        let byte = signal as u8;
+        // SAFETY: write(2) is async-signal-safe; the pipe outlives the process's handlers.
+        unsafe {
+            libc::write(
+                WRITE_END.load(Ordering::Relaxed),
+                (&byte as *const u8).cast(),
+                1,
+            )
+        };
+    }
+    let mut fds = [0 as libc::c_int; 2];
+    // SAFETY: pipe(2) fills the two descriptors, which stay open for the process's life.
+    if unsafe { libc::pipe(fds.as_mut_ptr()) } != 0 {
+        return;
+    }
+    WRITE_END.store(fds[1], Ordering::Relaxed);
+    let read_end = fds[0];
+    std::thread::spawn(move || {
+        let mut byte = 0u8;
+        // SAFETY: a blocking read of one byte into a local.
+        if unsafe { libc::read(read_end, (&mut byte as *mut u8).cast(), 1) } == 1 {
+            falltool::io::atomic::remove_staging_folders();
+            std::process::exit(128 + i32::from(byte));
+        }
+    });
+    // SAFETY: the handler only stores a byte into a pipe.
+    unsafe {
+        libc::signal(libc::SIGINT, on_signal as *const () as libc::sighandler_t);
+        libc::signal(libc::SIGTERM, on_signal as *const () as libc::sighandler_t);
     }
 }

@@ -51,19 +51,121 @@ fn parent_folder(path: &Path) -> PathBuf {
     }
 }
 
+/// The staging folders of the outputs this process is writing, for [`remove_staging_folders`].
+static STAGING: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+fn staging_registry() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    STAGING.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Removes the staging folder of every output still being written: what a run interrupted by
+/// SIGINT or SIGTERM does before it exits (main installs the handler).
+pub fn remove_staging_folders() {
+    let dirs: Vec<PathBuf> = staging_registry().drain(..).collect();
+    remove_folders(&dirs);
+}
+
+fn remove_folders(dirs: &[PathBuf]) {
+    for dir in dirs {
+        // The run's own thread may still be adding files: try again if it did meanwhile.
+        for _ in 0..5 {
+            if fs::remove_dir_all(dir).is_ok() || !dir.exists() {
+                break;
+            }
+        }
+    }
+}
+
+/// Why `dir` may not be replaced by `--force`, if it may not: only a folder falltool wrote (its
+/// manifest.json says `"tool": "falltool"`) or an empty one can be, so nothing else is lost.
+fn not_replaceable(dir: &Path) -> Option<String> {
+    let empty = fs::read_dir(dir)
+        .map(|mut d| d.next().is_none())
+        .unwrap_or(false);
+    if empty {
+        return None;
+    }
+    let manifest = fs::read(dir.join("manifest.json")).ok();
+    let ours = (manifest.as_deref())
+        .and_then(|b| serde_json::from_slice::<serde_json::Value>(b).ok())
+        .is_some_and(|m| m["tool"] == "falltool");
+    (!ours).then(|| {
+        format!(
+            "output folder {} exists and is not a falltool output (no manifest.json written by \
+             falltool in it); --force replaces only falltool's own outputs: choose another \
+             output, or move it away yourself",
+            dir.display()
+        )
+    })
+}
+
+/// Whether process `pid` is running (or exists under another user).
+fn alive(pid: i32) -> bool {
+    // SAFETY: kill(2) with signal 0 only checks that the process exists.
+    let r = unsafe { libc::kill(pid, 0) };
+    r == 0 || std::io::Error::last_os_error().raw_os_error() == Some(libc::EPERM)
+}
+
+/// Cleans up after killed runs that wrote `name` in `parent`: their staging folders
+/// (`.NAME.falltool-PID-*`, PID no longer running) are removed, and a previous output a killed
+/// swap had moved aside (`.NAME.falltool-old-PID-*/old`) is put back if nothing replaced it.
+fn clean_stale(parent: &Path, name: &str, target: &Path) {
+    let Ok(entries) = fs::read_dir(parent) else {
+        return;
+    };
+    let (staging, old) = (
+        format!(".{name}.falltool-"),
+        format!(".{name}.falltool-old-"),
+    );
+    for entry in entries.flatten() {
+        let file = entry.file_name().to_string_lossy().into_owned();
+        let (is_old, rest) = match file.strip_prefix(&old) {
+            Some(rest) => (true, rest),
+            None => match file.strip_prefix(&staging) {
+                Some(rest) => (false, rest),
+                None => continue,
+            },
+        };
+        let Some(pid) = rest.split('-').next().and_then(|p| p.parse::<i32>().ok()) else {
+            continue;
+        };
+        if alive(pid) {
+            continue;
+        }
+        let path = entry.path();
+        if is_old && !target.exists() && fs::rename(path.join("old"), target).is_ok() {
+            eprintln!(
+                "note: restored {} from {} (a run killed while replacing it, pid {pid})",
+                target.display(),
+                path.display()
+            );
+        }
+        if fs::remove_dir_all(&path).is_ok() {
+            eprintln!(
+                "note: removed {}, left by a run that was killed (pid {pid})",
+                path.display()
+            );
+        }
+    }
+}
+
 /// An output folder being built. Files go into a hidden staging folder next to the target;
 /// [`OutputDir::commit`] moves it into place. Dropping it without committing removes the
 /// staging folder and leaves any previous output untouched.
 #[derive(Debug)]
 pub struct OutputDir {
     target: PathBuf,
+    name: String,
     staging: Option<tempfile::TempDir>,
     force: bool,
+    /// Files the run read: the swap refuses to delete a folder holding one of them.
+    inputs: Vec<PathBuf>,
 }
 
 impl OutputDir {
     /// Prepares to write the folder `target`. Fails if it already exists and `force` is false,
-    /// before any work is done, so a long run does not end in a refusal.
+    /// or if it is not a folder falltool wrote, before any work is done, so a long run does not
+    /// end in a refusal.
     pub fn create(target: &Path, force: bool) -> Result<Self> {
         if target.exists() && !force {
             bail!(
@@ -74,6 +176,11 @@ impl OutputDir {
         if target.exists() && !target.is_dir() {
             bail!("output {} exists and is not a folder", target.display());
         }
+        if target.exists()
+            && let Some(why) = not_replaceable(target)
+        {
+            bail!(why);
+        }
         let parent = parent_folder(target);
         fs::create_dir_all(&parent)
             .with_context(|| format!("cannot create folder {}", parent.display()))?;
@@ -81,22 +188,31 @@ impl OutputDir {
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_else(|| "out".to_string());
+        clean_stale(&parent, &name, target);
         let staging = tempfile::Builder::new()
-            .prefix(&format!(".{name}.falltool-"))
+            .prefix(&format!(".{name}.falltool-{}-", std::process::id()))
             .tempdir_in(&parent)
             .with_context(|| format!("cannot create a staging folder in {}", parent.display()))?;
+        staging_registry().push(staging.path().to_path_buf());
         Ok(Self {
             target: target.to_path_buf(),
+            name,
             staging: Some(staging),
             force,
+            inputs: Vec::new(),
         })
+    }
+
+    /// Records a file the run read: committing refuses to replace a folder that holds it
+    /// (`--out` equal to, or containing, an input).
+    pub fn protect(&mut self, input: &Path) {
+        self.inputs.push(input.to_path_buf());
     }
 
     /// The final location of the folder (for messages and manifests).
     pub fn target(&self) -> &Path {
         &self.target
     }
-
     /// Where to write a file that will end up at `target/relative`.
     pub fn path(&self, relative: impl AsRef<Path>) -> PathBuf {
         self.staging_path().join(relative)
@@ -143,9 +259,14 @@ impl OutputDir {
         self.write(relative, &bytes)
     }
 
-    /// Moves the finished folder into place, replacing an old one only when `force` was given.
+    /// Moves the finished folder into place, replacing an old one only when `force` was given
+    /// and it is falltool's and holds none of the run's inputs. The old folder is renamed
+    /// aside, the new one renamed in, and only then the old one deleted: a kill between the
+    /// steps leaves the old output aside, and the next run to that target puts it back.
     pub fn commit(mut self) -> Result<PathBuf> {
         let staging = self.staging.take().expect("commit is called once");
+        let staged_path = staging.path().to_path_buf();
+        let unregister = || staging_registry().retain(|p| *p != staged_path);
         if self.target.exists() {
             if !self.force {
                 bail!(
@@ -153,25 +274,69 @@ impl OutputDir {
                     self.target.display()
                 );
             }
-            // Move the old folder aside first so that the swap is two renames, not a copy.
+            if let Some(why) = not_replaceable(&self.target) {
+                bail!(why);
+            }
+            let target = self.target.canonicalize().unwrap_or(self.target.clone());
+            for input in &self.inputs {
+                let input = input.canonicalize().unwrap_or(input.clone());
+                if input.starts_with(&target) {
+                    bail!(
+                        "output folder {} holds the input {}: replacing it would delete the \
+                         input; write to another folder",
+                        self.target.display(),
+                        input.display()
+                    );
+                }
+            }
             let parent = parent_folder(&self.target);
             let trash = tempfile::Builder::new()
-                .prefix(".falltool-old-")
+                .prefix(&format!(
+                    ".{}.falltool-old-{}-",
+                    self.name,
+                    std::process::id()
+                ))
                 .tempdir_in(&parent)
                 .context("cannot create a folder for the replaced output")?;
             let old = trash.path().join("old");
             fs::rename(&self.target, &old)
                 .with_context(|| format!("cannot move the old {} aside", self.target.display()))?;
+            let staged = staging.keep();
+            unregister();
+            if let Err(e) = fs::rename(&staged, &self.target) {
+                let _ = fs::rename(&old, &self.target);
+                let _ = fs::remove_dir_all(&staged);
+                return Err(e).with_context(|| {
+                    format!(
+                        "cannot move the finished output into {}",
+                        self.target.display()
+                    )
+                });
+            }
             drop(trash);
+            return Ok(self.target.clone());
         }
         let staged = staging.keep();
-        fs::rename(&staged, &self.target).with_context(|| {
-            format!(
-                "cannot move the finished output into {}",
-                self.target.display()
-            )
-        })?;
+        unregister();
+        if let Err(e) = fs::rename(&staged, &self.target) {
+            let _ = fs::remove_dir_all(&staged);
+            return Err(e).with_context(|| {
+                format!(
+                    "cannot move the finished output into {}",
+                    self.target.display()
+                )
+            });
+        }
         Ok(self.target.clone())
+    }
+}
+
+impl Drop for OutputDir {
+    fn drop(&mut self) {
+        if let Some(staging) = &self.staging {
+            let path = staging.path().to_path_buf();
+            staging_registry().retain(|p| *p != path);
+        }
     }
 }
 
@@ -197,6 +362,7 @@ mod tests {
         let target = root.path().join("out");
         fs::create_dir(&target).unwrap();
         fs::write(target.join("old.txt"), b"old").unwrap();
+        fs::write(target.join("manifest.json"), br#"{"tool": "falltool"}"#).unwrap();
         assert!(OutputDir::create(&target, false).is_err());
         let out = OutputDir::create(&target, true).unwrap();
         out.write("new.txt", b"new").unwrap();
@@ -214,5 +380,106 @@ mod tests {
         assert!(write_file_atomic(&p, b"2", false).is_err());
         write_file_atomic(&p, b"2", true).unwrap();
         assert_eq!(fs::read(&p).unwrap(), b"2");
+    }
+
+    #[test]
+    fn force_replaces_only_falltools_own_or_empty_folders() {
+        let root = tempfile::tempdir().unwrap();
+        let theirs = root.path().join("thesis");
+        fs::create_dir(&theirs).unwrap();
+        fs::write(theirs.join("thesis.tex"), b"years of work").unwrap();
+        let err = OutputDir::create(&theirs, true).unwrap_err().to_string();
+        assert!(err.contains("is not a falltool output"), "{err}");
+        assert_eq!(
+            fs::read(theirs.join("thesis.tex")).unwrap(),
+            b"years of work"
+        );
+        // Another tool's manifest is not ours either.
+        fs::write(theirs.join("manifest.json"), br#"{"tool": "other"}"#).unwrap();
+        assert!(OutputDir::create(&theirs, true).is_err());
+        let empty = root.path().join("empty");
+        fs::create_dir(&empty).unwrap();
+        let out = OutputDir::create(&empty, true).unwrap();
+        out.write("manifest.json", br#"{"tool": "falltool"}"#)
+            .unwrap();
+        out.commit().unwrap();
+        // Now it is ours: replaced, and nothing else is left beside it.
+        let out = OutputDir::create(&empty, true).unwrap();
+        out.write("manifest.json", br#"{"tool": "falltool", "n": 2}"#)
+            .unwrap();
+        out.commit().unwrap();
+        assert!(
+            fs::read_to_string(empty.join("manifest.json"))
+                .unwrap()
+                .contains("\"n\": 2")
+        );
+        assert_eq!(fs::read_dir(root.path()).unwrap().count(), 2);
+    }
+
+    #[test]
+    fn an_output_holding_an_input_is_not_replaced() {
+        let root = tempfile::tempdir().unwrap();
+        let target = root.path().join("prep");
+        fs::create_dir(&target).unwrap();
+        fs::write(target.join("manifest.json"), br#"{"tool": "falltool"}"#).unwrap();
+        fs::write(target.join("windows.parquet"), b"data").unwrap();
+        let mut out = OutputDir::create(&target, true).unwrap();
+        out.protect(&target.join("windows.parquet"));
+        let err = out.commit().unwrap_err().to_string();
+        assert!(err.contains("holds the input"), "{err}");
+        assert_eq!(fs::read(target.join("windows.parquet")).unwrap(), b"data");
+        assert_eq!(fs::read_dir(root.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn what_a_killed_run_left_is_cleaned_or_put_back_by_the_next() {
+        let root = tempfile::tempdir().unwrap();
+        let target = root.path().join("out");
+        let mut child = std::process::Command::new("true").spawn().unwrap();
+        let dead = child.id();
+        child.wait().unwrap();
+        // A killed run's staging folder, and a previous output a killed swap moved aside.
+        fs::create_dir(root.path().join(format!(".out.falltool-{dead}-abc"))).unwrap();
+        let aside = root.path().join(format!(".out.falltool-old-{dead}-def"));
+        fs::create_dir_all(aside.join("old")).unwrap();
+        fs::write(aside.join("old/manifest.json"), br#"{"tool": "falltool"}"#).unwrap();
+        // A live run's staging folder (this process) is left alone.
+        let live = root
+            .path()
+            .join(format!(".out.falltool-{}-xyz", std::process::id()));
+        fs::create_dir(&live).unwrap();
+        let out = OutputDir::create(&target, true).unwrap();
+        assert!(
+            target.join("manifest.json").exists(),
+            "the old output was put back"
+        );
+        assert!(live.exists());
+        drop(out);
+        let mut left: Vec<String> = (fs::read_dir(root.path()).unwrap())
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        left.sort();
+        assert_eq!(
+            left,
+            [
+                live.file_name().unwrap().to_string_lossy().into_owned(),
+                "out".into()
+            ]
+        );
+    }
+
+    #[test]
+    fn interrupted_runs_remove_their_staging_folders() {
+        let root = tempfile::tempdir().unwrap();
+        let out = OutputDir::create(&root.path().join("out"), false).unwrap();
+        out.write("a.txt", b"half").unwrap();
+        let staging = out.staging_path().to_path_buf();
+        // (Not remove_staging_folders itself: it would take the other tests' folders too.)
+        assert!(staging_registry().contains(&staging));
+        remove_folders(std::slice::from_ref(&staging));
+        assert!(!staging.exists());
+        drop(out);
+        assert!(!staging_registry().contains(&staging));
+        assert_eq!(fs::read_dir(root.path()).unwrap().count(), 0);
     }
 }

@@ -82,6 +82,9 @@ impl RunOutput {
 
     /// Stamps the end time, writes `manifest.json` and moves the folder into place.
     pub fn commit(mut self) -> Result<PathBuf> {
+        for input in &self.manifest.inputs {
+            self.dir.protect(Path::new(&input.path));
+        }
         self.manifest.finish();
         self.dir.write_json("manifest.json", &self.manifest)?;
         self.dir.commit()

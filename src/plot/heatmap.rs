@@ -22,7 +22,14 @@ pub enum PlotError {
     Encode(String),
     #[error("block size must be at least 1 pixel")]
     BlockSize,
+    #[error(
+        "the map panel would be {width}×{height} pixels; at most {MAX_PANEL_SIDE} a side (a smaller --size, or a map window that is not empty)"
+    )]
+    PanelSize { width: u64, height: u64 },
 }
+
+/// The largest map panel side drawn, in pixels (a 16384² RGB panel is 768 MiB).
+pub const MAX_PANEL_SIDE: u64 = 16384;
 
 fn draw_err<E: std::fmt::Debug>(e: E) -> PlotError {
     PlotError::Draw(format!("{e:?}"))
@@ -262,8 +269,12 @@ pub fn render_heatmap(fig: &HeatmapFigure) -> Result<Vec<u8>, PlotError> {
         // Whole screen pixels per map pixel keep the walls crisp.
         scale = scale.round();
     }
-    let pw = ((win.width as f64 * scale).round() as u32).max(1);
-    let ph = ((win.height as f64 * scale).round() as u32).max(1);
+    let side = |pixels: usize| ((pixels as f64 * scale).round() as u64).max(1);
+    let (width, height) = (side(win.width), side(win.height));
+    if width > MAX_PANEL_SIDE || height > MAX_PANEL_SIDE || g.width == 0 || g.height == 0 {
+        return Err(PlotError::PanelSize { width, height });
+    }
+    let (pw, ph) = (width as u32, height as u32);
 
     // The map panel, composed pixel by pixel: map, translucent blocks, walls on top.
     let mut panel = vec![0u8; (pw * ph * 3) as usize];
