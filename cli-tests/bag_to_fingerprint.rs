@@ -488,3 +488,36 @@ fn a_garbage_message_definitions_row_is_named() {
     assert!(stderr.contains("bag.db3"), "{stderr}");
     assert!(stderr.contains("message_definitions row "), "{stderr}");
 }
+
+#[test]
+fn a_failed_run_leaves_no_poses_csv_and_a_table_never_appears_without_its_sidecars() {
+    let t = CliTest::new();
+    let run = |extra: &[&str]| {
+        t.cmd()
+            .args(["-q", "bag-to-fingerprint", "--bag"])
+            .arg(ble_bag("mcap"))
+            .args(["--out", "fp.csv", "--poses-csv", "poses.csv"])
+            .args(BLE_FIELDS)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    // The poses decode, then the survey fails (no such map frame): nothing may be left.
+    let o = run(&["--map-frame", "nowhere"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("no nowhere→odom transform"), "{err}");
+    let left: Vec<_> = std::fs::read_dir(t.path("")).unwrap().flatten().collect();
+    assert!(left.is_empty(), "{left:?}");
+    // A good run writes all four, the table last.
+    assert!(run(&[]).status.success());
+    // A rename sets the file's ctime: the table was renamed in after the others.
+    use std::os::unix::fs::MetadataExt as _;
+    let renamed = |f: &str| {
+        let m = std::fs::metadata(t.path(f)).unwrap();
+        (m.ctime(), m.ctime_nsec())
+    };
+    for sidecar in ["fp.anchors.json", "fp.manifest.json", "poses.csv"] {
+        assert!(renamed("fp.csv") >= renamed(sidecar), "{sidecar}");
+    }
+}

@@ -142,3 +142,200 @@ fn force_never_replaces_a_folder_falltool_did_not_write_nor_one_holding_an_input
     assert_eq!(std::fs::read(prep.join("windows.parquet")).unwrap(), before);
     assert_eq!(entries(&t), ["prep", "thesis"]);
 }
+
+#[test]
+fn a_closed_stdout_ends_quietly_and_a_full_stderr_does_not_panic() {
+    use std::process::{Command, Stdio};
+    let bin = assert_cmd::cargo::cargo_bin("falltool");
+    // The reader goes away before the summary is written (`| head -c 0`).
+    let mut child = Command::new(&bin)
+        .args(["combine-reliability", "--paper", "--json"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(err.is_empty(), "{err}");
+    // An error with nowhere to print it still exits 2 (a panic would be 101).
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .unwrap();
+    let t = CliTest::new();
+    let status = Command::new(&bin)
+        .current_dir(t.path(""))
+        .args(["sisfall-prep", "--input", "no-such-folder", "--out", "p"])
+        .stderr(Stdio::from(full))
+        .status()
+        .unwrap();
+    assert_eq!(status.code(), Some(2));
+}
+
+/// Flags whose values have no meaning for what they set: each case exits 2 with an error that
+/// names the flag, before anything is written.
+#[test]
+fn meaningless_flag_values_exit_2_naming_the_flag_and_write_nothing() {
+    use crate::common::{repo, shared};
+    let t = CliTest::new();
+    let prep = subset_prep(&t);
+    let prep = prep.to_str().unwrap();
+    let calib = repo().join("sample-data/calib2021/calibration_df.csv");
+    let calib = calib.to_str().unwrap();
+    let fp = [
+        "--fingerprint",
+        calib,
+        "--x-col",
+        "x",
+        "--y-col",
+        "y",
+        "--rssi-cols",
+        "rssi_*",
+    ];
+    let localizer = |extra: &[&'static str]| -> Vec<String> {
+        let mut v: Vec<String> = ["train-localizer", "--out", "o"].map(String::from).to_vec();
+        v.extend(fp.iter().map(|s| s.to_string()));
+        v.extend(extra.iter().map(|s| s.to_string()));
+        v
+    };
+    let with = |base: &[&str], extra: &[&str]| -> Vec<String> {
+        base.iter().chain(extra).map(|s| s.to_string()).collect()
+    };
+    let fl_sim = ["fl-sim", "--data", prep, "--out", "o"];
+    let fl_local = ["fl-train-local", "--data", prep, "--init", "--out", "o"];
+    let combine = ["combine-reliability", "--paper", "--out", "o"];
+    let subset = shared("data/sisfall/subset");
+    let sisfall = [
+        "sisfall-prep",
+        "--input",
+        subset.to_str().unwrap(),
+        "--out",
+        "o",
+    ];
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (
+            with(&fl_sim, &["--learning-rate", "nan"]),
+            "--learning-rate NaN",
+        ),
+        (
+            with(&fl_sim, &["--learning-rate=-0.1"]),
+            "--learning-rate -0.1",
+        ),
+        (
+            with(&fl_sim, &["--classifier-learning-rate", "0"]),
+            "--classifier-learning-rate 0",
+        ),
+        (
+            with(&fl_sim, &["--rounds", "0"]),
+            "--rounds must be at least 1",
+        ),
+        (
+            with(&fl_sim, &["--epochs", "0"]),
+            "--epochs must be at least 1",
+        ),
+        (
+            with(&fl_sim, &["--local-epochs", "0"]),
+            "--local-epochs must be at least 1",
+        ),
+        (
+            with(&fl_sim, &["--client-fraction", "0"]),
+            "--client-fraction 0",
+        ),
+        (with(&fl_sim, &["--dropout-rate", "1"]), "--dropout-rate 1"),
+        (with(&fl_sim, &["--threshold", "1.5"]), "--threshold 1.5"),
+        (
+            with(&fl_local, &["--local-epochs", "0"]),
+            "--local-epochs must be at least 1",
+        ),
+        (
+            with(&fl_local, &["--learning-rate", "inf"]),
+            "--learning-rate inf",
+        ),
+        (
+            with(&fl_local, &["--batch-size", "0"]),
+            "--batch-size must be at least 1",
+        ),
+        (localizer(&["--group-gap", "0"]), "--group-gap 0"),
+        (localizer(&["--group-gap=-5"]), "--group-gap -5"),
+        (localizer(&["--test-fraction", "1"]), "--test-fraction 1"),
+        (
+            localizer(&["--models", "mlp", "--mlp-batch", "0"]),
+            "--mlp-batch must be",
+        ),
+        (
+            localizer(&["--models", "mlp", "--mlp-epochs", "0"]),
+            "--mlp-epochs must be",
+        ),
+        (
+            localizer(&["--models", "mlp", "--mlp-hidden", "64,0"]),
+            "--mlp-hidden \"64,0\"",
+        ),
+        (
+            localizer(&["--models", "mlp", "--mlp-learning-rate", "0"]),
+            "--mlp-learning-rate 0",
+        ),
+        (
+            localizer(&["--min-samples-leaf", "0"]),
+            "--min-samples-leaf must be",
+        ),
+        (localizer(&["--max-depth", "0"]), "--max-depth must be"),
+        (
+            localizer(&["--rf-max-features", "0"]),
+            "--rf-max-features must be",
+        ),
+        (
+            localizer(&["--gb-learning-rate", "nan"]),
+            "--gb-learning-rate NaN",
+        ),
+        (
+            localizer(&["--gb-max-depth", "0"]),
+            "--gb-max-depth must be",
+        ),
+        (localizer(&["--gb-subsample", "1.5"]), "--gb-subsample 1.5"),
+        (
+            localizer(&["--gp-fit-subset", "0"]),
+            "--gp-fit-subset must be",
+        ),
+        (
+            localizer(&["--gp-max-train", "0"]),
+            "--gp-max-train must be",
+        ),
+        (localizer(&["--rf-trees", "0"]), "--rf-trees and --gb-trees"),
+        (
+            with(&combine, &["--draws", "0"]),
+            "--draws must be at least 1",
+        ),
+        (
+            with(&combine, &["--max-false-alarms-per-day", "nan"]),
+            "--max-false-alarms-per-day NaN",
+        ),
+        (
+            with(&combine, &["--max-false-alarms-per-day=-1"]),
+            "--max-false-alarms-per-day -1",
+        ),
+        (with(&combine, &["--min-recall", "1.5"]), "--min-recall"),
+        (with(&sisfall, &["--rate", "0"]), "--rate 0"),
+        (with(&sisfall, &["--window", "0"]), "--window and --step"),
+        (
+            with(&sisfall, &["--labeled-fraction", "1.5"]),
+            "--labeled-fraction 1.5",
+        ),
+        (with(&sisfall, &["--ewm-alpha", "1.5"]), "--ewm-alpha"),
+    ];
+    let mut failures = Vec::new();
+    for (args, expected) in &cases {
+        let o = t.cmd().args(args).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        let wrote = t.path("o").exists();
+        if o.status.code() != Some(2) || !err.contains(expected) || wrote {
+            failures.push(format!(
+                "{args:?}: exit {:?}, wrote {wrote}, expected {expected:?} in: {err}",
+                o.status.code()
+            ));
+        }
+        let _ = std::fs::remove_dir_all(t.path("o"));
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}

@@ -13,17 +13,38 @@ fn main() -> ExitCode {
     match dispatch(cli) {
         Ok(Outcome::Success) => ExitCode::SUCCESS,
         Ok(Outcome::CheckFailed(why)) => {
-            eprintln!("check failed: {why}");
+            say(&format!("check failed: {why}"));
             ExitCode::from(1)
         }
+        // The reader of stdout went away (`| head`): nothing is wrong with the run, and there
+        // is no one to tell; end quietly, as ripgrep does.
+        Err(err) if broken_pipe(&err) => ExitCode::SUCCESS,
         Err(err) => {
-            eprintln!("error: {err}");
+            let mut text = format!("error: {err}\n");
             for cause in err.chain().skip(1) {
-                eprintln!("  caused by: {cause}");
+                text += &format!("  caused by: {cause}\n");
             }
+            say(text.trim_end());
             ExitCode::from(2)
         }
     }
+}
+
+/// A line on stderr; a stderr that cannot be written (full, closed) must not turn an exit
+/// status into a panic.
+fn say(text: &str) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr().lock(), "{text}");
+}
+
+fn broken_pipe(err: &anyhow::Error) -> bool {
+    use std::io::ErrorKind::BrokenPipe;
+    err.chain().any(|cause| {
+        let io = cause.downcast_ref::<std::io::Error>().map(|e| e.kind());
+        // The JSON summary's writer wraps the io error in its own.
+        let json = (cause.downcast_ref::<serde_json::Error>()).and_then(|e| e.io_error_kind());
+        io == Some(BrokenPipe) || json == Some(BrokenPipe)
+    })
 }
 
 /// Environment and allocator settings: process-wide, so made here, before any thread starts,

@@ -8,7 +8,7 @@
 //! kept and a warning says how many bytes at the end were unreadable. In a file that does end
 //! in the magic, any damage is an error naming the file and the record at fault.
 
-use std::io::{BufReader, Read, Seek, SeekFrom};
+use std::io::{BufReader, Read, Seek, SeekFrom, Write as _};
 use std::path::Path;
 
 use mcap::sans_io::LinearReaderOptions;
@@ -338,7 +338,11 @@ pub fn messages<E: From<BagError>>(
     })?;
     if let Some(t) = cut {
         // The library has no other channel to the user; this matches the commands' warnings.
-        eprintln!("warning: {}", truncation_warning(path, &t));
+        let _ = writeln!(
+            std::io::stderr(),
+            "warning: {}",
+            truncation_warning(path, &t)
+        );
     }
     Ok(())
 }

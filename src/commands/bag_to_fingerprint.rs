@@ -15,7 +15,7 @@ use crate::bag::fingerprint::{
     Alignment, SurveySettings, SurveySummary, fingerprint_table, poses_csv,
 };
 use crate::formats::fingerprint::{AnchorsDoc, sidecar};
-use crate::io::{Manifest, write_file_atomic, write_json_atomic};
+use crate::io::{FileSet, Manifest};
 
 pub const FILES: &[FileDoc] = &[
     FileDoc {
@@ -303,15 +303,14 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
         ex.rssi.len(),
         args.bag.display()
     ));
-    if let Some(p) = &args.poses_csv {
-        write_file_atomic(
-            p,
-            &poses_csv(&ex, &args.odom_topic, &args.tf_topic)?,
-            args.force,
-        )?;
-        ctx.info(format!("wrote {}", p.display()));
-    }
+    // The table, its sidecars and --poses-csv appear together, or (a failed run) not at all.
+    let mut files = FileSet::new(args.force);
     let Some(out) = args.out.clone() else {
+        if let Some(p) = &args.poses_csv {
+            files.add(p, &poses_csv(&ex, &args.odom_topic, &args.tf_topic)?)?;
+            files.commit()?;
+            ctx.info(format!("wrote {}", p.display()));
+        }
         return print_decoded(&args, bag.storage(), &ex, ctx);
     };
     check_streams(&args, &ex)?;
@@ -335,21 +334,19 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     );
     let anchors_path = sidecar(&out, ".anchors.json");
     let manifest_path = sidecar(&out, ".manifest.json");
-    write_file_atomic(&out, &table.csv, args.force)?;
-    write_json_atomic(
-        &anchors_path,
-        &AnchorsDoc::new(&table.anchors, args.fill),
-        args.force,
-    )?;
+    files.add(&out, &table.csv)?;
+    files.add_json(&anchors_path, &AnchorsDoc::new(&table.anchors, args.fill))?;
     manifest.add_output(out.display().to_string());
     manifest.add_output(anchors_path.display().to_string());
     if let Some(p) = &args.poses_csv {
+        files.add(p, &poses_csv(&ex, &args.odom_topic, &args.tf_topic)?)?;
         manifest.add_output(p.display().to_string());
     }
     manifest.detail("summary", &summary);
     manifest.detail("bad_rssi_readings", ex.bad_readings);
     manifest.finish();
-    write_json_atomic(&manifest_path, &manifest, args.force)?;
+    files.add_json(&manifest_path, &manifest)?;
+    files.commit()?;
     ctx.info(format!("wrote {}", out.display()));
     ctx.print_summary(&summary, &summary.render_table())?;
     Ok(Outcome::Success)

@@ -209,6 +209,14 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
             bail!("{name}: {v} is not a probability in [0, 1]");
         }
     }
+    if args.draws == 0 {
+        bail!("--draws must be at least 1");
+    }
+    if let Some(max) = args.max_false_alarms_per_day
+        && !(max.is_finite() && max >= 0.0)
+    {
+        bail!("--max-false-alarms-per-day {max} must be a finite number ≥ 0");
+    }
     let spec = build_spec(&args)?;
     let policies = parse_policies(&args)?;
     let report = analyse(&spec, &policies, args.draws, args.seed)?;

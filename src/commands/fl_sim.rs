@@ -303,6 +303,23 @@ impl Args {
                 self.proximal_mu
             );
         }
+        for (flag, rate) in [
+            ("--learning-rate", self.learning_rate),
+            ("--classifier-learning-rate", self.classifier_learning_rate),
+        ] {
+            if !(rate.is_finite() && rate > 0.0) {
+                bail!("{flag} {rate} must be a finite number > 0");
+            }
+        }
+        for (flag, n) in [
+            ("--rounds", self.rounds),
+            ("--epochs", self.epochs),
+            ("--local-epochs", self.local_epochs),
+        ] {
+            if n == 0 {
+                bail!("{flag} must be at least 1");
+            }
+        }
         if !(0.0..1.0).contains(&self.dropout_rate) {
             bail!("--dropout-rate {} must be in [0, 1)", self.dropout_rate);
         }

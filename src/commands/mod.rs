@@ -29,13 +29,14 @@ impl RunContext {
     /// An informational line on stderr, unless `--quiet`.
     pub fn info(&self, message: impl std::fmt::Display) {
         if !self.quiet {
-            eprintln!("{message}");
+            // A stderr that cannot be written (full, closed) is no reason to fail the run.
+            let _ = writeln!(std::io::stderr().lock(), "{message}");
         }
     }
 
     /// A warning on stderr (shown even with `--quiet`: it says something went wrong).
     pub fn warn(&self, message: impl std::fmt::Display) {
-        eprintln!("warning: {message}");
+        let _ = writeln!(std::io::stderr().lock(), "warning: {message}");
     }
 
     /// `requested` worker threads (a `flag`'s value), at most as many as the machine runs at

@@ -10,7 +10,7 @@ use super::{FileDoc, Outcome, RunContext};
 use crate::formats::fingerprint::{
     self, Anchors, ColumnDefaults, FingerprintColumns, FingerprintError, Positions, ReadSpec,
 };
-use crate::io::{InputFile, Manifest, RunOutput, write_file_atomic, write_json_atomic};
+use crate::io::{FileSet, InputFile, Manifest, RunOutput};
 use crate::localize::eval::EvalConfig;
 use crate::localize::gp::GpParams;
 use crate::localize::mlp::MlpParams;
@@ -284,6 +284,33 @@ fn hyperparameters(args: &Args) -> Result<Hyperparameters> {
                 args.mlp_hidden
             )
         })?;
+    if hidden.contains(&0) {
+        bail!(
+            "--mlp-hidden {:?}: every layer needs at least 1 unit",
+            args.mlp_hidden
+        );
+    }
+    let counts = [
+        ("--min-samples-leaf", args.min_samples_leaf),
+        ("--mlp-epochs", args.mlp_epochs),
+        ("--mlp-batch", args.mlp_batch),
+        ("--gb-max-depth", args.gb_max_depth),
+        ("--gp-fit-subset", args.gp_fit_subset),
+        ("--gp-max-train", args.gp_max_train),
+        ("--max-depth", args.max_depth.unwrap_or(1)),
+        ("--rf-max-features", args.rf_max_features.unwrap_or(1)),
+    ];
+    if let Some((flag, _)) = counts.iter().find(|(_, v)| *v == 0) {
+        bail!("{flag} must be at least 1 (leave --max-depth and --rf-max-features out for none)");
+    }
+    for (flag, rate) in [
+        ("--mlp-learning-rate", args.mlp_learning_rate),
+        ("--gb-learning-rate", args.gb_learning_rate),
+    ] {
+        if !(rate.is_finite() && rate > 0.0) {
+            bail!("{flag} {rate} must be a finite number > 0");
+        }
+    }
     if args.gb_subsample <= 0.0 || args.gb_subsample > 1.0 {
         bail!("--gb-subsample {} must be in (0, 1]", args.gb_subsample);
     }
@@ -292,7 +319,7 @@ fn hyperparameters(args: &Args) -> Result<Hyperparameters> {
     }
     let tree = TreeParams {
         max_depth: args.max_depth,
-        min_samples_leaf: args.min_samples_leaf.max(1),
+        min_samples_leaf: args.min_samples_leaf,
         ..TreeParams::default()
     };
     Ok(Hyperparameters {
@@ -321,7 +348,7 @@ fn hyperparameters(args: &Args) -> Result<Hyperparameters> {
         gb_subsample: args.gb_subsample,
         gb: TreeParams {
             max_depth: Some(args.gb_max_depth),
-            min_samples_leaf: args.min_samples_leaf.max(1),
+            min_samples_leaf: args.min_samples_leaf,
             ..TreeParams::default()
         },
         gp: GpParams {
@@ -350,6 +377,12 @@ fn train_settings(args: &Args) -> Result<TrainSettings<'_>> {
     };
     if !(args.test_fraction > 0.0 && args.test_fraction < 1.0) {
         bail!("--test-fraction {} must be in (0, 1)", args.test_fraction);
+    }
+    // A gap of 0 s or less makes every row its own session (and the grouped split a crawl).
+    if let Some(gap) = args.group_gap
+        && !(gap.is_finite() && gap > 0.0)
+    {
+        bail!("--group-gap {gap} must be a number of seconds > 0");
     }
     Ok(TrainSettings {
         fingerprint,
@@ -551,14 +584,11 @@ fn run_predict(
     mut manifest: Manifest,
     ctx: &RunContext,
 ) -> Result<Outcome> {
-    if let Some(o) = req.out
-        && o.exists()
-        && !req.force
-    {
-        bail!(
-            "output {} already exists (use --force to overwrite it)",
-            o.display()
-        );
+    // Refused before any work: the table and its manifest are one output.
+    if let Some(o) = req.out {
+        let check = FileSet::new(req.force);
+        check.check(o)?;
+        check.check(&PathBuf::from(format!("{}.manifest.json", o.display())))?;
     }
     let localizer = Localizer::load(req.model)?;
     manifest.add_input(&req.model.join("localizer.json"))?;
@@ -581,7 +611,8 @@ fn run_predict(
     let mde = training::mean_error(&preds);
     let csv = training::predictions_csv(&preds, table.has_positions);
     if let Some(o) = req.out {
-        write_file_atomic(o, &csv, req.force)?;
+        let mut files = FileSet::new(req.force);
+        files.add(o, &csv)?;
         manifest.add_output(o.display().to_string());
         manifest.detail("rows", preds.len());
         manifest.detail("model", localizer.meta.model);
@@ -589,7 +620,8 @@ fn run_predict(
         manifest.detail("mean_distance_error", mde);
         manifest.finish();
         let manifest_path = PathBuf::from(format!("{}.manifest.json", o.display()));
-        write_json_atomic(&manifest_path, &manifest, true)?;
+        files.add_json(&manifest_path, &manifest)?;
+        files.commit()?;
         ctx.info(format!("wrote {}", o.display()));
     }
     let summary = training::PredictionReport::new(&localizer, &preds);

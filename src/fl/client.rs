@@ -40,11 +40,20 @@ impl LocalSettings {
     /// Checks what a command line or a run config could get wrong.
     pub fn validate(&self) -> Result<(), String> {
         let n = &self.network;
-        if self.batch_size == 0 || n.lstm_units == 0 || n.latent_units == 0 {
-            return Err("batch-size, lstm-units and latent-units must be positive".into());
+        for (key, value) in [
+            ("batch-size", self.batch_size),
+            ("lstm-units", n.lstm_units),
+            ("latent-units", n.latent_units),
+        ] {
+            if value == 0 {
+                return Err(format!("{key} must be at least 1"));
+            }
         }
         if !(n.l2.is_finite() && n.l2 >= 0.0) {
             return Err(format!("l2 {} must be a finite number ≥ 0", n.l2));
+        }
+        if self.local_epochs == 0 {
+            return Err("local-epochs must be at least 1".into());
         }
         if !(self.learning_rate.is_finite() && self.learning_rate > 0.0) {
             return Err(format!(

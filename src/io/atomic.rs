@@ -44,6 +44,90 @@ pub fn write_json_atomic<T: serde::Serialize>(path: &Path, value: &T, force: boo
     write_file_atomic(path, &bytes, force)
 }
 
+/// Files that make one output (a table with its manifest and sidecars): each is staged as a
+/// temporary file beside its target and [`FileSet::commit`] renames them into place, the
+/// first one added (the table, what Make depends on) last, so that it never exists without
+/// the others. Dropped without a commit, nothing appears.
+#[derive(Debug)]
+pub struct FileSet {
+    force: bool,
+    staged: Vec<(PathBuf, tempfile::NamedTempFile)>,
+}
+
+impl FileSet {
+    pub fn new(force: bool) -> Self {
+        Self {
+            force,
+            staged: Vec::new(),
+        }
+    }
+
+    /// Refuses `path` if it exists (without `force`) or is already in the set.
+    pub fn check(&self, path: &Path) -> Result<()> {
+        if path.exists() && !self.force {
+            bail!(
+                "output {} already exists (use --force to overwrite it)",
+                path.display()
+            );
+        }
+        if self.staged.iter().any(|(p, _)| p == path) {
+            bail!("{} is named as two of the outputs", path.display());
+        }
+        Ok(())
+    }
+
+    pub fn add(&mut self, path: &Path, bytes: &[u8]) -> Result<()> {
+        self.check(path)?;
+        let folder = parent_folder(path);
+        fs::create_dir_all(&folder)
+            .with_context(|| format!("cannot create folder {}", folder.display()))?;
+        let mut tmp = tempfile::Builder::new()
+            .prefix(&format!(".falltool-{}-", std::process::id()))
+            .suffix(".tmp")
+            .tempfile_in(&folder)
+            .with_context(|| format!("cannot create a temporary file in {}", folder.display()))?;
+        tmp.write_all(bytes)
+            .and_then(|_| tmp.flush())
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        staging_registry().push(tmp.path().to_path_buf());
+        self.staged.push((path.to_path_buf(), tmp));
+        Ok(())
+    }
+
+    pub fn add_json<T: serde::Serialize>(&mut self, path: &Path, value: &T) -> Result<()> {
+        let mut bytes = serde_json::to_vec_pretty(value).context("cannot serialize JSON")?;
+        bytes.push(b'\n');
+        self.add(path, &bytes)
+    }
+
+    /// Renames every file into place, the first added last.
+    pub fn commit(mut self) -> Result<()> {
+        for (path, tmp) in self.staged.drain(..).rev() {
+            if path.exists() && !self.force {
+                bail!(
+                    "output {} appeared while running (use --force to overwrite it)",
+                    path.display()
+                );
+            }
+            let staged = tmp.path().to_path_buf();
+            tmp.persist(&path).map_err(|e| e.error).with_context(|| {
+                format!("cannot move the finished output to {}", path.display())
+            })?;
+            staging_registry().retain(|p| *p != staged);
+        }
+        Ok(())
+    }
+}
+
+impl Drop for FileSet {
+    fn drop(&mut self) {
+        let mut registry = staging_registry();
+        for (_, tmp) in &self.staged {
+            registry.retain(|p| p != tmp.path());
+        }
+    }
+}
+
 fn parent_folder(path: &Path) -> PathBuf {
     match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
@@ -51,7 +135,8 @@ fn parent_folder(path: &Path) -> PathBuf {
     }
 }
 
-/// The staging folders of the outputs this process is writing, for [`remove_staging_folders`].
+/// The staging folders (and staged files) of the outputs this process is writing, for
+/// [`remove_staging_folders`].
 static STAGING: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
 
 fn staging_registry() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
@@ -69,7 +154,12 @@ fn remove_folders(dirs: &[PathBuf]) {
     for dir in dirs {
         // The run's own thread may still be adding files: try again if it did meanwhile.
         for _ in 0..5 {
-            if fs::remove_dir_all(dir).is_ok() || !dir.exists() {
+            let removed = if dir.is_dir() {
+                fs::remove_dir_all(dir)
+            } else {
+                fs::remove_file(dir)
+            };
+            if removed.is_ok() || !dir.exists() {
                 break;
             }
         }
@@ -134,14 +224,16 @@ fn clean_stale(parent: &Path, name: &str, target: &Path) {
         }
         let path = entry.path();
         if is_old && !target.exists() && fs::rename(path.join("old"), target).is_ok() {
-            eprintln!(
+            let _ = writeln!(
+                std::io::stderr(),
                 "note: restored {} from {} (a run killed while replacing it, pid {pid})",
                 target.display(),
                 path.display()
             );
         }
         if fs::remove_dir_all(&path).is_ok() {
-            eprintln!(
+            let _ = writeln!(
+                std::io::stderr(),
                 "note: removed {}, left by a run that was killed (pid {pid})",
                 path.display()
             );
@@ -481,5 +573,36 @@ mod tests {
         drop(out);
         assert!(!staging_registry().contains(&staging));
         assert_eq!(fs::read_dir(root.path()).unwrap().count(), 0);
+    }
+
+    #[test]
+    fn a_file_set_appears_whole_with_its_first_file_last() {
+        let root = tempfile::tempdir().unwrap();
+        let (table, manifest) = (
+            root.path().join("t.csv"),
+            root.path().join("t.manifest.json"),
+        );
+        {
+            let mut set = FileSet::new(false);
+            set.add(&table, b"a,b\n").unwrap();
+            set.add_json(&manifest, &[1]).unwrap();
+            // Dropped: a failed run leaves neither.
+        }
+        assert_eq!(fs::read_dir(root.path()).unwrap().count(), 0);
+        let mut set = FileSet::new(false);
+        set.add(&table, b"a,b\n").unwrap();
+        assert!(set.add(&table, b"again").is_err(), "one path, two outputs");
+        set.add_json(&manifest, &[1]).unwrap();
+        set.commit().unwrap();
+        // A rename sets the file's ctime: the table was renamed in after its manifest.
+        use std::os::unix::fs::MetadataExt as _;
+        let renamed = |p: &Path| {
+            let m = fs::metadata(p).unwrap();
+            (m.ctime(), m.ctime_nsec())
+        };
+        assert!(renamed(&table) >= renamed(&manifest));
+        assert_eq!(fs::read_dir(root.path()).unwrap().count(), 2);
+        let mut set = FileSet::new(false);
+        assert!(set.add(&manifest, b"x").is_err(), "exists, no --force");
     }
 }

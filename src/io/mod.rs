@@ -6,7 +6,7 @@ pub mod manifest;
 pub mod progress;
 pub mod run;
 
-pub use atomic::{OutputDir, write_file_atomic, write_json_atomic};
+pub use atomic::{FileSet, OutputDir, write_file_atomic, write_json_atomic};
 pub use manifest::{InputFile, Manifest};
 pub use progress::progress_bar;
 pub use run::RunOutput;

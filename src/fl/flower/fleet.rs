@@ -120,25 +120,21 @@ impl Fleet {
             .http_status_as_error(false)
             .timeout_global(Some(Duration::from_secs(120)))
             .timeout_connect(Some(Duration::from_secs(10)));
-        let scheme = match &connection.root_certificates {
-            None => "http",
-            Some(pem) => {
-                let _ = pem;
-                #[cfg(not(feature = "flower-tls"))]
-                return Err(FleetError::Tls(
-                    "this falltool was built without TLS (cargo feature flower-tls); use \
-                     --insecure on a trusted network, or rebuild with --features flower-tls"
-                        .into(),
-                ));
-                #[cfg(feature = "flower-tls")]
-                "https"
-            }
-        };
+        let tls = connection.root_certificates.is_some();
+        #[cfg(not(feature = "flower-tls"))]
+        if tls {
+            return Err(FleetError::Tls(
+                "this falltool was built without TLS (cargo feature flower-tls); use --insecure \
+                 on a trusted network, or rebuild with --features flower-tls"
+                    .into(),
+            ));
+        }
         #[cfg(feature = "flower-tls")]
         let builder = match &connection.root_certificates {
             Some(pem) => builder.tls_config(tls_config(pem)?),
             None => builder,
         };
+        let scheme = if tls { "https" } else { "http" };
         let agent = builder.build().new_agent();
         Ok(Self {
             agent,
@@ -162,7 +158,7 @@ impl Fleet {
     /// own runtime-version check requires.
     pub fn check_version(&self) -> Result<String, FleetError> {
         let url = format!("{}/openapi.json", self.base);
-        let theirs = self.retrying("openapi.json", || {
+        let theirs = self.retrying(|| {
             let mut response =
                 (self.agent.get(&url).call()).map_err(|e| Attempt::Transient(e.to_string()))?;
             let status = response.status().as_u16();
@@ -203,7 +199,7 @@ impl Fleet {
         request: &impl prost::Message,
     ) -> Result<Resp, FleetError> {
         let body = request.encode_to_vec();
-        self.retrying(rpc, || self.attempt(rpc, &body))
+        self.retrying(|| self.attempt(rpc, &body))
     }
 
     /// One Fleet RPC, tried once (the heartbeat: the next beat is the retry).
@@ -225,7 +221,6 @@ impl Fleet {
 
     fn retrying<T>(
         &self,
-        _rpc: &str,
         mut attempt: impl FnMut() -> Result<T, Attempt>,
     ) -> Result<T, FleetError> {
         let start = Instant::now();

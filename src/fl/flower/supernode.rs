@@ -224,9 +224,9 @@ impl SuperNode {
                 pulled.message_object_trees.into_iter().next(),
             ) else {
                 let check_due = last_status_check.elapsed() >= Duration::from_secs(2);
-                if let (true, true, Some(run)) =
-                    (self.settings.leave.when_run_finished, check_due, last_run)
-                {
+                // Only a node asked to leave with its run asks how the run is doing.
+                let watched = last_run.filter(|_| self.settings.leave.when_run_finished);
+                if let Some(run) = watched.filter(|_| check_due) {
                     last_status_check = Instant::now();
                     if self.run_finished(run)? {
                         return Ok(Served {
@@ -241,8 +241,12 @@ impl SuperNode {
             let start = Instant::now();
             let metadata = message.metadata.unwrap_or_default();
             let run = metadata.run_id;
-            let Some(config) = self.run_config(run)? else {
-                continue;
+            // A run whose config cannot be read gets error replies, as an app failure would.
+            let config = match self.run_config(run) {
+                Ok(Some(config)) => Ok(config),
+                Ok(None) => continue,
+                Err(e @ NodeError::RunConfig { .. }) => Err(e.to_string()),
+                Err(e) => return Err(e),
             };
             let Some(Received {
                 content,
@@ -252,9 +256,12 @@ impl SuperNode {
                 continue;
             };
             let app_start = Instant::now();
-            let result = match content {
-                Ok(content) => app.handle(run, &config, &metadata.message_type, &content),
-                Err(error) => Err(format!("the message carries an error: {}", error.reason)),
+            let result = match (content, config) {
+                (Ok(content), Ok(config)) => {
+                    app.handle(run, &config, &metadata.message_type, &content)
+                }
+                (Err(error), _) => Err(format!("the message carries an error: {}", error.reason)),
+                (_, Err(why)) => Err(why),
             };
             let app_seconds = app_start.elapsed().as_secs_f64();
             let (reply, report, error) = match result {
