@@ -20,11 +20,11 @@ fn main() -> ExitCode {
         // is no one to tell; end quietly, as ripgrep does.
         Err(err) if broken_pipe(&err) => ExitCode::SUCCESS,
         Err(err) => {
-            let mut text = format!("error: {err}\n");
+            let mut text = format!("error: {err}");
             for cause in err.chain().skip(1) {
-                text += &format!("  caused by: {cause}\n");
+                text += &format!("\n  caused by: {cause}");
             }
-            say(text.trim_end());
+            say(&text);
             ExitCode::from(2)
         }
     }
