@@ -339,3 +339,113 @@ fn meaningless_flag_values_exit_2_naming_the_flag_and_write_nothing() {
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+/// Every file of the run in `dir`, by relative path; manifest.json without what differs by
+/// design between runs (its times and measured durations, the command line, the output path
+/// and the thread count).
+fn run_files(dir: &std::path::Path) -> std::collections::BTreeMap<String, Vec<u8>> {
+    let mut files = std::collections::BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for entry in std::fs::read_dir(&d).unwrap().flatten() {
+            let path = entry.path();
+            if path.is_dir() {
+                stack.push(path);
+                continue;
+            }
+            let name = path.strip_prefix(dir).unwrap().display().to_string();
+            let mut bytes = std::fs::read(&path).unwrap();
+            if name.ends_with("manifest.json") {
+                let mut m: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+                let m = m.as_object_mut().unwrap();
+                for key in ["started_at", "finished_at", "command_line"] {
+                    m.remove(key);
+                }
+                if let Some(p) = m.get_mut("parameters").and_then(|p| p.as_object_mut()) {
+                    p.remove("threads");
+                    p.remove("out");
+                }
+                // The run record's measured durations (`*_seconds`, at any depth) and thread
+                // count.
+                fn drop_durations(v: &mut serde_json::Value) {
+                    match v {
+                        serde_json::Value::Object(o) => {
+                            o.retain(|k, _| k != "threads" && !k.ends_with("seconds"));
+                            o.values_mut().for_each(drop_durations);
+                        }
+                        serde_json::Value::Array(a) => a.iter_mut().for_each(drop_durations),
+                        _ => {}
+                    }
+                }
+                if let Some(d) = m.get_mut("details") {
+                    drop_durations(d);
+                }
+                bytes = serde_json::to_vec(m).unwrap();
+            }
+            files.insert(name, bytes);
+        }
+    }
+    files
+}
+
+#[test]
+fn the_same_seed_gives_the_same_bytes_across_runs_and_thread_counts() {
+    use crate::common::repo;
+    let t = CliTest::new();
+    let prep = subset_prep(&t);
+    let calib = repo().join("sample-data/calib2021/calibration_df.csv");
+    let runs: [(&str, Vec<String>); 2] = [
+        (
+            "fl-sim",
+            ["fl-sim", "--quick", "--data", prep.to_str().unwrap()]
+                .map(String::from)
+                .to_vec(),
+        ),
+        (
+            "train-localizer",
+            [
+                "train-localizer",
+                "--fingerprint",
+                calib.to_str().unwrap(),
+                "--x-col",
+                "x",
+                "--y-col",
+                "y",
+                "--rssi-cols",
+                "rssi_*",
+                "--models",
+                "random-forest,decision-tree,gradient-boosting,mlp",
+                "--mlp-epochs",
+                "20",
+            ]
+            .map(String::from)
+            .to_vec(),
+        ),
+    ];
+    for (name, args) in runs {
+        let mut outputs = Vec::new();
+        for (i, threads) in ["1", "2", "2"].into_iter().enumerate() {
+            let out = format!("{name}-{i}");
+            let o = t
+                .cmd()
+                .arg("-q")
+                .args(&args)
+                .args(["--threads", threads, "--out", &out])
+                .output()
+                .unwrap();
+            crate::common::assert_success(&o);
+            outputs.push(run_files(&t.path(&out)));
+        }
+        assert!(outputs[0].len() > 2, "{name}: {:?}", outputs[0].keys());
+        for (i, other) in outputs.iter().enumerate().skip(1) {
+            assert_eq!(
+                outputs[0].keys().collect::<Vec<_>>(),
+                other.keys().collect::<Vec<_>>(),
+                "{name}"
+            );
+            for (file, bytes) in &outputs[0] {
+                assert!(bytes == &other[file], "{name}: {file} differs in run {i}");
+            }
+        }
+    }
+}
