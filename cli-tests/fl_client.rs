@@ -10,39 +10,16 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use falltool::fl::flower::FLWR_VERSION;
-use falltool::fl::model::autoencoder_from_npy_dir;
 use serde_json::Value;
 
 use crate::common::{CliTest, read_json, repo};
-use crate::flower::{assert_flower_fedavg, explain, flwr_venv, loopback, prep, recomputed_updates};
+use crate::flower::{assert_fedavg_rounds, explain, flwr_venv, loopback, prep};
 
 /// The checks both federations share: two rounds, both clients in each, Flower's global
 /// weights fl-sim's FedAvg of the clients' recomputed updates; `native` the subjects whose
 /// node was fl-client, each having answered every message of its run.
 fn assert_federation(t: &CliTest, prep: &Path, native: &[&str]) {
-    let flower = t.path("fed/flower");
-    let history = read_json(&flower.join("history.json"));
-    let history = history.as_array().unwrap();
-    assert_eq!(history.len(), 2);
-    for round in 1..=2 {
-        let entry = &history[round - 1];
-        let clients = entry["train"]["clients"].as_array().unwrap();
-        let subjects: Vec<&str> = (clients.iter())
-            .map(|c| c["subject"].as_str().unwrap())
-            .collect();
-        assert_eq!(subjects, ["SA01", "SE06"], "round {round}");
-        assert_eq!(entry["train"]["failed"], Value::Array(vec![]));
-        let mse = entry["evaluate_metrics"]["reconstruction-mse"]
-            .as_f64()
-            .unwrap();
-        assert!(mse.is_finite() && mse > 0.0, "round {round}: {mse}");
-        let (arch, updates) = recomputed_updates(t, prep, &flower, round, &[]);
-        for (client, (_, n)) in clients.iter().zip(&updates) {
-            assert_eq!(client["num-examples"], *n);
-        }
-        let global = autoencoder_from_npy_dir(&arch, &flower.join(format!("rounds/{round:03}")));
-        assert_flower_fedavg(&global.unwrap(), &updates);
-    }
+    let history = assert_fedavg_rounds(t, prep, 2);
     for subject in ["SA01", "SE06"] {
         let record = t.path(&format!("fed/native/{subject}"));
         let log = std::fs::read_to_string(t.path(&format!("fed/logs/supernode-{subject}.log")));
@@ -96,13 +73,13 @@ fn assert_federation(t: &CliTest, prep: &Path, native: &[&str]) {
     }
 }
 
-#[test]
-fn a_federation_of_native_fl_clients_computes_fl_sims_fedavg() {
+/// Two rounds on the subset with the `native` subjects' nodes as fl-client, then the checks.
+fn federate(native: &str, native_subjects: &[&str]) {
     let Some(venv) = flwr_venv() else { return };
     let t = CliTest::new();
     let prep = prep(&t);
     let out = loopback(&t, &venv, &prep, "fed", 2)
-        .args(["--native", "all", "--no-classifier"])
+        .args(["--native", native, "--no-classifier"])
         .output()
         .unwrap();
     assert!(
@@ -110,24 +87,17 @@ fn a_federation_of_native_fl_clients_computes_fl_sims_fedavg() {
         "{}",
         explain(&out, &t.path("fed/logs"))
     );
-    assert_federation(&t, &prep, &["SA01", "SE06"]);
+    assert_federation(&t, &prep, native_subjects);
+}
+
+#[test]
+fn a_federation_of_native_fl_clients_computes_fl_sims_fedavg() {
+    federate("all", &["SA01", "SE06"]);
 }
 
 #[test]
 fn a_python_supernode_and_a_native_fl_client_train_in_one_federation() {
-    let Some(venv) = flwr_venv() else { return };
-    let t = CliTest::new();
-    let prep = prep(&t);
-    let out = loopback(&t, &venv, &prep, "fed", 2)
-        .args(["--native", "SE06", "--no-classifier"])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        explain(&out, &t.path("fed/logs"))
-    );
-    assert_federation(&t, &prep, &["SE06"]);
+    federate("SE06", &["SE06"]);
 }
 
 /// `fl-client` on `prep`'s SA01 against `address`, with an `extra` environment.

@@ -176,6 +176,39 @@ pub(crate) fn assert_flower_fedavg(global: &Params, updates: &[(Params, usize)])
     );
 }
 
+/// A 2-client federation's `rounds` rounds in `t`'s `fed/flower`: both clients answered each
+/// round, and the global weights after each are fl-sim's FedAvg of the clients' updates
+/// recomputed with fl-train-local from the weights Flower sent (see [`assert_flower_fedavg`]).
+/// Returns history.json.
+pub(crate) fn assert_fedavg_rounds(t: &CliTest, prep: &Path, rounds: usize) -> Value {
+    let flower = t.path("fed/flower");
+    let history = read_json(&flower.join("history.json"));
+    let entries = history.as_array().unwrap();
+    assert_eq!(entries.len(), rounds);
+    for round in 1..=rounds {
+        let entry = &entries[round - 1];
+        assert_eq!(entry["round"], round);
+        let clients = entry["train"]["clients"].as_array().unwrap();
+        let subjects: Vec<&str> = (clients.iter())
+            .map(|c| c["subject"].as_str().unwrap())
+            .collect();
+        assert_eq!(subjects, ["SA01", "SE06"], "round {round}");
+        assert_eq!(entry["train"]["failed"], Value::Array(vec![]));
+        let mse = entry["evaluate_metrics"]["reconstruction-mse"]
+            .as_f64()
+            .unwrap();
+        assert!(mse.is_finite() && mse > 0.0, "round {round}: {mse}");
+        // The same clients, the same seed and round, from the global weights Flower sent.
+        let (arch, updates) = recomputed_updates(t, prep, &flower, round, &[]);
+        for (client, (_, n)) in clients.iter().zip(&updates) {
+            assert_eq!(client["num-examples"], *n);
+        }
+        let global = autoencoder_from_npy_dir(&arch, &flower.join(format!("rounds/{round:03}")));
+        assert_flower_fedavg(&global.unwrap(), &updates);
+    }
+    history
+}
+
 #[test]
 fn a_flower_federation_of_falltool_clients_computes_fl_sims_fedavg_and_yields_a_detector() {
     let Some(venv) = flwr_venv() else { return };
@@ -202,32 +235,7 @@ fn a_flower_federation_of_falltool_clients_computes_fl_sims_fedavg_and_yields_a_
         assert_eq!(a, b, "{}", path.display());
     }
 
-    let history = read_json(&flower.join("history.json"));
-    let history = history.as_array().unwrap();
-    assert_eq!(history.len(), 2);
-    for round in 1..=2 {
-        let entry = &history[round - 1];
-        assert_eq!(entry["round"], round);
-        let clients = entry["train"]["clients"].as_array().unwrap();
-        let subjects: Vec<&str> = clients
-            .iter()
-            .map(|c| c["subject"].as_str().unwrap())
-            .collect();
-        assert_eq!(subjects, ["SA01", "SE06"], "round {round}");
-        assert_eq!(entry["train"]["failed"], Value::Array(vec![]));
-        let mse = entry["evaluate_metrics"]["reconstruction-mse"]
-            .as_f64()
-            .unwrap();
-        assert!(mse.is_finite() && mse > 0.0, "round {round}: {mse}");
-
-        // The same clients, the same seed and round, from the global weights Flower sent.
-        let (arch, updates) = recomputed_updates(&t, &prep, &flower, round, &[]);
-        for (client, (_, n)) in clients.iter().zip(&updates) {
-            assert_eq!(client["num-examples"], *n);
-        }
-        let global = autoencoder_from_npy_dir(&arch, &flower.join(format!("rounds/{round:03}")));
-        assert_flower_fedavg(&global.unwrap(), &updates);
-    }
+    assert_fedavg_rounds(&t, &prep, 2);
     let last = std::fs::read(flower.join("global/dense.w.npy")).unwrap();
     assert_eq!(
         last,

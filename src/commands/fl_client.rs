@@ -2,7 +2,6 @@
 //! itself and answers train/evaluate messages with fl-train-local's numerics, so an edge device
 //! needs this binary and no Python.
 
-use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -114,11 +113,12 @@ pub struct Args {
     pub force: bool,
 }
 
-/// The ClientApp this node runs: falltool's, one per run (each run has its own config).
+/// The ClientApp this node runs: falltool's, for the run in hand (each run has its own config;
+/// only the latest is kept, as each holds the subject's windows).
 struct NativeApp<'a> {
     data: &'a Path,
     subject: &'a str,
-    runs: HashMap<u64, Result<FalltoolApp, String>>,
+    current: Option<(u64, Result<FalltoolApp, String>)>,
 }
 
 impl ClientApp for NativeApp<'_> {
@@ -131,9 +131,14 @@ impl ClientApp for NativeApp<'_> {
         message_type: &str,
         content: &RecordDict,
     ) -> Result<(RecordDict, StepReport), String> {
+        if self.current.as_ref().is_some_and(|(r, _)| *r != run) {
+            self.current = None;
+        }
         let (data, subject) = (self.data, self.subject);
-        let app = (self.runs.entry(run))
-            .or_insert_with(|| FalltoolApp::new(config, data, subject).map_err(|e| e.to_string()));
+        let (_, app) = self.current.get_or_insert_with(|| {
+            let app = FalltoolApp::new(config, data, subject);
+            (run, app.map_err(|e| e.to_string()))
+        });
         let app = app.as_ref().map_err(Clone::clone)?;
         app.handle(message_type, content).map_err(|e| e.to_string())
     }
@@ -256,7 +261,7 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     let mut app = NativeApp {
         data: &args.data,
         subject: &args.subject,
-        runs: HashMap::new(),
+        current: None,
     };
     let served = node.serve(&mut app, &INTERRUPTED, |m| ctx.info(describe(m)))?;
     let (messages, stopped) = (served.answered, served.stopped);

@@ -270,7 +270,7 @@ fn finish(
 ) -> Result<Outcome> {
     run.write("autoencoder.safetensors", &model::to_safetensors(weights)?)?;
     if args.npy {
-        for (name, bytes) in model::to_npy(weights)? {
+        for (name, bytes) in model::to_npy(weights) {
             run.write(&format!("arrays/{name}"), &bytes)?;
         }
     }

@@ -172,19 +172,22 @@ pub fn autoencoder_files(path: &Path, weights: &Params) -> Vec<std::path::PathBu
         .collect()
 }
 
-/// Each tensor of `params` as `.npy` bytes (little-endian f32, C order), by name: byte for byte
-/// what `np.save` writes, so a reply built from them equals one a Python ClientApp builds.
-pub fn to_npy(params: &Params) -> Result<Vec<(String, Vec<u8>)>, FlError> {
-    let mut out = Vec::new();
-    for ((name, shape), values) in params.names.iter().zip(&params.shapes).zip(&params.values) {
-        let mut bytes = npy_header_f32(shape);
-        bytes.reserve(values.len() * 4);
-        for v in values {
-            bytes.extend_from_slice(&v.to_le_bytes());
-        }
-        out.push((format!("{name}.npy"), bytes));
+/// Each tensor of `params` as `.npy` bytes ([`npy_f32_bytes`]), by file name.
+pub fn to_npy(params: &Params) -> Vec<(String, Vec<u8>)> {
+    let tensors = params.names.iter().zip(&params.shapes).zip(&params.values);
+    (tensors.map(|((name, shape), values)| (format!("{name}.npy"), npy_f32_bytes(shape, values))))
+        .collect()
+}
+
+/// A float32 tensor as `.npy` bytes (little-endian, C order): byte for byte what `np.save`
+/// writes, so a reply built from them equals one a Python ClientApp builds.
+pub fn npy_f32_bytes(shape: &[usize], values: &[f32]) -> Vec<u8> {
+    let mut bytes = npy_header_f32(shape);
+    bytes.reserve(values.len() * 4);
+    for v in values {
+        bytes.extend_from_slice(&v.to_le_bytes());
     }
-    Ok(out)
+    bytes
 }
 
 /// numpy's `.npy` header (format 1.0) for a C-order little-endian float32 array of `shape`:

@@ -395,31 +395,31 @@ impl OutputDir {
                 .with_context(|| format!("cannot move the old {} aside", self.target.display()))?;
             let staged = staging.keep();
             unregister();
-            if let Err(e) = fs::rename(&staged, &self.target) {
+            let moved = self.rename_in(&staged);
+            if moved.is_err() {
                 let _ = fs::rename(&old, &self.target);
-                let _ = fs::remove_dir_all(&staged);
-                return Err(e).with_context(|| {
-                    format!(
-                        "cannot move the finished output into {}",
-                        self.target.display()
-                    )
-                });
             }
+            moved?;
             drop(trash);
             return Ok(self.target.clone());
         }
         let staged = staging.keep();
         unregister();
-        if let Err(e) = fs::rename(&staged, &self.target) {
-            let _ = fs::remove_dir_all(&staged);
-            return Err(e).with_context(|| {
+        self.rename_in(&staged)?;
+        Ok(self.target.clone())
+    }
+
+    /// Renames the staged folder to the target; on failure the staged copy is removed.
+    fn rename_in(&self, staged: &Path) -> Result<()> {
+        fs::rename(staged, &self.target).or_else(|e| {
+            let _ = fs::remove_dir_all(staged);
+            Err(e).with_context(|| {
                 format!(
                     "cannot move the finished output into {}",
                     self.target.display()
                 )
-            });
-        }
-        Ok(self.target.clone())
+            })
+        })
     }
 }
 

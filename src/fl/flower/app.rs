@@ -198,22 +198,15 @@ fn config_int(config: &[(String, Value)], key: &'static str) -> Result<usize, Ap
 
 /// The updated weights as `np.save` arrays, in the order the message named them.
 fn reply_arrays(weights: &Params, names: &[&str]) -> Result<Record, AppError> {
-    let npy = model::to_npy(weights)?;
     let mut out = Vec::new();
     for name in names {
-        let file = format!("{name}.npy");
         let i = (weights.names.iter().position(|n| n == name)).ok_or_else(|| AppError::Array {
             name: name.to_string(),
             why: "not a tensor of the autoencoder".into(),
         })?;
-        let (_, bytes) = npy
-            .iter()
-            .find(|(f, _)| *f == file)
-            .expect("to_npy names every tensor");
-        out.push((
-            name.to_string(),
-            ArrayData::numpy_f32(&weights.shapes[i], bytes.clone()),
-        ));
+        let (shape, values) = (&weights.shapes[i], &weights.values[i]);
+        let npy = model::npy_f32_bytes(shape, values);
+        out.push((name.to_string(), ArrayData::numpy_f32(shape, npy)));
     }
     Ok(Record::Arrays(out))
 }

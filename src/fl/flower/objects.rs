@@ -13,7 +13,7 @@
 //! A head lists each distinct child once, in first-use order, exactly as Python's dicts keyed by
 //! object id do, so the ids computed here equal flwr's for the same content.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 
 use prost::Message as _;
 use sha2::{Digest, Sha256};
@@ -155,7 +155,18 @@ pub enum Value {
     Bool(bool),
     Str(String),
     Bytes(Vec<u8>),
-    List(String),
+    List(List),
+}
+
+/// A list value, as the records' protobuf carries it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum List {
+    Double(Vec<f64>),
+    Sint(Vec<i64>),
+    Uint(Vec<u64>),
+    Bool(Vec<bool>),
+    Str(Vec<String>),
+    Bytes(Vec<Vec<u8>>),
 }
 
 impl Value {
@@ -240,7 +251,7 @@ impl Deflated {
 #[derive(Default)]
 struct Writer {
     objects: Vec<Object>,
-    seen: HashMap<String, ()>,
+    seen: HashSet<String>,
 }
 
 struct Written {
@@ -251,7 +262,7 @@ struct Written {
 impl Writer {
     fn add(&mut self, object: Object, children: Vec<proto::ObjectTree>) -> Written {
         let id = object.id.clone();
-        if self.seen.insert(id.clone(), ()).is_none() {
+        if self.seen.insert(id.clone()) {
             self.objects.push(object);
         }
         Written {
@@ -314,8 +325,10 @@ impl Writer {
         })
     }
 
-    fn record(&mut self, record: &Record) -> Written {
-        match record {
+    /// `name`'s record; a MetricRecord value that is not a number (or a list of them) is
+    /// refused, as flwr's MetricRecord refuses it.
+    fn record(&mut self, name: &str, record: &Record) -> Result<Written, ObjectError> {
+        Ok(match record {
             Record::Arrays(arrays) => {
                 let parts = arrays.iter().map(|(_, a)| self.array(a)).collect();
                 let names: Vec<&str> = arrays.iter().map(|(n, _)| n.as_str()).collect();
@@ -336,20 +349,25 @@ impl Writer {
                 )
             }
             Record::Metrics(items) => {
-                let body = proto::MetricRecord {
-                    items: (items.iter())
-                        .map(|(key, v)| proto::metric_record::Item {
-                            key: key.clone(),
-                            value: Some(metric_value(v)),
-                        })
-                        .collect(),
-                };
+                let mut body = proto::MetricRecord::default();
+                for (key, v) in items {
+                    let value = metric_value(v).ok_or_else(|| {
+                        malformed(
+                            &format!("(the {name:?} record)"),
+                            format!("metric {key:?} is {v:?}, not a number"),
+                        )
+                    })?;
+                    body.items.push(proto::metric_record::Item {
+                        key: key.clone(),
+                        value: Some(value),
+                    });
+                }
                 self.add(
                     encode("MetricRecord", &[], &body.encode_to_vec()),
                     Vec::new(),
                 )
             }
-        }
+        })
     }
 }
 
@@ -396,19 +414,29 @@ fn config_value(v: &Value) -> proto::ConfigRecordValue {
         Value::Bool(x) => V::Bool(*x),
         Value::Str(x) => V::String(x.clone()),
         Value::Bytes(x) => V::Bytes(x.clone()),
-        Value::List(x) => V::String(x.clone()),
+        Value::List(List::Double(vals)) => V::DoubleList(proto::DoubleList { vals: vals.clone() }),
+        Value::List(List::Sint(vals)) => V::SintList(proto::SintList { vals: vals.clone() }),
+        Value::List(List::Uint(vals)) => V::UintList(proto::UintList { vals: vals.clone() }),
+        Value::List(List::Bool(vals)) => V::BoolList(proto::BoolList { vals: vals.clone() }),
+        Value::List(List::Str(vals)) => V::StringList(proto::StringList { vals: vals.clone() }),
+        Value::List(List::Bytes(vals)) => V::BytesList(proto::BytesList { vals: vals.clone() }),
     };
     proto::ConfigRecordValue { value: Some(value) }
 }
 
-fn metric_value(v: &Value) -> proto::MetricRecordValue {
+/// A metric value; None for what a MetricRecord cannot hold (flwr's: numbers and their lists).
+fn metric_value(v: &Value) -> Option<proto::MetricRecordValue> {
     use proto::metric_record_value::Value as V;
-    let value = match *v {
-        Value::Sint(x) => V::Sint64(x),
-        Value::Uint(x) => V::Uint64(x),
-        _ => V::Double(v.as_f64().unwrap_or(f64::NAN)),
+    let value = match v {
+        Value::Double(x) => V::Double(*x),
+        Value::Sint(x) => V::Sint64(*x),
+        Value::Uint(x) => V::Uint64(*x),
+        Value::List(List::Double(vals)) => V::DoubleList(proto::DoubleList { vals: vals.clone() }),
+        Value::List(List::Sint(vals)) => V::SintList(proto::SintList { vals: vals.clone() }),
+        Value::List(List::Uint(vals)) => V::UintList(proto::UintList { vals: vals.clone() }),
+        _ => return None,
     };
-    proto::MetricRecordValue { value: Some(value) }
+    Some(proto::MetricRecordValue { value: Some(value) })
 }
 
 /// Deflates a message: `metadata` (its message id is computed here and set), and either
@@ -416,12 +444,14 @@ fn metric_value(v: &Value) -> proto::MetricRecordValue {
 pub fn deflate_message(
     mut metadata: proto::Metadata,
     content: Result<&RecordDict, proto::Error>,
-) -> (proto::Metadata, Deflated) {
+) -> Result<(proto::Metadata, Deflated), ObjectError> {
     let mut w = Writer::default();
     metadata.message_id = String::new();
     let (children, error) = match content {
         Ok(records) => {
-            let parts: Vec<Written> = records.0.iter().map(|(_, r)| w.record(r)).collect();
+            let parts: Vec<Written> = (records.0.iter())
+                .map(|(name, r)| w.record(name, r))
+                .collect::<Result<_, _>>()?;
             let names: Vec<&str> = records.0.iter().map(|(n, _)| n.as_str()).collect();
             (
                 vec![w.parent("RecordDict", parts, |ids| name_map(&names, ids))],
@@ -442,7 +472,7 @@ pub fn deflate_message(
         tree: root.tree,
         objects: w.objects,
     };
-    (metadata, deflated)
+    Ok((metadata, deflated))
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -563,29 +593,48 @@ fn inflate_array(store: &Store, id: &str, parent: &str) -> Result<ArrayData, Obj
     })
 }
 
-fn value_from_config(v: Option<proto::ConfigRecordValue>) -> Value {
+fn value_from_config(v: proto::ConfigRecordValue) -> Option<Value> {
     use proto::config_record_value::Value as V;
-    match v.and_then(|v| v.value) {
-        Some(V::Double(x)) => Value::Double(x),
-        Some(V::Sint64(x)) => Value::Sint(x),
-        Some(V::Uint64(x)) => Value::Uint(x),
-        Some(V::Bool(x)) => Value::Bool(x),
-        Some(V::String(x)) => Value::Str(x),
-        Some(V::Bytes(x)) => Value::Bytes(x),
-        Some(other) => Value::List(format!("{other:?}")),
-        None => Value::List(String::new()),
-    }
+    Some(match v.value? {
+        V::Double(x) => Value::Double(x),
+        V::Sint64(x) => Value::Sint(x),
+        V::Uint64(x) => Value::Uint(x),
+        V::Bool(x) => Value::Bool(x),
+        V::String(x) => Value::Str(x),
+        V::Bytes(x) => Value::Bytes(x),
+        V::DoubleList(l) => Value::List(List::Double(l.vals)),
+        V::SintList(l) => Value::List(List::Sint(l.vals)),
+        V::UintList(l) => Value::List(List::Uint(l.vals)),
+        V::BoolList(l) => Value::List(List::Bool(l.vals)),
+        V::StringList(l) => Value::List(List::Str(l.vals)),
+        V::BytesList(l) => Value::List(List::Bytes(l.vals)),
+    })
 }
 
-fn value_from_metric(v: Option<proto::MetricRecordValue>) -> Value {
+fn value_from_metric(v: proto::MetricRecordValue) -> Option<Value> {
     use proto::metric_record_value::Value as V;
-    match v.and_then(|v| v.value) {
-        Some(V::Double(x)) => Value::Double(x),
-        Some(V::Sint64(x)) => Value::Sint(x),
-        Some(V::Uint64(x)) => Value::Uint(x),
-        Some(other) => Value::List(format!("{other:?}")),
-        None => Value::List(String::new()),
-    }
+    Some(match v.value? {
+        V::Double(x) => Value::Double(x),
+        V::Sint64(x) => Value::Sint(x),
+        V::Uint64(x) => Value::Uint(x),
+        V::DoubleList(l) => Value::List(List::Double(l.vals)),
+        V::SintList(l) => Value::List(List::Sint(l.vals)),
+        V::UintList(l) => Value::List(List::Uint(l.vals)),
+    })
+}
+
+/// A record's items, each with its value (flwr never writes an item without one).
+fn items<T>(
+    id: &str,
+    items: impl IntoIterator<Item = (String, Option<T>)>,
+    value: impl Fn(T) -> Option<Value>,
+) -> Result<Vec<(String, Value)>, ObjectError> {
+    (items.into_iter())
+        .map(|(key, v)| match v.and_then(&value) {
+            Some(v) => Ok((key, v)),
+            None => Err(malformed(id, format!("item {key:?} has no value"))),
+        })
+        .collect()
 }
 
 fn inflate_record(store: &Store, id: &str, parent: &str) -> Result<Record, ObjectError> {
@@ -605,17 +654,13 @@ fn inflate_record(store: &Store, id: &str, parent: &str) -> Result<Record, Objec
         }
         "ConfigRecord" => {
             let r = proto::ConfigRecord::decode(d.body).map_err(bad_proto)?;
-            let items = r.items.into_iter();
-            Ok(Record::Configs(
-                items.map(|i| (i.key, value_from_config(i.value))).collect(),
-            ))
+            let pairs = r.items.into_iter().map(|i| (i.key, i.value));
+            Ok(Record::Configs(items(id, pairs, value_from_config)?))
         }
         "MetricRecord" => {
             let r = proto::MetricRecord::decode(d.body).map_err(bad_proto)?;
-            let items = r.items.into_iter();
-            Ok(Record::Metrics(
-                items.map(|i| (i.key, value_from_metric(i.value))).collect(),
-            ))
+            let pairs = r.items.into_iter().map(|i| (i.key, i.value));
+            Ok(Record::Metrics(items(id, pairs, value_from_metric)?))
         }
         other => Err(ObjectError::Type {
             id: id.to_string(),
@@ -685,9 +730,23 @@ mod tests {
             ),
             (
                 "client".into(),
-                Record::Configs(vec![("subject".into(), Value::Str("SA01".into()))]),
+                Record::Configs(vec![
+                    ("subject".into(), Value::Str("SA01".into())),
+                    ("ids".into(), Value::List(List::Sint(vec![-1, 2]))),
+                    ("names".into(), Value::List(List::Str(vec!["a".into()]))),
+                ]),
             ),
         ])
+    }
+
+    #[test]
+    fn a_metric_that_is_not_a_number_is_refused() {
+        let content = RecordDict(vec![(
+            "metrics".into(),
+            Record::Metrics(vec![("who".into(), Value::Str("SA01".into()))]),
+        )]);
+        let err = deflate_message(proto::Metadata::default(), Ok(&content)).unwrap_err();
+        assert!(err.to_string().contains("metric \"who\" is Str"), "{err}");
     }
 
     #[test]
@@ -698,7 +757,7 @@ mod tests {
             ..Default::default()
         };
         let content = sample();
-        let (metadata, deflated) = deflate_message(metadata, Ok(&content));
+        let (metadata, deflated) = deflate_message(metadata, Ok(&content)).unwrap();
         assert_eq!(metadata.message_id, deflated.message_id);
         let store: Store = (deflated.objects.iter())
             .map(|o| (o.id.clone(), o.content.clone()))
@@ -779,11 +838,7 @@ mod tests {
             arrays.push((name, ArrayData::numpy_f32(&shape, npy)));
         }
         // falltool's .npy writer gives np.save's bytes, so its replies are numpy's too.
-        for ((_, ours), (_, theirs)) in crate::fl::model::to_npy(&params)
-            .unwrap()
-            .iter()
-            .zip(&arrays)
-        {
+        for ((_, ours), (_, theirs)) in crate::fl::model::to_npy(&params).iter().zip(&arrays) {
             assert_eq!(ours, &theirs.data);
         }
         let content = RecordDict(vec![
@@ -803,7 +858,7 @@ mod tests {
                 ]),
             ),
         ]);
-        let (metadata, deflated) = deflate_message(metadata, Ok(&content));
+        let (metadata, deflated) = deflate_message(metadata, Ok(&content)).unwrap();
         assert_eq!(metadata.message_id, g["message_id"].as_str().unwrap());
         let ids: Vec<&str> = deflated.objects.iter().map(|o| o.id.as_str()).collect();
         let expected: Vec<&str> = (g["object_ids"].as_array().unwrap().iter())

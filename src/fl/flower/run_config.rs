@@ -31,7 +31,11 @@ impl RunConfig {
     ) -> Result<Self, RunConfigError> {
         let mut config = defaults(fab)?;
         for (key, scalar) in overrides {
-            config.insert(key.clone(), scalar_value(scalar));
+            let value = scalar_value(scalar).ok_or_else(|| RunConfigError::Key {
+                key: key.clone(),
+                why: "the run overrides it with no value".into(),
+            })?;
+            config.insert(key.clone(), value);
         }
         Ok(Self(config))
     }
@@ -77,17 +81,16 @@ impl RunConfig {
     }
 }
 
-fn scalar_value(s: &proto::Scalar) -> Value {
+fn scalar_value(s: &proto::Scalar) -> Option<Value> {
     use proto::scalar::Scalar as S;
-    match &s.scalar {
-        Some(S::Double(x)) => Value::Double(*x),
-        Some(S::Uint64(x)) => Value::Uint(*x),
-        Some(S::Sint64(x)) => Value::Sint(*x),
-        Some(S::Bool(x)) => Value::Bool(*x),
-        Some(S::String(x)) => Value::Str(x.clone()),
-        Some(S::Bytes(x)) => Value::Bytes(x.clone()),
-        None => Value::List(String::new()),
-    }
+    Some(match s.scalar.as_ref()? {
+        S::Double(x) => Value::Double(*x),
+        S::Uint64(x) => Value::Uint(*x),
+        S::Sint64(x) => Value::Sint(*x),
+        S::Bool(x) => Value::Bool(*x),
+        S::String(x) => Value::Str(x.clone()),
+        S::Bytes(x) => Value::Bytes(x.clone()),
+    })
 }
 
 fn defaults(fab: &[u8]) -> Result<BTreeMap<String, Value>, RunConfigError> {

@@ -453,7 +453,9 @@ impl SuperNode {
         let error = content.as_ref().err().cloned();
         // The message goes without its content, which follows as objects.
         let content_stub = error.is_none().then(proto::RecordDict::default);
-        let (metadata, deflated) = objects::deflate_message(metadata, content);
+        let message = to.message_id.clone();
+        let (metadata, deflated) = objects::deflate_message(metadata, content)
+            .map_err(|source| NodeError::Object { message, source })?;
         let pushed: proto::PushMessagesResponse = self.fleet.call(
             "push-messages",
             &proto::PushMessagesRequest {
