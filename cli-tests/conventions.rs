@@ -206,6 +206,21 @@ fn meaningless_flag_values_exit_2_naming_the_flag_and_write_nothing() {
     let fl_sim = ["fl-sim", "--data", prep, "--out", "o"];
     let fl_local = ["fl-train-local", "--data", prep, "--init", "--out", "o"];
     let combine = ["combine-reliability", "--paper", "--out", "o"];
+    let scenarios = repo().join("sample-data/pipeline/scenarios");
+    let detector = repo().join("sample-data/pipeline/detector");
+    let pipeline = [
+        "pipeline-run",
+        "--scenario",
+        scenarios.to_str().unwrap(),
+        "--detector",
+        detector.to_str().unwrap(),
+        "--localizer",
+        "L",
+        "--vision-model",
+        "v.onnx",
+        "--out",
+        "o",
+    ];
     let subset = shared("data/sisfall/subset");
     let sisfall = [
         "sisfall-prep",
@@ -323,6 +338,109 @@ fn meaningless_flag_values_exit_2_naming_the_flag_and_write_nothing() {
             "--labeled-fraction 1.5",
         ),
         (with(&sisfall, &["--ewm-alpha", "1.5"]), "--ewm-alpha"),
+        (
+            [
+                "yolo-convert",
+                "--input",
+                "E",
+                "--imgsz",
+                "70000x70000",
+                "--out",
+                "o",
+            ]
+            .map(String::from)
+            .to_vec(),
+            "at most 8192 pixels a side",
+        ),
+        (
+            [
+                "eval-vision",
+                "--data",
+                "D/data.yaml",
+                "--model",
+                "m.onnx",
+                "--runs",
+                "0",
+                "--out",
+                "o",
+            ]
+            .map(String::from)
+            .to_vec(),
+            "--runs must be at least 1",
+        ),
+        (
+            [
+                "eval-vision",
+                "--data",
+                "D/data.yaml",
+                "--model",
+                "m.onnx",
+                "--imgsz",
+                "100000",
+                "--out",
+                "o",
+            ]
+            .map(String::from)
+            .to_vec(),
+            "--imgsz 100000 must be between 32 and 8192",
+        ),
+        (
+            with(&pipeline, &["--confirm-frames", "0"]),
+            "--confirm-frames must be at least 1",
+        ),
+        (
+            with(&pipeline, &["--rssi-window-s", "0"]),
+            "--rssi-window-s 0 must be positive",
+        ),
+        (
+            with(&pipeline, &["--conf", "1.5"]),
+            "--conf 1.5 must be a probability",
+        ),
+        (
+            with(&pipeline, &["--min-recall", "2"]),
+            "--min-recall 2 must be a fraction",
+        ),
+        // Ran for hours: 5·10¹⁰ colour-bar ticks.
+        (
+            {
+                let mut v = localizer(&[]);
+                v[0] = "heatmap".into();
+                v.extend([
+                    "--map".into(),
+                    repo()
+                        .join("sample-data/calib2021-map/map.yaml")
+                        .display()
+                        .to_string(),
+                ]);
+                v.extend(["--range".into(), "-1e12:1".into()]);
+                v
+            },
+            "--range -1e12:1: an RSSI range lies within",
+        ),
+        // Windows of 1000 rows every row: 9·10⁹ values (37 GB).
+        (
+            with(
+                &sisfall,
+                &["--rate", "200", "--window", "1000", "--step", "1"],
+            ),
+            "use a larger --step",
+        ),
+        (
+            with(
+                &sisfall,
+                &["--smooth", "savgol", "--savgol-window", "100001"],
+            ),
+            "--savgol-window 100001 is above 1001",
+        ),
+        // 1e9 Hz ran for hours, allocating without bound.
+        (
+            with(&sisfall, &["--rate", "1e9"]),
+            "--rate 1000000000: above 2000 Hz",
+        ),
+        (
+            localizer(&["--missing-value", "nan"]),
+            "--missing-value NaN: must be a finite dBm value",
+        ),
     ];
     let mut failures = Vec::new();
     for (args, expected) in &cases {
@@ -340,9 +458,10 @@ fn meaningless_flag_values_exit_2_naming_the_flag_and_write_nothing() {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
-/// Every file of the run in `dir`, by relative path; manifest.json without what differs by
-/// design between runs (its times and measured durations, the command line, the output path
-/// and the thread count).
+/// Every file of the run in `dir`, by relative path, but the documented timing outputs
+/// (timing.json, comparison.csv, latency plots, events' latency_ms); manifest.json without
+/// what differs by design between runs (its start and finish times, the command line, the
+/// output path and the thread count). Measured durations anywhere else fail the comparison.
 fn run_files(dir: &std::path::Path) -> std::collections::BTreeMap<String, Vec<u8>> {
     let mut files = std::collections::BTreeMap::new();
     let mut stack = vec![dir.to_path_buf()];
@@ -354,7 +473,29 @@ fn run_files(dir: &std::path::Path) -> std::collections::BTreeMap<String, Vec<u8
                 continue;
             }
             let name = path.strip_prefix(dir).unwrap().display().to_string();
+            let file_name = path.file_name().unwrap().to_string_lossy().into_owned();
+            // The documented timing outputs hold measured times.
+            if file_name == "timing.json"
+                || file_name == "comparison.csv"
+                || (file_name.contains("latency") && file_name.ends_with(".png"))
+            {
+                continue;
+            }
             let mut bytes = std::fs::read(&path).unwrap();
+            if file_name.ends_with(".jsonl") {
+                let lines: Vec<String> = String::from_utf8(bytes)
+                    .unwrap()
+                    .lines()
+                    .map(|l| {
+                        let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
+                        if let Some(o) = v.as_object_mut() {
+                            o.remove("latency_ms");
+                        }
+                        v.to_string()
+                    })
+                    .collect();
+                bytes = lines.join("\n").into_bytes();
+            }
             if name.ends_with("manifest.json") {
                 let mut m: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
                 let m = m.as_object_mut().unwrap();
@@ -364,21 +505,6 @@ fn run_files(dir: &std::path::Path) -> std::collections::BTreeMap<String, Vec<u8
                 if let Some(p) = m.get_mut("parameters").and_then(|p| p.as_object_mut()) {
                     p.remove("threads");
                     p.remove("out");
-                }
-                // The run record's measured durations (`*_seconds`, at any depth) and thread
-                // count.
-                fn drop_durations(v: &mut serde_json::Value) {
-                    match v {
-                        serde_json::Value::Object(o) => {
-                            o.retain(|k, _| k != "threads" && !k.ends_with("seconds"));
-                            o.values_mut().for_each(drop_durations);
-                        }
-                        serde_json::Value::Array(a) => a.iter_mut().for_each(drop_durations),
-                        _ => {}
-                    }
-                }
-                if let Some(d) = m.get_mut("details") {
-                    drop_durations(d);
                 }
                 bytes = serde_json::to_vec(m).unwrap();
             }
@@ -446,6 +572,343 @@ fn the_same_seed_gives_the_same_bytes_across_runs_and_thread_counts() {
             for (file, bytes) in &outputs[0] {
                 assert!(bytes == &other[file], "{name}: {file} differs in run {i}");
             }
+        }
+    }
+}
+
+/// Values that are legal but almost surely a slip run to the end (exit 0) with a warning that
+/// names the flag.
+#[test]
+fn legal_but_surprising_values_warn_naming_the_flag() {
+    use crate::common::{repo, shared};
+    let t = CliTest::new();
+    for rel in ["SA01/F01_SA01_R01.txt", "SA01/D01_SA01_R01.txt"] {
+        let p = t.path(&format!("S/{rel}"));
+        std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+        std::fs::copy(shared("data/sisfall/subset").join(rel), p).unwrap();
+    }
+    let sample = repo().join("sample-data");
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (
+            [
+                "sisfall-prep",
+                "--split",
+                "windows",
+                "--input",
+                "S",
+                "--labeled-fraction",
+                "0",
+            ]
+            .map(String::from)
+            .to_vec(),
+            "split labeled is empty (see --labeled-fraction)",
+        ),
+        (
+            [
+                "sisfall-prep",
+                "--split",
+                "windows",
+                "--input",
+                "S",
+                "--test-fraction",
+                "0",
+            ]
+            .map(String::from)
+            .to_vec(),
+            "split d_test is empty (see --test-fraction)",
+        ),
+        (
+            vec![
+                "heatmap".into(),
+                "--fingerprint".into(),
+                sample
+                    .join("calib2021/calibration_df.csv")
+                    .display()
+                    .to_string(),
+                "--x-col".into(),
+                "x".into(),
+                "--y-col".into(),
+                "y".into(),
+                "--rssi-cols".into(),
+                "rssi_*".into(),
+                "--map".into(),
+                sample.join("calib2021-map/map.yaml").display().to_string(),
+                "--block".into(),
+                "100000".into(),
+            ],
+            "--block 100000 px is larger than the map",
+        ),
+    ];
+    for (k, (args, expected)) in cases.iter().enumerate() {
+        let out = format!("o{k}");
+        let o = t.cmd().args(args).args(["--out", &out]).output().unwrap();
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(0), "{args:?}: {stderr}");
+        assert!(
+            stderr.contains("warning:") && stderr.contains(expected),
+            "{args:?}: no warning {expected:?} in {stderr}"
+        );
+        assert!(t.path(&out).join("manifest.json").is_file());
+    }
+}
+
+/// The subcommands the test above leaves out: two runs with the same seed (and, where the
+/// command takes --threads, 1 and 2 threads) give the same bytes, the documented timing
+/// outputs and the manifests' times aside.
+#[test]
+fn every_other_subcommand_gives_the_same_bytes_twice() {
+    use crate::common::{onnxruntime_library, repo, shared};
+    let t = CliTest::new();
+    let sample = |rel: &str| repo().join("sample-data").join(rel).display().to_string();
+    let fixture = |rel: &str| {
+        repo()
+            .join("cli-tests/fixtures/eval-vision")
+            .join(rel)
+            .display()
+            .to_string()
+    };
+    // A tiny YOLO dataset and E-FPDS tree (as the subcommands' own tests draw them).
+    let img = image::RgbImage::from_fn(64, 48, |x, y| {
+        image::Rgb([(x * 3) as u8, (y * 5) as u8, 90])
+    });
+    for rel in [
+        "D/images/test/a.png",
+        "E/split1/a.png",
+        "E/split2/b.png",
+        "E/split3/c.png",
+    ] {
+        std::fs::create_dir_all(t.path(rel).parent().unwrap()).unwrap();
+        img.save(t.path(rel)).unwrap();
+    }
+    t.write(
+        "D/labels/test/a.txt",
+        "0 0.3125 0.3333 0.25 0.3333\n1 0.6875 0.5 0.3125 0.25\n",
+    );
+    t.write(
+        "D/data.yaml",
+        "path: .\ntest: images/test\nnames:\n  0: fallen\n  1: not_fallen\n",
+    );
+    t.write("E/split1/a.txt", "1 10 30 8 40\n-1 2 20 4 30\n");
+    t.write("E/split2/b.txt", "1 1 60 1 40\n");
+    t.write("E/split3/c.txt", "");
+    t.write(
+        "stages.toml",
+        "[[stages]]\nrole = \"detector\"\ntp = 980\nfn = 20\ntn = 9900\nfp = 100\n\n\
+         [[stages]]\nrole = \"navigation\"\nsuccesses = 19\ntrials = 20\n\n\
+         [[stages]]\nrole = \"confirmer\"\naccuracy = 0.96\n[load]\nrate_hz = 20\nstep = 10\n",
+    );
+    let subset = shared("data/sisfall/subset").display().to_string();
+    let bag = |rel: &str| -> Vec<String> {
+        [
+            "bag-to-fingerprint",
+            "--rssi-topic",
+            "/ble_scan",
+            "--rssi-id-field",
+            "readings[].anchor_id",
+            "--rssi-value-field",
+            "readings[].rssi",
+            "--bag",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .chain([sample(rel)])
+        .collect()
+    };
+    let strings = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    let mut runs: Vec<(&str, Vec<String>, bool, &str)> = vec![
+        (
+            "sisfall-prep",
+            strings(&["sisfall-prep", "--split", "windows", "--input", &subset]),
+            false,
+            "prep",
+        ),
+        (
+            "bag-to-fingerprint mcap",
+            bag("ble-bag/calib4_mcap"),
+            false,
+            "fp.csv",
+        ),
+        (
+            "bag-to-fingerprint db3",
+            bag("ble-bag/calib4_sqlite3"),
+            false,
+            "fp.csv",
+        ),
+        (
+            "heatmap",
+            strings(&[
+                "heatmap",
+                "--fingerprint",
+                &sample("calib2021/calibration_df.csv"),
+                "--x-col",
+                "x",
+                "--y-col",
+                "y",
+                "--rssi-cols",
+                "rssi_*",
+                "--map",
+                &sample("calib2021-map/map.yaml"),
+            ]),
+            false,
+            "heat",
+        ),
+        (
+            "yolo-convert",
+            strings(&[
+                "yolo-convert",
+                "--input",
+                "E",
+                "--train",
+                "1",
+                "--val",
+                "2",
+                "--test",
+                "3",
+                "--imgsz",
+                "32",
+            ]),
+            false,
+            "yolo",
+        ),
+        (
+            "combine-reliability",
+            strings(&[
+                "combine-reliability",
+                "--input",
+                "stages.toml",
+                "--draws",
+                "2000",
+            ]),
+            false,
+            "rel",
+        ),
+    ];
+    if cfg!(feature = "tract") {
+        runs.push((
+            "eval-vision",
+            strings(&[
+                "eval-vision",
+                "--data",
+                "D/data.yaml",
+                "--split",
+                "test",
+                "--backend",
+                "tract",
+                "--model",
+                &fixture("v8.onnx"),
+                "--model",
+                &fixture("v5.onnx"),
+            ]),
+            true,
+            "eval",
+        ));
+    }
+    let localizer = t.path("L");
+    let o = t
+        .cmd()
+        .args([
+            "train-localizer",
+            "-q",
+            "--fingerprint",
+            &sample("calib2021/calibration_df.csv"),
+        ])
+        .args([
+            "--x-col",
+            "x",
+            "--y-col",
+            "y",
+            "--rssi-cols",
+            "rssi_*",
+            "--models",
+            "decision-tree",
+        ])
+        .arg("--out")
+        .arg(&localizer)
+        .output()
+        .unwrap();
+    crate::common::assert_success(&o);
+    let model = crate::common::fall_model_path();
+    let ort = onnxruntime_library();
+    if model.is_file() && ort.is_some() {
+        runs.push((
+            "pipeline-run",
+            strings(&[
+                "pipeline-run",
+                "--scenario",
+                &sample("pipeline/scenarios"),
+                "--shared",
+                &shared("").display().to_string(),
+                "--detector",
+                &sample("pipeline/detector"),
+                "--localizer",
+                &localizer.display().to_string(),
+                "--vision-model",
+                &model.display().to_string(),
+                "--backend",
+                "ort",
+            ]),
+            false,
+            "pipe",
+        ));
+    } else {
+        crate::common::require(
+            None::<()>,
+            "the fall model and ONNX Runtime for pipeline-run",
+        );
+    }
+    for (name, args, threads, out) in &runs {
+        let mut outputs = Vec::new();
+        let thread_counts: &[Option<&str>] = if *threads {
+            &[Some("1"), Some("2")]
+        } else {
+            &[None, None]
+        };
+        for n in thread_counts {
+            let mut cmd = t.cmd();
+            cmd.arg("-q").args(args);
+            if let Some(lib) = &ort {
+                cmd.env("ORT_DYLIB_PATH", lib);
+            }
+            if let Some(n) = n {
+                cmd.args(["--threads", n]);
+            }
+            // The second run replaces the first's output (read into memory by then).
+            let o = cmd.args(["--out", out, "--force"]).output().unwrap();
+            crate::common::assert_success(&o);
+            let path = t.path(out);
+            let files = if path.is_dir() {
+                run_files(&path)
+            } else {
+                let mut m = std::collections::BTreeMap::new();
+                for e in std::fs::read_dir(t.dir.path()).unwrap().flatten() {
+                    let n = e.file_name().to_string_lossy().into_owned();
+                    if n.starts_with(out.trim_end_matches(".csv")) && e.path().is_file() {
+                        let mut bytes = std::fs::read(e.path()).unwrap();
+                        if n.ends_with("manifest.json") {
+                            let mut v: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+                            for key in ["started_at", "finished_at", "command_line"] {
+                                v.as_object_mut().unwrap().remove(key);
+                            }
+                            bytes = v.to_string().into_bytes();
+                        }
+                        m.insert(n, bytes);
+                    }
+                }
+                m
+            };
+            outputs.push(files);
+        }
+        assert!(!outputs[0].is_empty(), "{name}: no output");
+        assert_eq!(
+            outputs[0].keys().collect::<Vec<_>>(),
+            outputs[1].keys().collect::<Vec<_>>(),
+            "{name}"
+        );
+        for (file, bytes) in &outputs[0] {
+            assert!(
+                bytes == &outputs[1][file],
+                "{name}: {file} differs between the runs"
+            );
         }
     }
 }

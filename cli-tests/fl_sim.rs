@@ -447,6 +447,6 @@ fn a_thread_count_beyond_the_machine_is_capped_with_a_warning() {
     let expected = format!("--threads 100000 is more than the {cpus} CPUs");
     assert!(err.contains(&expected), "{err}");
     let manifest = read_json(&t.path("many/manifest.json"));
-    assert_eq!(manifest["details"]["threads"], cpus);
     assert_eq!(manifest["parameters"]["threads"], cpus);
+    assert_eq!(read_json(&t.path("many/timing.json"))["threads"], cpus);
 }

@@ -1,11 +1,13 @@
 //! End-to-end tests of the built `falltool` binary, one module per subcommand.
 
 mod authors_protocol;
+mod bad_inputs;
 mod bag_conformance;
 mod bag_to_fingerprint;
 mod combine_reliability;
 mod common;
 mod conventions;
+mod crash_safety;
 mod eval_vision;
 mod fl_client;
 mod fl_sim;

@@ -116,7 +116,8 @@ fn trains_all_six_models_on_real_calibration_data() {
     assert_eq!(model["missing_rssi"], -100.0);
     assert_eq!(model["model"], summary["chosen"]["model"]);
     let manifest = read_json(&t.path("loc/manifest.json"));
-    assert_eq!(manifest["details"]["timings"].as_array().unwrap().len(), 24);
+    let timing = read_json(&t.path("loc/timing.json"));
+    assert_eq!(timing["fits"].as_array().unwrap().len(), 24);
     assert_eq!(
         manifest["inputs"][0]["bytes"].as_u64().unwrap(),
         std::fs::metadata(&csv).unwrap().len()
@@ -240,9 +241,9 @@ fn parallel_evaluation_is_deterministic() {
             "{f} differs between --threads 1 and --threads 2"
         );
     }
-    let manifest = read_json(&t.path("two/manifest.json"));
-    assert_eq!(manifest["details"]["threads"], 2);
-    assert!(manifest["details"]["evaluation_seconds"].as_f64().unwrap() > 0.0);
+    let timing = read_json(&t.path("two/timing.json"));
+    assert_eq!(timing["threads"], 2);
+    assert!(timing["evaluation_seconds"].as_f64().unwrap() > 0.0);
     let results = std::fs::read_to_string(t.path("two/results.csv")).unwrap();
     assert_eq!(
         results.lines().count(),

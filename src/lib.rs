@@ -12,6 +12,7 @@ pub mod commands;
 pub mod docs;
 pub mod fl;
 pub mod formats;
+pub mod fuzzing;
 pub mod imu;
 pub mod io;
 pub mod learn;

@@ -12,7 +12,7 @@
 # 2. scikit-learn's six models on falltool's split (OUT/split.csv): MDE and fit + predict time
 #    (single-threaded, OMP/BLAS threads = 1; the random forest also with n_jobs = THREADS).
 # 3. falltool per model (--models M), hold-out only (2 fits) and both protocols (10 fits),
-#    THREADS threads: evaluation seconds from the manifest, against scikit-learn's sum.
+#    THREADS threads: evaluation seconds from timing.json, against scikit-learn's sum.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/../.." && pwd)
@@ -61,7 +61,7 @@ print(f"{'model':<18} {'fits':<22} {'falltool':>9} {'sklearn':>9} {'speed-up':>8
 for m in ["svr", "random-forest", "decision-tree", "mlp", "gradient-boosting", "gaussian-process"]:
     for label, run, protos in [("hold-out (2 fits)", "h", {"holdout"}),
                                ("both protocols (10)", "a", {"holdout", "leave-one-session-out"})]:
-        ours_s = json.load(open(f"{work}/{run}-{m}/manifest.json"))["details"]["evaluation_seconds"]
+        ours_s = json.load(open(f"{work}/{run}-{m}/timing.json"))["evaluation_seconds"]
         mine = [s for s in sk if s["model"] == m and s["protocol"] in protos]
         if len({s["protocol"] for s in mine}) < len(protos):
             print(f"{m:<18} {label:<22} {ours_s:9.2f} {'-':>9}")

@@ -25,7 +25,8 @@ pub enum DtwError {
     ZeroWindow,
     #[error(
         "DTW of {n}×{m} samples with window {window} needs {cells} band cells, more than the \
-         limit of {limit}; use a smaller --dtw-window or --align nearest|interp"
+         limit of {limit} (--dtw-max-cells); use a smaller --dtw-window, a larger \
+         --dtw-max-cells, or --align nearest|interp"
     )]
     TooLarge {
         n: usize,

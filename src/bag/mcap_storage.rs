@@ -74,8 +74,29 @@ fn options(file_size: u64) -> LinearReaderOptions {
         .with_record_length_limit(record_length_limit(file_size))
 }
 
+/// Where the footer (the last record before the closing magic) says the summary starts.
+fn summary_start(path: &Path, size: u64) -> Result<Option<u64>, BagError> {
+    // Footer: opcode 0x02, length 20, summary start, summary offset start, CRC.
+    const FOOTER: u64 = 1 + 8 + 20;
+    let magic = MCAP_MAGIC.len() as u64;
+    if size < 2 * magic + FOOTER {
+        return Ok(None);
+    }
+    let mut file = open(path)?;
+    let mut footer = [0u8; FOOTER as usize];
+    file.seek(SeekFrom::Start(size - magic - FOOTER))
+        .and_then(|_| file.read_exact(&mut footer))
+        .map_err(io_err(path))?;
+    // The summary reader ignores the footer's length field, and so does this.
+    let start = u64::from_le_bytes(footer[9..17].try_into().expect("8 bytes"));
+    Ok((footer[0] == 0x02 && start != 0 && start < size).then_some(start))
+}
+
 /// The summary, when the file has a readable one.
 fn read_summary(path: &Path, size: u64) -> Result<Option<mcap::Summary>, BagError> {
+    if let Some(start) = summary_start(path, size)? {
+        check_uncompressed_chunks(path, size, start)?;
+    }
     let mut file = open(path)?;
     let mut reader = SummaryReader::new_with_options(
         SummaryReaderOptions::default()
@@ -259,6 +280,66 @@ fn explain(e: &mcap::McapError, at: &RecordPlace, size: u64) -> String {
     }
 }
 
+/// Refuses an uncompressed chunk whose records do not fit in it. The mcap crate's linear
+/// reader (0.26) subtracts each inner record's length from what the chunk has left without a
+/// check: an overflow panic in a debug build, and in a release build a chunk that swallows the
+/// records after it. Only record headers are read; compressed chunks are the crate's to check
+/// (it bounds their decompressed records).
+/// The walk starts at `offset`: the data section's start for the message reader, the summary's
+/// start for the summary reader (which reads its section the same way).
+fn check_uncompressed_chunks(path: &Path, size: u64, offset: u64) -> Result<(), BagError> {
+    // Small reads: every header is reached by a seek, which empties the buffer.
+    let mut file = BufReader::with_capacity(64, open(path)?);
+    let mut offset = offset;
+    let (mut index, mut chunks) = (0u64, 0u64);
+    let mut read_u64 = |at: u64| -> Result<u64, BagError> {
+        let mut b = [0u8; 8];
+        file.seek(SeekFrom::Start(at))
+            .and_then(|_| file.read_exact(&mut b))
+            .map_err(io_err(path))?;
+        Ok(u64::from_le_bytes(b))
+    };
+    // The reader goes on past the data end record, so chunks there count too; it streams an
+    // uncompressed chunk's records, so a chunk cut short by the end of the file counts too.
+    while offset + 9 <= size {
+        let opcode_and_len = read_u64(offset)?;
+        let opcode = opcode_and_len as u8;
+        let len = read_u64(offset + 1)?;
+        // A chunk's fixed header: start and end time, uncompressed size, CRC, name length.
+        let name_len_at = offset + 9 + 28;
+        if opcode == 0x06 && name_len_at + 12 <= size {
+            let name_len = read_u64(name_len_at)? & 0xFFFF_FFFF;
+            let records_at = name_len_at + 4 + 8;
+            if name_len == 0 {
+                let records_end = records_at.saturating_add(read_u64(name_len_at + 4)?);
+                let mut inner = records_at;
+                while inner < records_end.min(size) && inner + 9 <= size {
+                    let inner_len = read_u64(inner + 1)?;
+                    let inner_end = (inner + 9).saturating_add(inner_len);
+                    if inner_end > records_end {
+                        return Err(mcap_err(
+                            path,
+                            format!(
+                                "chunk {chunks} (record {index}) at byte {offset}: its record at \
+                                 byte {inner} ({inner_len} bytes) runs past the chunk's records \
+                                 (which end at byte {records_end}): the chunk is damaged"
+                            ),
+                        ));
+                    }
+                    inner = inner_end;
+                }
+            }
+        }
+        let Some(end) = (offset + 9).checked_add(len).filter(|&e| e <= size) else {
+            return Ok(()); // cut short: the reader says where
+        };
+        chunks += u64::from(opcode == 0x06);
+        index += 1;
+        offset = end;
+    }
+    Ok(())
+}
+
 /// Reads every message front to back into `on`. Returns what was cut off the end of a
 /// recording that does not end in the MCAP magic; any other damage is an error.
 fn scan<E: From<BagError>>(
@@ -267,6 +348,7 @@ fn scan<E: From<BagError>>(
     on: &mut impl FnMut(&mcap::Message<'static>) -> Result<(), E>,
 ) -> Result<Option<Truncation>, E> {
     let cut_short = !ends_with_magic(path, size)?;
+    check_uncompressed_chunks(path, size, MCAP_MAGIC.len() as u64)?;
     let mut file = BufReader::with_capacity(1 << 16, open(path)?);
     let mut reader = MessageReader::new_with_options(options(size));
     let mut fed: u64 = 0;
@@ -478,6 +560,29 @@ mod tests {
         let e = listing(&f.0).unwrap_err().to_string();
         assert!(e.contains("Data section CRC failed"), "{e}");
         assert!(e.contains(&f.0.display().to_string()), "{e}");
+    }
+
+    /// Found by fuzzing (fuzz/regressions/mcap_stream): the crate's reader underflowed on a
+    /// record longer than its uncompressed chunk.
+    #[test]
+    fn a_record_longer_than_its_uncompressed_chunk_is_an_error() {
+        let mut bytes = write_mcap(mcap::WriteOptions::new().compression(None), 3);
+        let chunk = locate_opcode(&bytes, 0x06);
+        // The chunk's first inner record (schema) follows the 41-byte header and the empty
+        // compression name and records length: make its length reach past the chunk.
+        let inner = chunk + 9 + 32 + 8;
+        assert_eq!(bytes[inner], 0x03, "the chunk starts with its schema");
+        bytes[inner + 1..inner + 9].copy_from_slice(&100_000u64.to_le_bytes());
+        let f = TempFile::new("inner", &bytes);
+        let e = listing(&f.0).unwrap_err().to_string();
+        assert!(
+            e.contains(&format!("chunk 0 (record 1) at byte {chunk}")),
+            "{e}"
+        );
+        assert!(
+            e.contains(&format!("its record at byte {inner} (100000 bytes)")),
+            "{e}"
+        );
     }
 
     #[test]

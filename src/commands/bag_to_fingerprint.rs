@@ -9,11 +9,11 @@ use serde::Serialize;
 use super::{FileDoc, Outcome, RunContext};
 use crate::align::AsofDirection;
 use crate::align::survey::Method;
-use crate::bag::Bag;
 use crate::bag::extract::{ExtractSpec, Extracted, RssiFields, TimeBase, extract};
 use crate::bag::fingerprint::{
     Alignment, SurveySettings, SurveySummary, fingerprint_table, poses_csv,
 };
+use crate::bag::{Bag, BagError};
 use crate::formats::fingerprint::{AnchorsDoc, sidecar};
 use crate::io::{FileSet, Manifest};
 
@@ -229,6 +229,34 @@ fn survey_settings(args: &Args) -> Result<SurveySettings> {
     })
 }
 
+/// A topic the bag lacks or a field path its messages lack came from a flag: the error says
+/// which, so the user knows what to fix.
+fn name_topic_flag(args: &Args, e: BagError) -> anyhow::Error {
+    let flag = match &e {
+        BagError::NoSuchTopic { topic, .. } => [
+            (&args.odom_topic, "--odom-topic"),
+            (&args.tf_topic, "--tf-topic (or --tf-topic none)"),
+            (&args.rssi_topic, "--rssi-topic"),
+        ]
+        .into_iter()
+        .find(|(value, _)| *value == topic)
+        .map(|(_, flag)| format!("{flag} names a topic the bag does not have")),
+        BagError::NoSuchField { path, .. } | BagError::BadPath { path, .. } => [
+            (&args.rssi_id_field, "--rssi-id-field"),
+            (&args.rssi_value_field, "--rssi-value-field"),
+            (&args.rssi_stamp_field, "--rssi-stamp-field"),
+        ]
+        .into_iter()
+        .find(|(value, _)| *value == path)
+        .map(|(_, flag)| format!("{flag} names a field the messages do not have")),
+        _ => None,
+    };
+    match flag {
+        Some(flag) => anyhow::Error::new(e).context(flag),
+        None => e.into(),
+    }
+}
+
 /// The streams the table needs, each named when it is empty.
 fn check_streams(args: &Args, ex: &Extracted) -> Result<()> {
     let bag = args.bag.display();
@@ -237,7 +265,8 @@ fn check_streams(args: &Args, ex: &Extracted) -> Result<()> {
     }
     if tf_topic(args).is_some() && ex.drift.is_empty() {
         bail!(
-            "{bag}: no {}→{} transform on {} (use --tf-topic none if the map frame is the odometry frame)",
+            "{bag}: no {}→{} transform on {} (check --map-frame and --odom-frame, or use \
+             --tf-topic none if the map frame is the odometry frame)",
             args.map_frame,
             args.odom_frame,
             args.tf_topic
@@ -295,6 +324,7 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
         manifest.add_input(p)?;
     }
     let mut ex = extract(&bag, &extract_spec(&args))
+        .map_err(|e| name_topic_flag(&args, e))
         .with_context(|| format!("cannot read the streams from {}", args.bag.display()))?;
     ctx.info(format!(
         "read {} odometry poses, {} map→odom transforms, {} RSSI messages from {}",

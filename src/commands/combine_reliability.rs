@@ -8,7 +8,7 @@ use serde::Serialize;
 use super::{FileDoc, Outcome, RunContext};
 use crate::io::{Manifest, OutputDir};
 use crate::reliability::{
-    Policy, ReliabilityReport, ReliabilitySpec, StageSpec, analyse, paper_spec,
+    Policy, ReliabilityReport, ReliabilitySpec, SpecSyntax, StageSpec, analyse, paper_spec,
 };
 
 pub const FILES: &[FileDoc] = &[
@@ -132,19 +132,16 @@ fn read_spec_file(path: &Path) -> Result<ReliabilitySpec> {
         std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
     let ext = path
         .extension()
-        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .map(|e| e.to_string_lossy())
         .unwrap_or_default();
-    match ext.as_str() {
-        "toml" => {
-            toml::from_str(&text).with_context(|| format!("invalid stages file {}", path.display()))
-        }
-        "json" => serde_json::from_str(&text)
-            .with_context(|| format!("invalid stages file {}", path.display())),
-        _ => bail!(
+    let Some(syntax) = SpecSyntax::from_extension(&ext) else {
+        bail!(
             "{}: unknown file type (expected a .toml or .json stages file)",
             path.display()
-        ),
-    }
+        );
+    };
+    ReliabilitySpec::parse(&text, syntax)
+        .with_context(|| format!("invalid stages file {}", path.display()))
 }
 
 fn build_spec(args: &Args) -> Result<ReliabilitySpec> {
@@ -219,7 +216,17 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     }
     let spec = build_spec(&args)?;
     let policies = parse_policies(&args)?;
-    let report = analyse(&spec, &policies, args.draws, args.seed)?;
+    // A stage that fails its checks is named by where it came from.
+    let from = match &args.input {
+        Some(path) if !args.paper => Some(format!("invalid stages file {}", path.display())),
+        _ if !args.paper && !args.stage.is_empty() => Some("invalid --stage values".to_string()),
+        _ => None,
+    };
+    let report = analyse(&spec, &policies, args.draws, args.seed);
+    let report = match from {
+        Some(from) => report.context(from)?,
+        None => report?,
+    };
 
     let mut failures = Vec::new();
     for p in &report.policies {

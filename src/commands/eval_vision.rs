@@ -232,6 +232,13 @@ impl Settings {
         if args.max_det == 0 {
             bail!("--max-det must be at least 1");
         }
+        if args.runs == 0 {
+            bail!("--runs must be at least 1");
+        }
+        // A symbolic-size model is run at --imgsz²: beyond 8192 one image is gigabytes.
+        if let Some(n) = args.imgsz.filter(|n| !(32..=MAX_IMGSZ).contains(n)) {
+            bail!("--imgsz {n} must be between 32 and {MAX_IMGSZ} pixels");
+        }
         Ok(Self {
             detector: DetectorOptions {
                 backend: args.backend,
@@ -246,10 +253,13 @@ impl Settings {
                 threads: args.threads,
             },
             conf: args.conf,
-            runs: args.runs.max(1),
+            runs: args.runs,
         })
     }
 }
+
+/// The largest --imgsz.
+const MAX_IMGSZ: u32 = 8192;
 
 fn read_names_file(p: &Path) -> Result<Vec<String>> {
     let t = std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()))?;
@@ -336,7 +346,6 @@ pub fn run(mut args: Args, ctx: &RunContext) -> Result<Outcome> {
     run.detail("images", report.images);
     run.detail("ground_truth_boxes", report.ground_truth_boxes);
     run.detail("onnxruntime_library", &report.onnxruntime_library);
-    run.detail("timing", &timing);
     let dir = run.commit()?;
     ctx.info(format!("wrote {}", dir.display()));
     ctx.print_summary(&report, &report.table())?;

@@ -51,6 +51,12 @@ pub const FILES: &[FileDoc] = &[
                and classifier weights.",
     },
     FileDoc {
+        path: "OUT/timing.json (--out)",
+        what: "Measured wall times: autoencoder_seconds, round_seconds (one per round or \
+               epoch), classifier_seconds. The only output that differs between two runs with \
+               the same seed.",
+    },
+    FileDoc {
         path: "OUT/manifest.json (--out)",
         what: "Tool version, every parameter, input sizes and SHA-256, seed, times, counts.",
     },
@@ -608,10 +614,15 @@ pub fn run(mut args: Args, ctx: &RunContext) -> Result<Outcome> {
     run.detail("clients", plan.clients.len());
     run.detail("excluded_clients", &plan.excluded);
     run.detail("windows_with_description", prep.descriptions);
-    run.detail("autoencoder_seconds", result.autoencoder_seconds);
-    run.detail("round_seconds", &result.round_seconds);
-    run.detail("classifier_seconds", result.classifier_seconds);
-    run.detail("threads", args.threads);
+    run.write_json(
+        "timing.json",
+        &serde_json::json!({
+            "autoencoder_seconds": result.autoencoder_seconds,
+            "round_seconds": result.round_seconds,
+            "classifier_seconds": result.classifier_seconds,
+            "threads": args.threads,
+        }),
+    )?;
     let dir = run.commit()?;
     ctx.info(format!("wrote {}", dir.display()));
     ctx.print_summary(doc, &summary_table(doc, &config.mode))?;

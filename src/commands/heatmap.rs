@@ -130,8 +130,14 @@ fn parse_range(text: &str) -> Result<(f64, f64)> {
     if !(lo.is_finite() && hi.is_finite() && lo < hi) {
         bail!("--range {text}: LOW must be below HIGH");
     }
+    if lo < -MAX_DBM || hi > MAX_DBM {
+        bail!("--range {text}: an RSSI range lies within ±{MAX_DBM} dBm");
+    }
     Ok((lo, hi))
 }
+
+/// No received power is anywhere near ±1000 dBm (a kilowatt is +60 dBm).
+const MAX_DBM: f64 = 1000.0;
 
 fn map_options(args: &Args) -> Result<MapOptions> {
     if args.block == 0 {
@@ -159,6 +165,13 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
             loaded.image_path.display()
         ));
     }
+    let side = loaded.grid.width.max(loaded.grid.height);
+    if args.block > side {
+        ctx.warn(format!(
+            "--block {} px is larger than the map ({}x{} px): one block covers all of it",
+            args.block, loaded.grid.width, loaded.grid.height
+        ));
+    }
     if loaded.grid.origin[2] != 0.0 {
         ctx.warn(format!(
             "{}: the origin has a yaw of {} rad; positions are rotated into the image as \
@@ -172,6 +185,13 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
         ..ReadSpec::new(&args.columns, ColumnDefaults::BAG_LAYOUT)
     };
     let survey = Survey::from_table(fingerprint::read_path(&args.fingerprint, &spec)?);
+    if survey.positions.is_empty() {
+        bail!(
+            "{}: no row has a position ({} rows without one): nothing to draw",
+            args.fingerprint.display(),
+            survey.rows_without_position
+        );
+    }
     run.manifest().add_input(&args.fingerprint)?;
     let anchor_positions = match &args.anchor_positions {
         Some(p) => {

@@ -302,8 +302,28 @@ impl Settings {
         if !(args.vision_fps > 0.0 && args.vision_fps.is_finite()) {
             bail!("--vision-fps {} must be positive", args.vision_fps);
         }
+        if !(args.rssi_window_s > 0.0 && args.rssi_window_s.is_finite()) {
+            bail!(
+                "--rssi-window-s {} must be positive (a window of no time holds no scan)",
+                args.rssi_window_s
+            );
+        }
+        if args.confirm_frames == 0 {
+            bail!("--confirm-frames must be at least 1");
+        }
+        if !(0.0..=1.0).contains(&args.conf) {
+            bail!("--conf {} must be a probability in [0, 1]", args.conf);
+        }
+        if let Some(r) = args.min_recall.filter(|r| !(0.0..=1.0).contains(r)) {
+            bail!("--min-recall {r} must be a fraction in [0, 1]");
+        }
+        if let Some(n) = args
+            .max_false_alarms_per_hour
+            .filter(|n| !(*n >= 0.0 && n.is_finite()))
+        {
+            bail!("--max-false-alarms-per-hour {n} must be a non-negative number");
+        }
         for (name, v) in [
-            ("--rssi-window-s", args.rssi_window_s),
             ("--arrival-watch-s", args.arrival_watch_s),
             ("--match-before-s", args.match_before_s),
             ("--match-after-s", args.match_after_s),
@@ -317,7 +337,7 @@ impl Settings {
             debounce: args.debounce.config()?,
             decision: ReplayConfig {
                 policy,
-                confirm_frames: args.confirm_frames.max(1),
+                confirm_frames: args.confirm_frames,
             },
             rssi_window_s: args.rssi_window_s,
             vision_fps: args.vision_fps,

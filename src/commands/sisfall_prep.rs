@@ -240,6 +240,16 @@ pub struct Args {
     pub skip_bad: bool,
 }
 
+/// The highest `--rate`: 10 × the SisFall sensors' 200 Hz.
+const MAX_RATE_HZ: f64 = 10.0 * SISFALL_RATE_HZ;
+
+/// The widest `--savgol-window` (25 s at 200 Hz; its hat matrix is 8 MB).
+const MAX_SAVGOL_WINDOW: usize = 1001;
+
+/// The most window values (`f32`) a run may hold: 8 GiB. Overlapping windows multiply the
+/// series (`--step 1` with a long `--window` holds each sample `--window` times).
+const MAX_WINDOW_VALUES: u128 = 1 << 31;
+
 impl Args {
     /// The preprocessing chain the flags (or the preset) ask for.
     pub fn preprocessing(&self) -> Result<Preprocessing> {
@@ -248,6 +258,15 @@ impl Args {
         }
         if !(self.rate > 0.0 && self.rate.is_finite()) {
             bail!("--rate {}: must be a positive number of Hz", self.rate);
+        }
+        // Far above the sensor's own rate, resampling invents samples and the output grows
+        // without bound (1e9 Hz would take hours and terabytes).
+        if self.rate > MAX_RATE_HZ {
+            bail!(
+                "--rate {}: above {MAX_RATE_HZ} Hz (10 × SisFall's {SISFALL_RATE_HZ} Hz) \
+                 resampling only invents samples",
+                self.rate
+            );
         }
         if self.window == 0 || self.step == 0 {
             bail!("--window and --step must be at least 1");
@@ -272,6 +291,13 @@ impl Args {
                     }
                 })),
                 SmoothStep::Savgol => {
+                    // The filter's hat matrix is window² numbers.
+                    if self.savgol_window > MAX_SAVGOL_WINDOW {
+                        bail!(
+                            "--savgol-window {} is above {MAX_SAVGOL_WINDOW} samples",
+                            self.savgol_window
+                        );
+                    }
                     if self.savgol_window.is_multiple_of(2)
                         || self.savgol_order >= self.savgol_window
                     {
@@ -457,9 +483,38 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     )?;
     let loaded = load(&args, &p, ctx, run.manifest())?;
     let trials = &loaded.trials;
+    let values: u128 = trials
+        .iter()
+        .map(|t| t.processed.kept.len() as u128)
+        .sum::<u128>()
+        * (p.window * imu::CHANNELS) as u128;
+    if values > MAX_WINDOW_VALUES {
+        bail!(
+            "--window {} --step {}: the windows would hold {values} values ({} GiB); use a \
+             larger --step",
+            p.window,
+            p.step,
+            values * 4 >> 30
+        );
+    }
     let d = dataset::build(trials, &p, &split, scale);
     if d.scaler.n_samples_seen == 0 {
         ctx.warn("no training windows: the scaler is the identity on [-1, 1]");
+    }
+    // Legal values that leave a split empty are almost always a slip: say which flag did it.
+    if d.windows() > 0 {
+        for (split, flag) in [
+            ("labeled", "--labeled-fraction"),
+            ("d_train", "--test-fraction / --labeled-fraction"),
+            ("d_test", "--test-fraction"),
+        ] {
+            let n = d.counts.get(split).map_or(0, |c| c.fall + c.adl);
+            if n == 0 {
+                ctx.warn(format!(
+                    "split {split} is empty (see {flag}): fl-sim cannot train or test on it"
+                ));
+            }
+        }
     }
     let n_kept = d.windows();
     let fitted_on = d.fitted_on.clone();

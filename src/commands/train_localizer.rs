@@ -51,10 +51,15 @@ pub const FILES: &[FileDoc] = &[
                fitted arrays (safetensors). Loaded by train-localizer predict and by pipeline-run.",
     },
     FileDoc {
+        path: "OUT/timing.json (--out)",
+        what: "Measured wall times: fit and predict seconds per model x feature set x protocol \
+               (measured while fits run in parallel), evaluation_seconds, refit_seconds, \
+               threads. The only output that differs between two runs with the same seed.",
+    },
+    FileDoc {
         path: "OUT/manifest.json (--out)",
-        what: "Tool version, every parameter, input size and SHA-256, seed, times, fit and predict \
-               seconds per model x feature set x protocol (measured while fits run in parallel), \
-               evaluation_seconds and refit_seconds (wall), threads, constant features per fold.",
+        what: "Tool version, every parameter, input size and SHA-256, seed, times, constant \
+               features per fold.",
     },
     FileDoc {
         path: "RSSI.csv and PRED.csv (train-localizer predict --input, --out)",
@@ -89,7 +94,7 @@ likelihood on --gp-fit-subset points).
 Speed: every model x feature set x fold is an independent fit; they run in parallel on \
 --threads worker threads (default: all cores), slowest first, and the results are gathered in \
 a fixed order, so the outputs are byte-identical for any thread count. The fit and predict \
-seconds in manifest.json are measured while fits share the cores; evaluation_seconds is the \
+seconds in timing.json are measured while fits share the cores; evaluation_seconds is the \
 wall time of all of them.
 
 Protocols: holdout (seeded random split, --test-fraction) and, with --group-col or --group-gap, \
@@ -546,10 +551,15 @@ fn run_train(args: &Args, ctx: &RunContext) -> Result<Outcome> {
     run.detail("anchors", &fp.anchors);
     run.detail("sessions", &ev.sessions);
     run.detail("chosen", &trained.chosen);
-    run.detail("evaluation_seconds", trained.evaluation_seconds);
-    run.detail("refit_seconds", trained.refit_seconds);
-    run.detail("threads", rayon::current_num_threads());
-    run.detail("timings", &ev.timings);
+    run.write_json(
+        "timing.json",
+        &serde_json::json!({
+            "evaluation_seconds": trained.evaluation_seconds,
+            "refit_seconds": trained.refit_seconds,
+            "threads": rayon::current_num_threads(),
+            "fits": &ev.timings,
+        }),
+    )?;
     run.detail("constant_features", &ev.constant_features);
     run.detail("never_heard_anchors", &never);
     let dir = run.commit()?;

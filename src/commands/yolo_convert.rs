@@ -146,10 +146,16 @@ fn parse_imgsz(text: &str) -> Result<(u32, u32)> {
         None => (t.parse::<u32>(), t.parse::<u32>()),
     };
     match (w, h) {
+        (Ok(w), Ok(h)) if w > MAX_SIDE || h > MAX_SIDE => {
+            bail!("--imgsz {text:?}: at most {MAX_SIDE} pixels a side")
+        }
         (Ok(w), Ok(h)) if w > 0 && h > 0 => Ok((w, h)),
         _ => bail!("--imgsz {text:?}: expected N or WxH with positive integers"),
     }
 }
+
+/// The largest output side: a 70000×70000 canvas is 14 GB per image.
+const MAX_SIDE: u32 = 8192;
 
 #[derive(Debug, Clone, Serialize)]
 struct Summary {

@@ -209,6 +209,15 @@ pub enum FingerprintError {
         #[source]
         source: csv::Error,
     },
+    #[error("{}: line 1: column {column:?} appears twice (columns {first} and {second})", path.display())]
+    DuplicateColumn {
+        path: PathBuf,
+        column: String,
+        first: usize,
+        second: usize,
+    },
+    #[error("--missing-value {value}: must be a finite dBm value (empty cells are always missing)")]
+    MissingValue { value: f64 },
     #[error("{}: line {line}: malformed CSV record", path.display())]
     Record {
         path: PathBuf,
@@ -340,6 +349,24 @@ pub fn read(
         .iter()
         .map(str::to_string)
         .collect();
+    // NaN equals no cell, so a NaN marker would silently mark nothing.
+    if let Some(value) = spec.columns.missing_value.filter(|v| !v.is_finite()) {
+        return Err(FingerprintError::MissingValue { value });
+    }
+    // Which of two same-named columns a flag means is anyone's guess: refuse the table.
+    for (second, name) in header.iter().enumerate() {
+        if let Some(first) = header[..second]
+            .iter()
+            .position(|h| h == name && !name.is_empty())
+        {
+            return Err(FingerprintError::DuplicateColumn {
+                path: path.to_path_buf(),
+                column: name.clone(),
+                first: first + 1,
+                second: second + 1,
+            });
+        }
+    }
     let layout = layout(path, &header, spec)?;
     let mut table = FingerprintTable {
         anchors: layout.anchors.clone(),

@@ -81,6 +81,7 @@ impl FileSet {
         let folder = parent_folder(path);
         fs::create_dir_all(&folder)
             .with_context(|| format!("cannot create folder {}", folder.display()))?;
+        clean_stale_files(&folder);
         let mut tmp = tempfile::Builder::new()
             .prefix(&format!(".falltool-{}-", std::process::id()))
             .suffix(".tmp")
@@ -110,7 +111,14 @@ impl FileSet {
                 );
             }
             let staged = tmp.path().to_path_buf();
-            tmp.persist(&path).map_err(|e| e.error).with_context(|| {
+            // Without --force a file that appeared since the check (another run writing the
+            // same output) is never replaced: link-then-unlink fails if the name exists.
+            let persisted = if self.force {
+                tmp.persist(&path).map(drop)
+            } else {
+                tmp.persist_noclobber(&path).map(drop)
+            };
+            persisted.map_err(|e| e.error).with_context(|| {
                 format!("cannot move the finished output to {}", path.display())
             })?;
             staging_registry().retain(|p| *p != staged);
@@ -236,6 +244,32 @@ fn clean_stale(parent: &Path, name: &str, target: &Path) {
                 std::io::stderr(),
                 "note: removed {}, left by a run that was killed (pid {pid})",
                 path.display()
+            );
+        }
+    }
+}
+
+/// Removes the staged files (`.falltool-PID-*.tmp`) of killed runs from `folder`.
+fn clean_stale_files(folder: &Path) {
+    let Ok(entries) = fs::read_dir(folder) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let file = entry.file_name().to_string_lossy().into_owned();
+        let Some(rest) = file
+            .strip_prefix(".falltool-")
+            .filter(|_| file.ends_with(".tmp"))
+        else {
+            continue;
+        };
+        let Some(pid) = rest.split('-').next().and_then(|p| p.parse::<i32>().ok()) else {
+            continue;
+        };
+        if !alive(pid) && fs::remove_file(entry.path()).is_ok() {
+            let _ = writeln!(
+                std::io::stderr(),
+                "note: removed {}, left by a run that was killed (pid {pid})",
+                entry.path().display()
             );
         }
     }

@@ -15,8 +15,11 @@
 //! - `negate` (required): read as an int (non-zero = true), failing that as a bool.
 //! - Every other key (`map_type`, …) is ignored.
 //!
-//! One deviation: nav2 accepts any resolution; here it must be finite and positive, because a
-//! zero or negative resolution makes every world↔pixel conversion meaningless.
+//! Two deviations: nav2 accepts any resolution; here it must be finite and positive, because a
+//! zero or negative resolution makes every world↔pixel conversion meaningless. And the
+//! thresholds must be probabilities with `free_thresh` < `occupied_thresh`: nav2 compares a
+//! shade's occupancy against them, so a value outside [0, 1] classes every pixel alike and
+//! crossed thresholds make "free" unreachable; both are a typo, not a map.
 
 use serde::Serialize;
 use serde_yaml_ng::Value;
@@ -124,8 +127,17 @@ impl MapMetadata {
                 });
             }
         };
-        let free_thresh = get_f64(&doc, "free_thresh")?;
-        let occupied_thresh = get_f64(&doc, "occupied_thresh")?;
+        let free_thresh = get_probability(&doc, "free_thresh")?;
+        let occupied_thresh = get_probability(&doc, "occupied_thresh")?;
+        if free_thresh >= occupied_thresh {
+            return Err(MapError::BadKey {
+                key: "free_thresh",
+                reason: format!(
+                    "{free_thresh} is not below occupied_thresh {occupied_thresh}: no shade \
+                     would be free"
+                ),
+            });
+        }
         let mode = match doc.get("mode") {
             None => MapMode::Trinary,
             Some(v) => MapMode::parse(&scalar_text(v).ok_or_else(|| MapError::BadKey {
@@ -148,6 +160,18 @@ impl MapMetadata {
             occupied_thresh,
             free_thresh,
             mode,
+        })
+    }
+}
+
+fn get_probability(doc: &Value, key: &'static str) -> Result<f64, MapError> {
+    let v = get_f64(doc, key)?;
+    if (0.0..=1.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(MapError::BadKey {
+            key,
+            reason: format!("{v} is not a probability in [0, 1]"),
         })
     }
 }

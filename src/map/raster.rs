@@ -107,7 +107,8 @@ pub fn decode_pgm(bytes: &[u8]) -> Result<Raster, MapError> {
         .checked_mul(height)
         .filter(|n| *n <= 1 << 30)
         .ok_or_else(|| MapError::Decode(format!("PGM size {width}x{height} is too large")))?;
-    let mut samples = Vec::with_capacity(n);
+    // Reserve only what the file can hold: a header may claim 2³⁰ pixels in a few bytes.
+    let mut samples = Vec::with_capacity(n.min(bytes.len()));
     if binary {
         // Exactly one whitespace byte separates the maximum value from the raster.
         let start = p + 1;

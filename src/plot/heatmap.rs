@@ -246,16 +246,19 @@ fn map_colour(v: i8) -> (u8, u8, u8) {
     }
 }
 
-/// Tick step for a dBm axis: 1, 2, 5, 10, 20 … giving at most 8 ticks.
+/// The smallest 1, 2 or 5 × 10ᵏ step (k ≥ 0) that puts at most 8 ticks on `span`: any span
+/// gives a handful of ticks (a fixed list of steps gave billions for a span of 10¹²).
 fn tick_step(span: f64) -> f64 {
-    let mut step = 1.0;
-    for s in [1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0] {
-        step = s;
-        if span / s <= 8.0 {
-            break;
+    let mut decade = 1.0_f64;
+    loop {
+        for s in [1.0, 2.0, 5.0] {
+            let step = s * decade;
+            if span / step <= 8.0 || !step.is_finite() {
+                return step;
+            }
         }
+        decade *= 10.0;
     }
-    step
 }
 
 /// The figure as PNG bytes (deterministic: same input, same bytes).
@@ -610,6 +613,14 @@ mod tests {
             origin: [0.0, 0.0, 0.0],
             data: vec![0; w * h],
         }
+    }
+
+    #[test]
+    fn tick_steps_give_a_handful_of_ticks_for_any_span() {
+        assert_eq!(tick_step(15.0), 2.0);
+        assert_eq!(tick_step(70.0), 10.0);
+        assert_eq!(tick_step(1e12), 2e11);
+        assert!(tick_step(f64::MAX).is_finite());
     }
 
     #[test]

@@ -15,5 +15,5 @@ pub use model::{
     ChainParams, Policy, PolicyResult, ReliabilityReport, StageParams, StageRole, StageSummary,
     analyse,
 };
-pub use spec::{LoadSpec, ReliabilityError, ReliabilitySpec, StageSpec, paper_spec};
+pub use spec::{LoadSpec, ReliabilityError, ReliabilitySpec, SpecSyntax, StageSpec, paper_spec};
 pub use stats::{Interval, percentile, wilson_interval};

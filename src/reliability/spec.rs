@@ -11,6 +11,35 @@ pub enum ReliabilityError {
     Field { field: String, message: String },
     #[error("no stages were given (use --paper, --stage or --input)")]
     NoStages,
+    #[error("not valid {syntax}: {why}")]
+    Syntax { syntax: SpecSyntax, why: String },
+}
+
+/// The two syntaxes of a stages file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SpecSyntax {
+    Toml,
+    Json,
+}
+
+impl std::fmt::Display for SpecSyntax {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Toml => "TOML",
+            Self::Json => "JSON",
+        })
+    }
+}
+
+impl SpecSyntax {
+    /// The syntax a file name's extension (`.toml`, `.json`, any case) stands for.
+    pub fn from_extension(ext: &str) -> Option<Self> {
+        match ext.to_ascii_lowercase().as_str() {
+            "toml" => Some(Self::Toml),
+            "json" => Some(Self::Json),
+            _ => None,
+        }
+    }
 }
 
 fn field_error(field: impl Into<String>, message: impl Into<String>) -> ReliabilityError {
@@ -64,6 +93,17 @@ pub struct LoadSpec {
     pub window_fp_rate: Option<f64>,
     pub rate_hz: Option<f64>,
     pub step: Option<f64>,
+}
+
+impl ReliabilitySpec {
+    /// Parses a stages file's text; the error carries the parser's line and column.
+    pub fn parse(text: &str, syntax: SpecSyntax) -> Result<Self, ReliabilityError> {
+        let syntax_error = |why: String| ReliabilityError::Syntax { syntax, why };
+        match syntax {
+            SpecSyntax::Toml => toml::from_str(text).map_err(|e| syntax_error(e.to_string())),
+            SpecSyntax::Json => serde_json::from_str(text).map_err(|e| syntax_error(e.to_string())),
+        }
+    }
 }
 
 /// The paper's own inputs: 99.19 % fall-detection accuracy (failure 0.0081), 95 % navigation

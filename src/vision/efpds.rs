@@ -284,6 +284,9 @@ impl SplitMap {
     }
 }
 
+/// The most folders a split list may name (E-FPDS has a few dozen).
+pub const MAX_LISTED_FOLDERS: usize = 10_000;
+
 /// Parses a folder list such as `1,2,3,10,11` or `4-8` (ranges inclusive).
 pub fn parse_folder_list(text: &str) -> Result<Vec<u32>, String> {
     let mut out = Vec::new();
@@ -302,6 +305,15 @@ pub fn parse_folder_list(text: &str) -> Result<Vec<u32>, String> {
                 .map_err(|_| format!("{part:?} is not a range such as 4-8"))?;
             if a > b {
                 return Err(format!("range {part:?} is empty"));
+            }
+            // A mistyped bound (4-80000000) would list millions of folders that cannot exist.
+            let n = usize::try_from(b - a)
+                .unwrap_or(usize::MAX)
+                .saturating_add(1);
+            if out.len().saturating_add(n) > MAX_LISTED_FOLDERS {
+                return Err(format!(
+                    "range {part:?} makes the list longer than {MAX_LISTED_FOLDERS} folders"
+                ));
             }
             out.extend(a..=b);
         } else {
@@ -481,6 +493,11 @@ mod tests {
         assert_eq!(parse_folder_list("4-8").unwrap(), vec![4, 5, 6, 7, 8]);
         assert_eq!(parse_folder_list("split1,2, 10").unwrap(), vec![1, 2, 10]);
         assert!(parse_folder_list("8-4").is_err());
+        // Found by fuzzing: a range of a billion folders allocated 4 GB.
+        let e = parse_folder_list("4441-1231211134,04-22").unwrap_err();
+        assert!(e.contains("longer than 10000 folders"), "{e}");
+        assert_eq!(parse_folder_list("1-10000").unwrap().len(), 10_000);
+        assert!(parse_folder_list("1-5000,1-5001").is_err());
         let m = SplitMap::default();
         assert_eq!(m.split_of(10), Some("train"));
         assert_eq!(m.split_of(9), None);

@@ -1,0 +1,308 @@
+//! Writes a seed corpus for every fuzz target from the real files:
+//! `cargo run --example fuzz-seeds -- SHARED SAMPLE_DATA OUT` (`fuzz/run.sh` calls it with
+//! `../shared`, `sample-data` and its work folder). Multi-file
+//! inputs are packed with `falltool::fuzzing`'s own encoders; large files are cut to their head,
+//! which is itself a realistic input (a recording or a download cut short).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use falltool::bag::{Bag, msgdef};
+use falltool::fuzzing::{Db3Row, encode_db3_rows, encode_msgdef_cdr, join};
+
+const HEAD: usize = 8 << 10;
+
+struct Seeds {
+    out: PathBuf,
+    counts: BTreeMap<&'static str, usize>,
+}
+
+impl Seeds {
+    fn add(&mut self, target: &'static str, name: &str, bytes: &[u8]) {
+        let dir = self.out.join(target);
+        std::fs::create_dir_all(&dir).expect("seed folder");
+        let safe: String = name
+            .chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || c == '.' || c == '-' {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect();
+        std::fs::write(dir.join(safe), bytes).expect("seed file");
+        *self.counts.entry(target).or_default() += 1;
+    }
+
+    fn add_file(&mut self, target: &'static str, path: &Path, limit: usize) {
+        let Ok(bytes) = std::fs::read(path) else {
+            return;
+        };
+        let name = path.display().to_string();
+        self.add(target, &name, &bytes[..bytes.len().min(limit)]);
+    }
+}
+
+fn files_under(root: &Path, keep: &dyn Fn(&Path) -> bool) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let mut stack = vec![root.to_path_buf()];
+    while let Some(dir) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&dir) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if keep(&p) {
+                out.push(p);
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+fn ext_is(p: &Path, exts: &[&str]) -> bool {
+    p.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| exts.iter().any(|x| x.eq_ignore_ascii_case(e)))
+}
+
+/// A field path worth reading for the message types in the real bags.
+fn field_for(type_name: &str) -> &'static str {
+    match msgdef::normalise_type_name(type_name).as_str() {
+        "nav_msgs/msg/Odometry" => "pose.pose.position.x",
+        "tf2_msgs/msg/TFMessage" => "transforms[].transform.translation.x",
+        "geometry_msgs/msg/PoseWithCovarianceStamped" => "pose.pose.orientation.w",
+        "std_msgs/msg/String" => "data",
+        _ => "header.stamp.sec",
+    }
+}
+
+fn bag_seeds(seeds: &mut Seeds, path: &Path) {
+    let Ok(bag) = Bag::open(path) else { return };
+    for topic in &bag.topics {
+        let mut payloads: Vec<Vec<u8>> = Vec::new();
+        let _ = bag.for_each_message(&[topic.name.as_str()], |m| {
+            if payloads.len() < 3 {
+                payloads.push(m.data.to_vec());
+            }
+            Ok::<(), falltool::bag::BagError>(())
+        });
+        let definition = topic.definition.clone().unwrap_or_default();
+        for (k, payload) in payloads.iter().enumerate() {
+            let packed = encode_msgdef_cdr(
+                &topic.type_name,
+                &definition,
+                payload,
+                field_for(&topic.type_name),
+            );
+            let name = format!("{}-{}-{k}", path.display(), topic.name);
+            seeds.add("msgdef_cdr", &name, &packed);
+        }
+    }
+}
+
+fn db3_seed(seeds: &mut Seeds, path: &Path) {
+    let Ok(conn) =
+        rusqlite::Connection::open_with_flags(path, rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY)
+    else {
+        return;
+    };
+    let mut rows = Vec::new();
+    let topics: Vec<(i64, String, String, String)> = conn
+        .prepare("SELECT id, name, type, serialization_format FROM topics ORDER BY id")
+        .and_then(|mut s| {
+            s.query_map([], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?)))?
+                .collect()
+        })
+        .unwrap_or_default();
+    for (id, name, type_name, format) in &topics {
+        rows.push(Db3Row::Topic {
+            id: *id,
+            name: name.clone().into_bytes(),
+            type_name: type_name.clone().into_bytes(),
+            format: format.clone().into_bytes(),
+        });
+    }
+    let definitions: Vec<(String, String, String)> = conn
+        .prepare("SELECT topic_type, encoding, encoded_message_definition FROM message_definitions")
+        .and_then(|mut s| {
+            s.query_map([], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)))?
+                .collect()
+        })
+        .unwrap_or_default();
+    for (type_name, encoding, text) in definitions {
+        rows.push(Db3Row::Definition {
+            type_name: type_name.into_bytes(),
+            encoding: encoding.into_bytes(),
+            text: text.into_bytes(),
+        });
+    }
+    for (id, ..) in &topics {
+        let messages: Vec<(i64, Vec<u8>)> = conn
+            .prepare("SELECT timestamp, data FROM messages WHERE topic_id = ?1 ORDER BY id LIMIT 4")
+            .and_then(|mut s| s.query_map([id], |r| Ok((r.get(0)?, r.get(1)?)))?.collect())
+            .unwrap_or_default();
+        for (timestamp, data) in messages {
+            rows.push(Db3Row::Message {
+                topic_id: *id,
+                timestamp,
+                data,
+            });
+        }
+    }
+    seeds.add(
+        "db3_rows",
+        &path.display().to_string(),
+        &encode_db3_rows(&rows),
+    );
+}
+
+fn main() {
+    let args: Vec<PathBuf> = std::env::args_os().skip(1).map(PathBuf::from).collect();
+    let [shared, sample, out] = args.as_slice() else {
+        eprintln!("usage: fuzz-seeds SHARED SAMPLE_DATA OUT");
+        std::process::exit(2);
+    };
+    let data = shared.join("data");
+    let mut seeds = Seeds {
+        out: out.clone(),
+        counts: BTreeMap::new(),
+    };
+
+    // SisFall: every activity of one subject of each age group, cut to its first lines.
+    for p in files_under(&data.join("sisfall/subset"), &|p| ext_is(p, &["txt"])) {
+        let name = p.file_name().unwrap().to_string_lossy();
+        if name.ends_with("_R01.txt") && (name.starts_with("F0") || name.starts_with("D0")) {
+            seeds.add_file("sisfall_text", &p, HEAD);
+        }
+    }
+
+    // Bags: MCAP files whole when small (the conformance suite), else their head; sqlite3
+    // bags as rows; every topic's definition with its first payloads.
+    let small_mcap = |p: &Path| ext_is(p, &["mcap"]);
+    for p in files_under(&data.join("mcap-conformance"), &small_mcap) {
+        let name = p.file_name().unwrap().to_string_lossy();
+        // One file per layout family is enough to seed; libFuzzer finds the rest.
+        if name.ends_with("-st-sum.mcap") || !name.contains('-') || name.contains("-rch-") {
+            seeds.add_file("mcap_stream", &p, 64 << 10);
+        }
+    }
+    for root in [data.join("ros2bags"), sample.to_path_buf()] {
+        for p in files_under(&root, &small_mcap) {
+            seeds.add_file("mcap_stream", &p, 64 << 10);
+            bag_seeds(&mut seeds, &p);
+        }
+        for p in files_under(&root, &|p| ext_is(p, &["db3"])) {
+            db3_seed(&mut seeds, &p);
+            bag_seeds(&mut seeds, &p);
+        }
+        for p in files_under(&root, &|p| {
+            p.file_name().is_some_and(|n| n == "metadata.yaml")
+        }) {
+            seeds.add_file("bag_metadata", &p, HEAD);
+        }
+    }
+
+    // Maps: every YAML, and the images small enough to mutate quickly.
+    for root in [data.join("maps"), sample.to_path_buf()] {
+        for p in files_under(&root, &|p| {
+            ext_is(p, &["yaml"]) && !p.ends_with("metadata.yaml")
+        }) {
+            seeds.add_file("map_yaml", &p, HEAD);
+        }
+        for p in files_under(&root, &|p| ext_is(p, &["pgm", "png"])) {
+            if std::fs::metadata(&p).is_ok_and(|m| m.len() <= 64 << 10) {
+                seeds.add_file("map_image", &p, 64 << 10);
+            }
+        }
+    }
+
+    // Fingerprint tables: the authors' tables, the second source, and bag-to-fingerprint's.
+    for p in files_under(&data.join("rssi"), &|p| ext_is(p, &["csv"])) {
+        seeds.add_file("fingerprint_csv", &p, 4 << 10);
+    }
+    for p in files_under(sample, &|p| ext_is(p, &["csv"])) {
+        seeds.add_file("fingerprint_csv", &p, 4 << 10);
+    }
+
+    // Formats falltool writes itself: seeds from its own writers and the documented layouts.
+    let header = falltool::formats::features::FeatureTable::header().join(",");
+    let row: Vec<String> = (0..falltool::formats::features::FeatureTable::header().len() - 2)
+        .map(|i| format!("{:.6}", i as f64 * 0.125))
+        .collect();
+    seeds.add(
+        "features_csv",
+        "features.csv",
+        format!(
+            "{header}\nimages/a.png,1,{}\nimages/b.png,0,{}\n",
+            row.join(","),
+            row.join(",")
+        )
+        .as_bytes(),
+    );
+    let data_yaml =
+        falltool::formats::yolo::data_yaml_text(Path::new("/d"), &["Normal", "Fall"], "# seed");
+    seeds.add(
+        "yolo",
+        "data-yaml-and-labels",
+        &join(&[
+            data_yaml.as_bytes(),
+            b"1 0.500000 0.500000 0.250000 0.125000\n0 0.1 0.2 0.3 0.4\n",
+        ]),
+    );
+    seeds.add(
+        "efpds",
+        "annotation",
+        b"1 120 360 200 420\n0,10,40,30,90\n2 0 640 0 480\n",
+    );
+    seeds.add("efpds", "folders", b"1\n2\n3-5\n# comment\n10\n");
+    let spec = falltool::reliability::paper_spec();
+    seeds.add(
+        "stages",
+        "paper.json",
+        serde_json::to_string_pretty(&spec).unwrap().as_bytes(),
+    );
+    seeds.add(
+        "stages",
+        "counts.toml",
+        b"[[stages]]\nrole = \"detector\"\ntp = 980\nfn = 20\ntn = 9900\nfp = 100\n\n\
+          [[stages]]\nrole = \"navigation\"\nsuccesses = 19\ntrials = 20\n\n\
+          [[stages]]\nrole = \"confirmer\"\naccuracy = 0.96\n\n[load]\nrate_hz = 20\nstep = 10\n",
+    );
+    for p in files_under(&sample.join("pipeline/scenarios"), &|p| {
+        p.ends_with("scenario.json")
+    }) {
+        let json = std::fs::read(&p).unwrap_or_default();
+        let rssi = std::fs::read(p.with_file_name("rssi.csv")).unwrap_or_default();
+        let imu = format!(
+            "{}\n0.000,0.1,0.2,9.8,0.0,0.0,0.0\n0.005,0.1,0.2,9.7,0.0,0.1,0.0\n",
+            falltool::formats::scenario::imu_csv_header()
+        );
+        let frames = b"t_s,image\n0.0,frames/a.png\n0.5,frames/b.png\n";
+        seeds.add(
+            "scenario",
+            &p.display().to_string(),
+            &join(&[
+                &json,
+                imu.as_bytes(),
+                &rssi[..rssi.len().min(4 << 10)],
+                frames,
+            ]),
+        );
+    }
+    let fixtures = sample
+        .parent()
+        .unwrap_or(Path::new("."))
+        .join("cli-tests/fixtures");
+    for p in files_under(&fixtures, &|p| ext_is(p, &["onnx"])) {
+        seeds.add_file("onnx_header", &p, 64 << 10);
+    }
+
+    for (target, n) in &seeds.counts {
+        println!("{target}: {n} seeds");
+    }
+}
