@@ -494,7 +494,7 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
              larger --step",
             p.window,
             p.step,
-            values * 4 >> 30
+            (values * 4) >> 30
         );
     }
     let d = dataset::build(trials, &p, &split, scale);
