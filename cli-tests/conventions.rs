@@ -459,7 +459,7 @@ fn meaningless_flag_values_exit_2_naming_the_flag_and_write_nothing() {
 }
 
 /// Every file of the run in `dir`, by relative path, but the documented timing outputs
-/// (timing.json, comparison.csv, latency plots, events' latency_ms); manifest.json without
+/// (timing.json, comparison.csv, the latency and inference-time plots, events' latency_ms); manifest.json without
 /// what differs by design between runs (its start and finish times, the command line, the
 /// output path and the thread count). Measured durations anywhere else fail the comparison.
 fn run_files(dir: &std::path::Path) -> std::collections::BTreeMap<String, Vec<u8>> {
@@ -477,7 +477,8 @@ fn run_files(dir: &std::path::Path) -> std::collections::BTreeMap<String, Vec<u8
             // The documented timing outputs hold measured times.
             if file_name == "timing.json"
                 || file_name == "comparison.csv"
-                || (file_name.contains("latency") && file_name.ends_with(".png"))
+                || ((file_name.contains("latency") || file_name.contains("inference_time"))
+                    && file_name.ends_with(".png"))
             {
                 continue;
             }
