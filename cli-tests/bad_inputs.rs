@@ -482,6 +482,24 @@ fn map_cases() -> Vec<Case> {
     ]
 }
 
+/// bag-to-fingerprint of `bag` with sample-data's RSSI topic and fields, into `out.csv`.
+fn bag_args(bag: &str) -> Vec<&str> {
+    vec![
+        "bag-to-fingerprint",
+        "-q",
+        "--bag",
+        bag,
+        "--rssi-topic",
+        "/ble_scan",
+        "--rssi-id-field",
+        "readings[].anchor_id",
+        "--rssi-value-field",
+        "readings[].rssi",
+        "--out",
+        "out.csv",
+    ]
+}
+
 /// A bag file copied from sample-data with `mutate` applied.
 fn bag_case(
     name: &str,
@@ -492,26 +510,9 @@ fn bag_case(
 ) -> Case {
     let mut bytes = read(&repo().join("sample-data/ble-bag").join(rel));
     mutate(&mut bytes);
-    case(
-        name,
-        &[
-            "bag-to-fingerprint",
-            "-q",
-            "--bag",
-            file_name,
-            "--rssi-topic",
-            "/ble_scan",
-            "--rssi-id-field",
-            "readings[].anchor_id",
-            "--rssi-value-field",
-            "readings[].rssi",
-            "--out",
-            "out.csv",
-        ],
-        expect,
-    )
-    .file(file_name, bytes)
-    .out("out.csv")
+    case(name, &bag_args(file_name), expect)
+        .file(file_name, bytes)
+        .out("out.csv")
 }
 
 /// The byte offset of the first record with `opcode` after the magic (walking record headers).
@@ -625,43 +626,13 @@ fn bag_folder_cases() -> Vec<Case> {
     let yaml = text(&folder.join("metadata.yaml"));
     let mcap = read(&folder.join("calib4_mcap.mcap"));
     let run = |name: &str, yaml: String, expect: &[&str]| {
-        case(
-            name,
-            &[
-                "bag-to-fingerprint",
-                "-q",
-                "--bag",
-                "B",
-                "--rssi-topic",
-                "/ble_scan",
-                "--rssi-id-field",
-                "readings[].anchor_id",
-                "--rssi-value-field",
-                "readings[].rssi",
-                "--out",
-                "out.csv",
-            ],
-            expect,
-        )
-        .file("B/metadata.yaml", yaml.into_bytes())
-        .file("B/calib4_mcap.mcap", mcap.clone())
-        .out("out.csv")
+        case(name, &bag_args("B"), expect)
+            .file("B/metadata.yaml", yaml.into_bytes())
+            .file("B/calib4_mcap.mcap", mcap.clone())
+            .out("out.csv")
     };
     let field_topic = |flags: &[&str], expect: &[&str]| {
-        let mut args: Vec<&str> = vec![
-            "bag-to-fingerprint",
-            "-q",
-            "--bag",
-            "B",
-            "--rssi-topic",
-            "/ble_scan",
-            "--rssi-id-field",
-            "readings[].anchor_id",
-            "--rssi-value-field",
-            "readings[].rssi",
-            "--out",
-            "out.csv",
-        ];
+        let mut args = bag_args("B");
         for pair in flags.chunks(2) {
             match args.iter().position(|a| *a == pair[0]) {
                 Some(i) => args[i + 1] = pair[1],

@@ -458,6 +458,21 @@ fn meaningless_flag_values_exit_2_naming_the_flag_and_write_nothing() {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
+/// A manifest without what differs by design between runs: its start and finish times, the
+/// command line, the output path and the thread count.
+fn comparable_manifest(bytes: &[u8]) -> Vec<u8> {
+    let mut m: serde_json::Value = serde_json::from_slice(bytes).unwrap();
+    let m = m.as_object_mut().unwrap();
+    for key in ["started_at", "finished_at", "command_line"] {
+        m.remove(key);
+    }
+    if let Some(p) = m.get_mut("parameters").and_then(|p| p.as_object_mut()) {
+        p.remove("threads");
+        p.remove("out");
+    }
+    serde_json::to_vec(m).unwrap()
+}
+
 /// Every file of the run in `dir`, by relative path, but the documented timing outputs
 /// (timing.json, comparison.csv, the latency and inference-time plots, events' latency_ms); manifest.json without
 /// what differs by design between runs (its start and finish times, the command line, the
@@ -498,16 +513,7 @@ fn run_files(dir: &std::path::Path) -> std::collections::BTreeMap<String, Vec<u8
                 bytes = lines.join("\n").into_bytes();
             }
             if name.ends_with("manifest.json") {
-                let mut m: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
-                let m = m.as_object_mut().unwrap();
-                for key in ["started_at", "finished_at", "command_line"] {
-                    m.remove(key);
-                }
-                if let Some(p) = m.get_mut("parameters").and_then(|p| p.as_object_mut()) {
-                    p.remove("threads");
-                    p.remove("out");
-                }
-                bytes = serde_json::to_vec(m).unwrap();
+                bytes = comparable_manifest(&bytes);
             }
             files.insert(name, bytes);
         }
@@ -886,11 +892,7 @@ fn every_other_subcommand_gives_the_same_bytes_twice() {
                     if n.starts_with(out.trim_end_matches(".csv")) && e.path().is_file() {
                         let mut bytes = std::fs::read(e.path()).unwrap();
                         if n.ends_with("manifest.json") {
-                            let mut v: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
-                            for key in ["started_at", "finished_at", "command_line"] {
-                                v.as_object_mut().unwrap().remove(key);
-                            }
-                            bytes = v.to_string().into_bytes();
+                            bytes = comparable_manifest(&bytes);
                         }
                         m.insert(n, bytes);
                     }
