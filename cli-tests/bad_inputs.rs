@@ -191,6 +191,42 @@ fn combine_cases() -> Vec<Case> {
             "[[stages]]\nrole = \"detector\"\naccuracy = 0.9\n[load]\ntriggers_per_day = -3\n",
             &["s.toml", "triggers_per_day"],
         ),
+        run(
+            "stages: a key given twice (JSON)",
+            "s.json",
+            "{\"stages\": [{\"role\": \"detector\", \"accuracy\": 0.9, \"accuracy\": 0.1}]}",
+            &["s.json", "accuracy"],
+        ),
+        run(
+            "stages: a key given twice (TOML)",
+            "s.toml",
+            "[[stages]]\nrole = \"detector\"\naccuracy = 0.9\naccuracy = 0.1\n",
+            &["s.toml", "accuracy", "line 4"],
+        ),
+        case(
+            "--stage: a key given twice",
+            &[
+                "combine-reliability",
+                "-q",
+                "--stage",
+                "detector:accuracy=0.9,accuracy=0.1",
+                "--out",
+                "out",
+            ],
+            &["--stage detector:accuracy=0.9,accuracy=0.1: accuracy: given twice"],
+        ),
+        case(
+            "--triggers-per-day: negative",
+            &[
+                "combine-reliability",
+                "-q",
+                "--paper",
+                "--triggers-per-day=-3",
+                "--out",
+                "out",
+            ],
+            &["--triggers-per-day: -3 must be a finite number ≥ 0"],
+        ),
     ]
 }
 
@@ -294,6 +330,20 @@ fn localizer_cases() -> Vec<Case> {
         rows.join("\n") + "\n"
     };
     let header_only = calibration_rows(0).join("\n") + "\n";
+    let no_reading = {
+        let mut rows = calibration_rows(40);
+        for r in rows.iter_mut().skip(1) {
+            let cells: Vec<&str> = r.split(',').collect();
+            *r = cells
+                .iter()
+                .zip(&cols)
+                .map(|(v, c)| if c.starts_with("rssi") { "" } else { v })
+                .collect::<Vec<_>>()
+                .join(",");
+        }
+        rows.join("\n") + "\n"
+    };
+    let inf_x = fingerprint_with(5, |l| cell(l, x, "inf"), 40);
     let bad_quote = fingerprint_with(3, |l| cell(l, x, "\"1.5"), 40);
     let bad_time = fingerprint_with(6, |l| cell(l, 0, "noon"), 40);
     vec![
@@ -350,6 +400,30 @@ fn localizer_cases() -> Vec<Case> {
             calibration_rows(40).join("\n"),
             &["--group-col", "session"],
             &["--group-col", "session"],
+        ),
+        train(
+            "fingerprint: no RSSI reading at all",
+            no_reading.clone(),
+            &[],
+            &["f.csv", "every RSSI cell", cols[rssi]],
+        ),
+        train(
+            "fingerprint: infinite position",
+            inf_x.clone(),
+            &[],
+            &["f.csv", "line 6", "column 'x'", "not a finite number"],
+        ),
+        heat(
+            "heatmap: no RSSI reading at all",
+            no_reading,
+            &[],
+            &["f.csv", "every RSSI cell", cols[rssi]],
+        ),
+        heat(
+            "heatmap: infinite position",
+            inf_x,
+            &[],
+            &["f.csv", "line 6", "column 'x'", "not a finite number"],
         ),
         heat("heatmap: ragged row", ragged, &[], &["f.csv", "line 8"]),
         heat("heatmap: RSSI word", word, &[], &["f.csv", "line 10"]),
@@ -438,6 +512,25 @@ fn map_cases() -> Vec<Case> {
         heat(
             "map: resolution zero",
             with("resolution", "0"),
+            pgm.clone(),
+            &["map.yaml", "resolution"],
+        ),
+        // Ran past 60 s before.
+        heat(
+            "map: infinite origin",
+            with("origin", "[.inf, 0.0, 0.0]"),
+            pgm.clone(),
+            &["map.yaml", "origin", "inf is not a finite number"],
+        ),
+        heat(
+            "map: NaN yaw",
+            with("origin", "[0.0, 0.0, .nan]"),
+            pgm.clone(),
+            &["map.yaml", "origin", "NaN is not a finite number"],
+        ),
+        heat(
+            "map: infinite resolution",
+            with("resolution", ".inf"),
             pgm.clone(),
             &["map.yaml", "resolution"],
         ),
@@ -587,6 +680,23 @@ fn bag_cases() -> Vec<Case> {
             &["b.mcap"],
         ),
         bag_case(
+            "mcap: cut to 100 bytes",
+            mcap,
+            "b.mcap",
+            |b| b.truncate(100),
+            &["b.mcap", "cut short", "at byte", "no message was complete"],
+        ),
+        bag_case(
+            "mcap: cut inside the first chunk",
+            mcap,
+            "b.mcap",
+            |b| {
+                let at = mcap_record(b, 0x06);
+                b.truncate(at + 200);
+            },
+            &["b.mcap", "cut short", "chunk 0", "no message was complete"],
+        ),
+        bag_case(
             "bag: neither MCAP nor sqlite3",
             mcap,
             "b.mcap",
@@ -660,6 +770,21 @@ fn bag_folder_cases() -> Vec<Case> {
             "metadata.yaml: not a mapping",
             "- 1\n- 2\n".into(),
             &["metadata.yaml"],
+        ),
+        run(
+            "metadata.yaml: unsupported version",
+            yaml.replacen("  version: 9\n", "  version: 99\n", 1),
+            &["metadata.yaml", "version: 99", "1–9"],
+        ),
+        run(
+            "metadata.yaml: unknown storage",
+            yaml.replace("storage_identifier: mcap", "storage_identifier: foo"),
+            &["metadata.yaml", "storage_identifier: foo", "mcap, sqlite3"],
+        ),
+        run(
+            "metadata.yaml: storage disagrees with the file",
+            yaml.replace("storage_identifier: mcap", "storage_identifier: sqlite3"),
+            &["calib4_mcap.mcap", "storage_identifier", "sqlite3"],
         ),
         field_topic(&["--rssi-topic", "/nope"], &["/nope", "--rssi-topic"]),
         field_topic(
@@ -735,6 +860,13 @@ fn vision_cases() -> Vec<Case> {
             good_label,
             img.clone(),
             &["data.yaml", "names"],
+        ),
+        eval(
+            "data.yaml: path names no folder",
+            "path: moved/away\ntest: images/test\nnames: [a, b]\n",
+            good_label,
+            img.clone(),
+            &["data.yaml", "path: moved/away", "does not exist"],
         ),
         eval(
             "data.yaml: no such split",
@@ -1136,7 +1268,7 @@ fn every_bad_input_names_file_and_place_and_writes_nothing() {
         .iter()
         .map(|c| c.args[0].to_string_lossy().to_string())
         .collect();
-    assert!(cases.len() >= 60, "only {} cases", cases.len());
+    assert!(cases.len() >= 100, "only {} cases", cases.len());
     assert_eq!(commands.len(), 9, "cases cover {commands:?}");
     assert!(
         failures.is_empty(),

@@ -521,3 +521,146 @@ fn a_failed_run_leaves_no_poses_csv_and_a_table_never_appears_without_its_sideca
         assert!(renamed("fp.csv") >= renamed(sidecar), "{sidecar}");
     }
 }
+
+/// Every file of a folder: name, bytes and modification time.
+fn folder_state(dir: &Path) -> Vec<(String, Vec<u8>, std::time::SystemTime)> {
+    let mut files: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| {
+            let p = e.unwrap().path();
+            let meta = std::fs::metadata(&p).unwrap();
+            (
+                p.file_name().unwrap().to_string_lossy().into_owned(),
+                std::fs::read(&p).unwrap(),
+                meta.modified().unwrap(),
+            )
+        })
+        .collect();
+    files.sort();
+    files
+}
+
+/// The sample bags copied into `root`: the MCAP folder, and the sqlite3 folder switched to
+/// WAL mode (rosbag2's resilient preset), where a plain read-only open leaves `-shm` and
+/// `-wal` files behind.
+fn writable_bag_copies(root: &Path) -> [PathBuf; 2] {
+    ["mcap", "sqlite3"].map(|storage| {
+        let src = ble_bag(storage);
+        let dst = root.join(src.file_name().unwrap());
+        std::fs::create_dir_all(&dst).unwrap();
+        for e in std::fs::read_dir(&src).unwrap() {
+            let p = e.unwrap().path();
+            std::fs::copy(&p, dst.join(p.file_name().unwrap())).unwrap();
+        }
+        if storage == "sqlite3" {
+            let conn = rusqlite::Connection::open(dst.join("calib4_sqlite3.db3")).unwrap();
+            let mode: String = conn
+                .query_row("PRAGMA journal_mode=WAL", [], |r| r.get(0))
+                .unwrap();
+            assert_eq!(mode, "wal");
+        }
+        dst
+    })
+}
+
+/// Reading a bag, as a folder or as its storage file, leaves the folder as it was: the same
+/// listing, and every file's bytes and modification time.
+fn assert_reads_leave_bags_untouched(t: &CliTest, bags: &[PathBuf], tag: &str) {
+    for bag in bags {
+        let before = folder_state(bag);
+        let file = before
+            .iter()
+            .map(|(n, ..)| bag.join(n))
+            .find(|p| p.extension().is_some_and(|e| e != "yaml"))
+            .unwrap();
+        for (k, input) in [bag, &file].into_iter().enumerate() {
+            let out = t.path(&format!(
+                "{tag}-{}-{k}.csv",
+                bag.file_name().unwrap().to_string_lossy()
+            ));
+            let o = t
+                .cmd()
+                .args(["bag-to-fingerprint", "-q", "--bag"])
+                .arg(input)
+                .args(BLE_FIELDS)
+                .arg("--out")
+                .arg(&out)
+                .output()
+                .unwrap();
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            assert!(out.is_file());
+            let after = folder_state(bag);
+            let names = |s: &[(String, Vec<u8>, std::time::SystemTime)]| {
+                s.iter().map(|(n, ..)| n.clone()).collect::<Vec<_>>()
+            };
+            assert_eq!(names(&after), names(&before), "{}", input.display());
+            assert!(after == before, "{}: a file changed", input.display());
+        }
+    }
+}
+
+#[test]
+fn reading_a_bag_leaves_its_folder_untouched() {
+    let t = CliTest::new();
+    let root = t.path("bags");
+    std::fs::create_dir_all(&root).unwrap();
+    let bags = writable_bag_copies(&root);
+    assert_reads_leave_bags_untouched(&t, &bags, "rw");
+}
+
+/// A bag on read-only storage (a recording on a write-protected card, a shared dataset) is
+/// read as any other: root, whom permissions do not stop, gets a tmpfs remounted read-only.
+#[test]
+fn a_bag_in_a_read_only_folder_is_read() {
+    use std::os::unix::fs::PermissionsExt as _;
+    let t = CliTest::new();
+    let root = t.path("ro");
+    std::fs::create_dir_all(&root).unwrap();
+    // SAFETY: geteuid has no preconditions.
+    let as_root = unsafe { libc::geteuid() } == 0;
+    let mount = |args: &[&str]| {
+        std::process::Command::new("mount")
+            .args(args)
+            .arg(&root)
+            .stderr(std::process::Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success())
+    };
+    let mounted = as_root && mount(&["-t", "tmpfs", "-o", "size=16m", "tmpfs"]);
+    if as_root && !mounted {
+        let _ = crate::common::require(None::<()>, "mount (a tmpfs for a read-only folder)");
+        return;
+    }
+    /// Unmounts the tmpfs (or makes the folders writable again) even when an assert fails.
+    struct Restore(Vec<PathBuf>, bool);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            if self.1 {
+                let _ = std::process::Command::new("umount")
+                    .arg(&self.0[0])
+                    .status();
+            } else {
+                for dir in &self.0 {
+                    let _ = std::fs::set_permissions(dir, std::fs::Permissions::from_mode(0o755));
+                }
+            }
+        }
+    }
+    let bags = writable_bag_copies(&root);
+    let _restore = Restore(
+        std::iter::once(root.clone())
+            .chain(bags.iter().cloned())
+            .collect(),
+        mounted,
+    );
+    if mounted {
+        assert!(mount(&["-o", "remount,ro"]), "remount read-only");
+    } else {
+        for dir in bags.iter().chain([&root]) {
+            std::fs::set_permissions(dir, std::fs::Permissions::from_mode(0o555)).unwrap();
+        }
+    }
+    // Really read-only: creating a file fails.
+    assert!(std::fs::write(bags[1].join("probe"), b"x").is_err());
+    assert_reads_leave_bags_untouched(&t, &bags, "ro");
+}

@@ -122,21 +122,17 @@ pub fn approx(actual: f64, expected: f64, tol: f64) {
 }
 
 /// The ONNX Runtime library the test machine has (CI installs the wheel in `.ci/setup`).
+#[cfg(feature = "ort")]
 pub fn onnxruntime_library() -> Option<PathBuf> {
-    if let Some(p) = std::env::var_os("ORT_DYLIB_PATH") {
-        return Some(PathBuf::from(p)).filter(|p| p.is_file());
-    }
-    let out = std::process::Command::new("python3")
-        .args([
-            "-c",
-            "import os, glob, onnxruntime; print(sorted(glob.glob(os.path.join(os.path.dirname(onnxruntime.__file__), 'capi', 'libonnxruntime.so*')))[-1])",
-        ])
-        .output()
-        .ok()?;
-    out.status
-        .success()
-        .then(|| PathBuf::from(String::from_utf8_lossy(&out.stdout).trim()))
-        .filter(|p| p.is_file())
+    // The lookup falltool itself makes (ORT_DYLIB_PATH, venvs, python3), so that a test runs
+    // with the library the binary would load.
+    falltool::vision::backend::find_onnxruntime().ok()
+}
+
+/// Without the ort engine built in, no test can use the library.
+#[cfg(not(feature = "ort"))]
+pub fn onnxruntime_library() -> Option<PathBuf> {
+    None
 }
 
 /// Where `../shared/scripts/get-fall-model.sh` (run by `.ci/setup`) leaves the real YOLOv8
@@ -167,7 +163,7 @@ pub fn fall_model() -> Option<PathBuf> {
 pub fn require_onnxruntime() -> Option<PathBuf> {
     require(
         onnxruntime_library(),
-        "the ONNX Runtime library (run .ci/setup, or pip install onnxruntime==1.32.0)",
+        "the ONNX Runtime library (run .ci/setup, which makes a venv at ~/.local/share/falltool/onnxruntime)",
     )
 }
 

@@ -274,6 +274,19 @@ fn meaningless_flag_values_exit_2_naming_the_flag_and_write_nothing() {
         ),
         (localizer(&["--group-gap", "0"]), "--group-gap 0"),
         (localizer(&["--group-gap=-5"]), "--group-gap -5"),
+        (
+            localizer(&["--group-gap", "60 parsecs"]),
+            "unknown unit 'parsecs'",
+        ),
+        // A nanosecond column read as seconds: a session per row (16 s and 1.2 GB before).
+        (
+            localizer(&["--time-col", "ts", "--group-gap", "60s"]),
+            "is --time-unit s the time column's unit?",
+        ),
+        (
+            localizer(&["--threads", "0"]),
+            "'--threads <N>': must be at least 1",
+        ),
         (localizer(&["--test-fraction", "1"]), "--test-fraction 1"),
         (
             localizer(&["--models", "mlp", "--mlp-batch", "0"]),
@@ -439,7 +452,36 @@ fn meaningless_flag_values_exit_2_naming_the_flag_and_write_nothing() {
         ),
         (
             localizer(&["--missing-value", "nan"]),
-            "--missing-value NaN: must be a finite dBm value",
+            "'--missing-value <DBM>': not a finite dBm value",
+        ),
+        (
+            localizer(&["--missing-rssi", "NaN"]),
+            "'--missing-rssi <DBM>': not a finite dBm value",
+        ),
+        (
+            [
+                "bag-to-fingerprint",
+                "--bag",
+                "B",
+                "--rssi-topic",
+                "/ble_scan",
+                "--fill",
+                "NaN",
+                "--out",
+                "o",
+            ]
+            .map(String::from)
+            .to_vec(),
+            "'--fill <DBM>': not a finite dBm value",
+        ),
+        // Each ran to exit 0 with an empty prep folder.
+        (
+            with(&sisfall, &["--window", "1000000"]),
+            "--window 1000000 is longer than every trial",
+        ),
+        (
+            with(&sisfall, &["--rate", "1e-9"]),
+            "lower --window or raise --rate",
         ),
     ];
     let mut failures = Vec::new();

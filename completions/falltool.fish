@@ -148,8 +148,8 @@ complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l key -d '
 complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l data -d 'sisfall-prep output folder' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l subject -d 'The client: a D_train subject with training windows' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l max-rounds -d 'Leave after answering this many train messages' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l heartbeat-interval -d 'Seconds between heartbeats (flwr accepts 10 to 1800)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l max-wait -d 'Seconds an unreachable SuperLink is retried (with backoff) before giving up' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l heartbeat-interval -d 'Time between heartbeats, with its unit (30s, 1min; a bare number is seconds; flwr accepts 10 s to 1800 s)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l max-wait -d 'How long an unreachable SuperLink is retried (with backoff) before giving up, with its unit (60s, 10min; a bare number is seconds)' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l out -d 'Write messages.json and a manifest here when the node leaves' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l insecure -d 'Plain HTTP (a trusted network or loopback)'
 complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l exit-when-run-finished -d 'Leave when the run last answered has finished'
@@ -176,7 +176,7 @@ nearest\t'As-of join (pandas merge_asof) within --tolerance'
 interp\t'tf2-style interpolation at the RSSI time (linear translation, slerp rotation)'"
 complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l dtw-window -d 'Sakoe–Chiba window for DTW in samples (dtaidistance\'s `window`); default: full matrix' -r
 complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l dtw-max-cells -d 'Largest DTW band (cells, one byte each) before refusing' -r
-complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l tolerance -d '--align nearest: seconds within which a counterpart must lie' -r
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l tolerance -d '--align nearest: how near in time a counterpart must lie, with its unit (500ms, 0.5s; a bare number is seconds)' -r
 complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l direction -d '--align nearest: which counterpart (pandas merge_asof direction)' -r -f -a "backward\t''
 forward\t''
 nearest\t''"
@@ -213,7 +213,7 @@ complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and n
 complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l rssi-cols -d 'RSSI (anchor) columns, comma-separated names or globs (* and ?, e.g. rssi_*), in the order that becomes the anchor -> column map. Default: heatmap, the anchor columns of a bag-to-fingerprint table; train-localizer, every column but the position, time and session columns' -r
 complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l missing-value -d 'Treat this RSSI value as "no reading" (e.g. -100 for a table written with --fill -100)' -r
 complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l group-col -d 'Session column for leave-one-session-out' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l group-gap -d 'Derive sessions from the time column: a new session starts after a gap longer than this many seconds' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l group-gap -d 'Derive sessions from the time column: a new session starts after a gap longer than this DURATION, with its unit (60s, 500ms, 2min; a bare number is seconds). The time column is read in --time-unit' -r
 complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l time-col -d 'Time column for --group-gap (default Timestamp, else ts); excluded from the RSSI columns' -r
 complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l time-unit -d 'Unit of the time column' -r -f -a "s\t''
 ms\t''
@@ -225,7 +225,7 @@ complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and n
 complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l test-fraction -d 'Fraction of rows in the hold-out test part' -r
 complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l seed -d 'Seed for the split, the forest, boosting subsamples, the MLP and the GP subsets' -r
 complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l select -d 'Save this model instead of the best: MODEL or MODEL:FEATURES (e.g. random-forest:new)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l threads -d 'Worker threads for the parallel fits (default: all cores, also the most it takes); results do not depend on it' -r
+complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l threads -d 'Worker threads for the parallel fits, at least 1 (default: all cores, also the most it takes); results do not depend on it' -r
 complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l svr-c -d 'SVR regularisation C' -r
 complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l svr-epsilon -d 'SVR epsilon-tube width [m]' -r
 complete -c falltool -n "__fish_falltool_using_subcommand train-localizer; and not __fish_seen_subcommand_from predict help" -l svr-gamma -d 'SVR RBF gamma (default: \'scale\' = 1 / (features x input variance))' -r

@@ -32,7 +32,7 @@ targets=("$@")
 mkdir -p "$work"/{corpus,artifacts,logs} "/dev/shm/falltool-fuzz-tmp"
 rm -rf "$work/seeds"
 CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-/var/tmp/falltool-target}" \
-    cargo run --quiet --manifest-path "$repo/Cargo.toml" --example fuzz-seeds -- \
+    cargo run --quiet --locked --all-features --manifest-path "$repo/Cargo.toml" --example fuzz-seeds -- \
     "$shared" "$repo/sample-data" "$work/seeds" >&2
 
 run_one() {
@@ -69,7 +69,7 @@ for t in "${targets[@]}"; do
         TMPDIR=/dev/shm/falltool-fuzz-tmp "$bin/$t" -merge=1 -timeout=10 -rss_limit_mb=2048 \
             "$merged" "$work/corpus/$t" >/dev/null 2>&1 || true
         rm -rf "$here/corpus/$t" && mkdir -p "$here/corpus/$t"
-        find "$merged" -type f -size -16k -printf '%s %p\n' | sort -n | head -40 |
+        find "$merged" -type f -size -16k -printf '%s %p\n' | sort -n | awk 'NR <= 40' |
             while read -r _ f; do cp "$f" "$here/corpus/$t/"; done
     fi
 done

@@ -302,7 +302,90 @@ fn main() {
         seeds.add_file("onnx_header", &p, 64 << 10);
     }
 
+    windows_seeds(&mut seeds);
+    model_seeds(&mut seeds, &sample.join("pipeline/detector/config.json"));
+    scene_classifier_seeds(&mut seeds);
+
     for (target, n) in &seeds.counts {
         println!("{target}: {n} seeds");
+    }
+}
+
+/// windows.parquet files from falltool's own writer: a few windows of each label and split.
+fn windows_seeds(seeds: &mut Seeds) {
+    use falltool::formats::windows::{self, WindowColumns};
+    let dir = tempfile::tempdir().expect("scratch folder");
+    for (k, (n, rows)) in [(1usize, 1usize), (3, 4), (6, 2)].into_iter().enumerate() {
+        let mut columns = WindowColumns::with_capacity(n);
+        for i in 0..n {
+            columns.subject.push(["SA01", "SE06"][i % 2]);
+            columns.age_group.push(["adult", "elderly"][i % 2]);
+            columns.activity.push(["F01", "D01"][i % 2]);
+            columns.description.push(["", "Walking slowly"][i % 2]);
+            columns.trial.push("R01");
+            columns.start_row.push(i as u32 * 10);
+            columns.label.push((i % 2 == 0) as u8);
+            columns.split.push(falltool::imu::Split::ALL[i % 3]);
+        }
+        let width = rows * 6;
+        let values: Vec<f32> = (0..n * width).map(|v| (v as f32 * 0.37).sin()).collect();
+        let path = dir.path().join(format!("windows-{k}.parquet"));
+        windows::write(&path, columns, width, values).expect("windows.parquet");
+        let bytes = std::fs::read(&path).expect("windows.parquet");
+        seeds.add("windows_parquet", &format!("windows-{k}.parquet"), &bytes);
+    }
+}
+
+/// Detector folders packed as the target reads them: the sample detector's config with the
+/// architecture shrunk (its 2.8 MB classifier is too large to mutate), and weights of that
+/// architecture from falltool's own initialisers.
+fn model_seeds(seeds: &mut Seeds, config: &Path) {
+    use falltool::fl::model::{ModelConfig, to_safetensors};
+    use falltool::fl::nn::{init_autoencoder, init_classifier};
+    let Ok(bytes) = std::fs::read(config) else {
+        return;
+    };
+    let Ok(mut config) = ModelConfig::from_json(&bytes) else {
+        return;
+    };
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(1);
+    for (window, units) in [(4usize, [3usize, 2]), (2, [2, 1])] {
+        let arch = &mut config.architecture;
+        arch.window = window;
+        arch.encoder_units = units.to_vec();
+        arch.decoder_units = vec![units[0]];
+        arch.classifier_units = vec![4];
+        let ae = to_safetensors(&init_autoencoder(arch, &mut rng)).expect("safetensors");
+        let cl = to_safetensors(&init_classifier(arch, &mut rng)).expect("safetensors");
+        let json = serde_json::to_vec_pretty(&config).expect("config");
+        seeds.add(
+            "detector_model",
+            &format!("detector-w{window}"),
+            &join(&[&json, &ae, &cl]),
+        );
+    }
+}
+
+/// Every kind of scene classifier fitted on a small synthetic feature table.
+fn scene_classifier_seeds(seeds: &mut Seeds) {
+    use falltool::vision::classify::{ClassifierKind, SceneClassifier};
+    use falltool::vision::features::FEATURE_NAMES;
+    let x: Vec<Vec<f64>> = (0..12)
+        .map(|i| {
+            (0..FEATURE_NAMES.len())
+                .map(|j| ((i * 7 + j * 3) % 11) as f64 / 11.0 + (i % 2) as f64 * 0.5)
+                .collect()
+        })
+        .collect();
+    let y: Vec<usize> = (0..12).map(|i| i % 2).collect();
+    for kind in ClassifierKind::ALL {
+        if let Ok(c) = SceneClassifier::fit(kind, &x, &y, 3) {
+            let json = c.to_json();
+            seeds.add(
+                "scene_classifier",
+                kind.as_str(),
+                &json.as_bytes()[..json.len().min(64 << 10)],
+            );
+        }
     }
 }

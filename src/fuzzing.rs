@@ -12,10 +12,13 @@ use std::io::Write as _;
 use std::path::Path;
 
 use crate::bag::{Bag, cdr, msgdef};
-use crate::formats::{features, fingerprint, onnx, scenario, yolo};
+use crate::fl::model::{FallDetector, ModelConfig};
+use crate::formats::{features, fingerprint, onnx, scenario, windows, yolo};
 use crate::imu::{self, Preprocessing, prep};
 use crate::map::{self, meta::MapMetadata, raster};
 use crate::reliability::{self, ReliabilitySpec, SpecSyntax};
+use crate::vision::classify::SceneClassifier;
+use crate::vision::features::FEATURE_NAMES;
 use crate::vision::{efpds, preprocess::letterbox_plan};
 
 /// A target's entry point: one input, no result (only a panic, a hang or a runaway allocation
@@ -38,6 +41,9 @@ pub const TARGETS: &[(&str, Entry)] = &[
     ("scenario", scenario_files),
     ("stages", stages_file),
     ("onnx_header", onnx_header),
+    ("windows_parquet", windows_parquet),
+    ("detector_model", detector_model),
+    ("scene_classifier", scene_classifier),
 ];
 
 /// The entry point of target `name`.
@@ -490,6 +496,44 @@ pub fn stages_file(data: &[u8]) {
 /// An ONNX model's interface (inputs, outputs, metadata), read without an engine.
 pub fn onnx_header(data: &[u8]) {
     let _ = onnx::read_interface(data);
+}
+
+/// A prep folder's windows.parquet, as fl-sim, fl-train-local and fl-client read it (a prep
+/// folder can come from anywhere), with and without a declared window length.
+pub fn windows_parquet(data: &[u8]) {
+    let Some(file) = ScratchFile::new(".parquet", data) else {
+        return;
+    };
+    if let Ok(read) = windows::read(file.path(), None) {
+        let _ = windows::read(file.path(), Some(read.set.window));
+    }
+}
+
+/// A detector folder (`config.json`, `autoencoder.safetensors`, `classifier.safetensors`,
+/// packed with [`join`]) loaded as pipeline-run and fl-sim `--evaluate-model` load it, then
+/// one window of zeros classified.
+pub fn detector_model(data: &[u8]) {
+    let [config, autoencoder, classifier] = parts(data, 3)[..] else {
+        return;
+    };
+    let Ok(config) = ModelConfig::from_json(config) else {
+        return;
+    };
+    let Ok(detector) = FallDetector::from_parts(config, autoencoder, classifier) else {
+        return;
+    };
+    let _ = detector.classify_raw(&vec![0.0; detector.window_len()]);
+}
+
+/// A `classifier_KIND.json` that eval-vision --multi-stage saved, loaded as pipeline-run's
+/// `--stage2-model` loads it, then one row of scene features scored.
+pub fn scene_classifier(data: &[u8]) {
+    let Ok(classifier) = SceneClassifier::from_json(&text(data)) else {
+        return;
+    };
+    if classifier.features() == FEATURE_NAMES.len() {
+        let _ = classifier.is_fallen(&[0.5; FEATURE_NAMES.len()]);
+    }
 }
 
 #[cfg(test)]

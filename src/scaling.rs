@@ -100,6 +100,28 @@ impl MinMaxScaler {
             .collect()
     }
 
+    /// Checks a scaler read from a file against the `features` it must scale: every array of
+    /// that length, every number finite ([`Self::transform_value`] indexes them by feature).
+    pub fn check(&self, features: usize) -> Result<(), String> {
+        for (name, values) in [
+            ("data_min", &self.data_min),
+            ("data_max", &self.data_max),
+            ("scale", &self.scale),
+            ("min", &self.min),
+        ] {
+            if values.len() != features {
+                return Err(format!(
+                    "{name} has {} values for {features} features",
+                    values.len()
+                ));
+            }
+            if name != "data_min" && name != "data_max" && values.iter().any(|v| !v.is_finite()) {
+                return Err(format!("{name} holds a number that is not finite"));
+            }
+        }
+        Ok(())
+    }
+
     #[inline]
     pub fn transform_value(&self, feature: usize, x: f64) -> f64 {
         x * self.scale[feature] + self.min[feature]
@@ -158,6 +180,22 @@ impl StandardScaler {
             })
             .collect();
         Self { mean, scale }
+    }
+
+    /// Checks a scaler read from a file against the `features` it must standardise.
+    pub fn check(&self, features: usize) -> Result<(), String> {
+        if self.mean.len() != features || self.scale.len() != features {
+            return Err(format!(
+                "mean and scale have {} and {} values for {features} features",
+                self.mean.len(),
+                self.scale.len()
+            ));
+        }
+        if self.mean.iter().chain(&self.scale).any(|v| !v.is_finite()) || self.scale.contains(&0.0)
+        {
+            return Err("mean and scale must be finite, and scale non-zero".into());
+        }
+        Ok(())
     }
 
     pub fn transform_f32(&self, x: &[f32]) -> Vec<f32> {

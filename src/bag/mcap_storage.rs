@@ -129,12 +129,23 @@ pub fn topics(path: &Path) -> Result<Vec<Topic>, BagError> {
         return Ok(summary.channels.values().map(|c| topic_of(c)).collect());
     }
     let mut found = std::collections::BTreeMap::new();
-    scan(path, size, &mut |m| {
+    let cut = scan(path, size, &mut |m| {
         found
             .entry(m.channel.id)
             .or_insert_with(|| topic_of(&m.channel));
         Ok::<(), BagError>(())
     })?;
+    // A recording cut before its first complete message has no topic to offer: saying so
+    // beats the empty topic list a caller's lookup would print.
+    if let Some(t) = cut.filter(|_| found.is_empty()) {
+        return Err(mcap_err(
+            path,
+            format!(
+                "{}; no message was complete before the cut",
+                truncation_place(&t)
+            ),
+        ));
+    }
     Ok(found.into_values().collect())
 }
 
@@ -429,16 +440,20 @@ pub fn messages<E: From<BagError>>(
     Ok(())
 }
 
-fn truncation_warning(path: &Path, t: &Truncation) -> String {
+fn truncation_place(t: &Truncation) -> String {
     let place = if t.at.complete {
         "it ends after its last complete record, with no summary or end magic".to_string()
     } else {
         format!("it ends inside {}", t.at)
     };
+    format!("the recording was cut short ({place})")
+}
+
+fn truncation_warning(path: &Path, t: &Truncation) -> String {
     format!(
-        "{}: the recording was cut short ({place}); read its {} complete messages, the \
-         last {} bytes are unreadable",
+        "{}: {}; read its {} complete messages, the last {} bytes are unreadable",
         path.display(),
+        truncation_place(t),
         t.messages_kept,
         t.unreadable_bytes
     )
@@ -583,6 +598,49 @@ mod tests {
             e.contains(&format!("its record at byte {inner} (100000 bytes)")),
             "{e}"
         );
+    }
+
+    /// The reproducer for upstream (RELIABILITY.md): 91 bytes, an uncompressed chunk holding
+    /// 9 bytes whose one record claims 10. `mcap` 0.26's own linear reader, given the file
+    /// directly, panics on the subtraction where overflow checks are on (and wraps where they
+    /// are off); falltool's check turns it into an error naming the chunk. When this test
+    /// fails because the crate no longer panics, the check can go.
+    #[test]
+    fn the_upstream_reproducer_panics_the_crate_and_is_an_error_here() {
+        let bytes = std::fs::read(
+            Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("fuzz/regressions/mcap_stream/upstream-minimal.mcap"),
+        )
+        .unwrap();
+        assert_eq!(bytes.len(), 91);
+        let crate_alone = std::panic::catch_unwind(|| {
+            let mut reader = mcap::sans_io::LinearReader::new();
+            let mut fed = 0;
+            let mut records = 0;
+            while let Some(event) = reader.next_event() {
+                match event {
+                    Ok(mcap::sans_io::LinearReadEvent::ReadRequest(n)) => {
+                        let n = n.min(bytes.len() - fed);
+                        reader.insert(n).copy_from_slice(&bytes[fed..fed + n]);
+                        reader.notify_read(n);
+                        fed += n;
+                    }
+                    Ok(mcap::sans_io::LinearReadEvent::Record { .. }) => records += 1,
+                    Err(_) => break,
+                }
+            }
+            records
+        });
+        if cfg!(debug_assertions) {
+            assert!(
+                crate_alone.is_err(),
+                "mcap no longer underflows: {crate_alone:?}"
+            );
+        }
+        let f = TempFile::new("upstream", &bytes);
+        let e = listing(&f.0).unwrap_err().to_string();
+        assert!(e.contains("chunk 0 (record 1) at byte 25"), "{e}");
+        assert!(e.contains("its record at byte 74 (1 bytes)"), "{e}");
     }
 
     #[test]

@@ -1,7 +1,9 @@
-//! rosbag2 `metadata.yaml`, versions 4–9. Every field is optional: rosbag2 has added and
+//! rosbag2 `metadata.yaml`, versions 1–9. Every field is optional: rosbag2 has added and
 //! renamed fields over time (`custom_data` appears in v6 and may be `null` or missing,
 //! `type_description_hash` in v8, `offered_qos_profiles` is a string in some writers and a
-//! list in others), so only what falltool uses is read, leniently.
+//! list in others), so only what falltool uses is read, leniently. Two fields are strict, as
+//! in rosbag2 and Python `rosbags`: a `version` newer than falltool knows and a
+//! `storage_identifier` it has no reader for are refused, not guessed at by sniffing.
 
 use serde_yaml_ng::Value;
 
@@ -36,6 +38,47 @@ fn text(v: Option<&Value>) -> Option<String> {
     }
 }
 
+/// The metadata versions rosbag2 has written (1 in Dashing … 9 in Jazzy); like rosbag2 and
+/// Python `rosbags`, a newer one is refused rather than guessed at.
+pub const SUPPORTED_VERSIONS: std::ops::RangeInclusive<u64> = 1..=9;
+
+/// The storage plugins falltool reads; rosbag2 refuses a bag whose plugin it does not have.
+pub const STORAGE_IDENTIFIERS: [&str; 2] = ["mcap", "sqlite3"];
+
+fn parse_version(v: &Value) -> Result<u64, BagError> {
+    match v.as_u64() {
+        Some(n) if SUPPORTED_VERSIONS.contains(&n) => Ok(n),
+        _ => Err(BagError::Metadata {
+            why: format!(
+                "`version: {}` is not a supported rosbag2 metadata version ({}–{})",
+                display(v),
+                SUPPORTED_VERSIONS.start(),
+                SUPPORTED_VERSIONS.end()
+            ),
+        }),
+    }
+}
+
+fn parse_storage_identifier(v: &Value) -> Result<String, BagError> {
+    match text(Some(v)) {
+        Some(id) if STORAGE_IDENTIFIERS.contains(&id.as_str()) => Ok(id),
+        _ => Err(BagError::Metadata {
+            why: format!(
+                "`storage_identifier: {}` is not a storage falltool reads ({})",
+                display(v),
+                STORAGE_IDENTIFIERS.join(", ")
+            ),
+        }),
+    }
+}
+
+/// A scalar as it was written, for an error message.
+fn display(v: &Value) -> String {
+    serde_yaml_ng::to_string(v)
+        .map(|s| s.trim_end().to_string())
+        .unwrap_or_else(|_| "?".into())
+}
+
 /// Parses the text of a `metadata.yaml`.
 pub fn parse(yaml: &str) -> Result<BagMetadata, BagError> {
     let doc: Value =
@@ -44,8 +87,10 @@ pub fn parse(yaml: &str) -> Result<BagMetadata, BagError> {
         why: "no `rosbag2_bagfile_information` mapping".into(),
     })?;
     let mut md = BagMetadata {
-        version: get(info, "version").and_then(Value::as_u64),
-        storage_identifier: text(get(info, "storage_identifier")),
+        version: get(info, "version").map(parse_version).transpose()?,
+        storage_identifier: get(info, "storage_identifier")
+            .map(parse_storage_identifier)
+            .transpose()?,
         message_count: get(info, "message_count").and_then(Value::as_u64),
         ..Default::default()
     };
@@ -92,6 +137,13 @@ mod tests {
         assert_eq!(md.topics[0].name, "/odom");
         assert_eq!(md.topics[0].message_count, Some(3));
         assert!(parse("just: text").is_err());
+        let e = parse("rosbag2_bagfile_information:\n  version: 99\n").unwrap_err();
+        assert!(e.to_string().contains("`version: 99`"), "{e}");
+        assert!(e.to_string().contains("1–9"), "{e}");
+        let e = parse("rosbag2_bagfile_information:\n  version: 8\n  storage_identifier: foo\n")
+            .unwrap_err();
+        assert!(e.to_string().contains("`storage_identifier: foo`"), "{e}");
+        assert!(e.to_string().contains("mcap, sqlite3"), "{e}");
         assert!(parse(": : :").is_err());
     }
 }

@@ -36,6 +36,12 @@ pub enum BagError {
     Metadata { why: String },
     #[error("{path}: MCAP error: {why}")]
     Mcap { path: PathBuf, why: String },
+    #[error("{path} is {found} storage, but metadata.yaml's `storage_identifier` says {declared}")]
+    StorageMismatch {
+        path: PathBuf,
+        declared: String,
+        found: &'static str,
+    },
     #[error("{path} is not a rosbag2 sqlite3 database: {why}")]
     NotRosbag2Sqlite { path: PathBuf, why: String },
     #[error("{path}: sqlite error: {why}")]
@@ -65,6 +71,16 @@ pub enum BagError {
 pub enum Storage {
     Mcap,
     Sqlite3,
+}
+
+impl Storage {
+    /// The rosbag2 `storage_identifier` of this storage.
+    pub fn identifier(self) -> &'static str {
+        match self {
+            Self::Mcap => "mcap",
+            Self::Sqlite3 => "sqlite3",
+        }
+    }
 }
 
 /// A topic as the storage describes it.
@@ -170,9 +186,21 @@ impl Bag {
                 names.sort();
                 paths = names;
             }
+            let declared = metadata
+                .as_ref()
+                .and_then(|m| m.storage_identifier.as_deref());
             let mut files = Vec::new();
             for p in paths {
                 let storage = sniff(&p)?;
+                if let Some(declared) = declared
+                    && declared != storage.identifier()
+                {
+                    return Err(BagError::StorageMismatch {
+                        path: p,
+                        declared: declared.to_string(),
+                        found: storage.identifier(),
+                    });
+                }
                 files.push((p, storage));
             }
             if files.is_empty() {

@@ -24,10 +24,45 @@ fn sql_err(path: &Path, e: rusqlite::Error) -> BagError {
     }
 }
 
+/// The `file:` URI that opens `path` read-only and, unless it has a write-ahead log to
+/// replay, immutable: SQLite then takes no lock and creates no `-shm`/`-wal` file beside the
+/// user's recording (a plain read-only open of a WAL-mode database creates both). A
+/// non-empty `-wal` holds committed messages that are not yet in the database (a recorder
+/// that stopped before its checkpoint), which an immutable open would silently skip.
+fn read_only_uri(path: &Path) -> String {
+    use std::os::unix::ffi::OsStrExt as _;
+    let mut wal = path.as_os_str().to_owned();
+    wal.push("-wal");
+    let has_wal = std::fs::metadata(&wal).is_ok_and(|m| m.len() > 0);
+    // An absolute path gets an empty authority (`file:///…`), so a leading `//` stays a path.
+    let mut uri = String::from(if path.is_absolute() {
+        "file://"
+    } else {
+        "file:"
+    });
+    for &b in path.as_os_str().as_bytes() {
+        // RFC 3986 unreserved characters and the path separator stay; everything else
+        // (`?`, `#`, `%`, spaces, non-ASCII bytes) is percent-encoded.
+        if b.is_ascii_alphanumeric() || b"-._~/".contains(&b) {
+            uri.push(b as char);
+        } else {
+            uri.push_str(&format!("%{b:02X}"));
+        }
+    }
+    uri.push_str(if has_wal {
+        "?mode=ro"
+    } else {
+        "?mode=ro&immutable=1"
+    });
+    uri
+}
+
 fn open(path: &Path) -> Result<Connection, BagError> {
     let conn = Connection::open_with_flags(
-        path,
-        OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX,
+        read_only_uri(path),
+        OpenFlags::SQLITE_OPEN_READ_ONLY
+            | OpenFlags::SQLITE_OPEN_NO_MUTEX
+            | OpenFlags::SQLITE_OPEN_URI,
     )
     .map_err(|e| sql_err(path, e))?;
     let tables: Vec<String> = conn
@@ -170,4 +205,90 @@ pub fn messages<E: From<BagError>>(
         })?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample_db(dir: &Path, name: &str) -> std::path::PathBuf {
+        let src = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("sample-data/ble-bag/calib4_sqlite3/calib4_sqlite3.db3");
+        let p = dir.join(name);
+        std::fs::copy(src, &p).unwrap();
+        p
+    }
+
+    fn listing(dir: &Path) -> Vec<String> {
+        let mut names: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        names
+    }
+
+    /// A WAL-mode database (as rosbag2's resilient preset writes) read through an odd file
+    /// name leaves nothing beside it.
+    #[test]
+    fn a_wal_mode_bag_is_read_without_side_files() {
+        let dir = tempfile::tempdir().unwrap();
+        let name = "odd ?#% näme.db3";
+        let p = sample_db(dir.path(), name);
+        let conn = Connection::open(&p).unwrap();
+        let mode: String = conn
+            .query_row("PRAGMA journal_mode=WAL", [], |r| r.get(0))
+            .unwrap();
+        assert_eq!(mode, "wal");
+        drop(conn);
+        assert_eq!(listing(dir.path()), [name]);
+        let before = std::fs::read(&p).unwrap();
+        let topics = topics(&p).unwrap();
+        assert!(topics.iter().any(|t| t.name == "/ble_scan"), "{topics:?}");
+        let mut n = 0;
+        messages(&p, &["/ble_scan"], &mut |_| {
+            n += 1;
+            Ok::<(), BagError>(())
+        })
+        .unwrap();
+        assert!(n > 0);
+        assert_eq!(listing(dir.path()), [name]);
+        assert_eq!(std::fs::read(&p).unwrap(), before);
+    }
+
+    /// Messages committed to a write-ahead log that was never checkpointed are still read.
+    #[test]
+    fn a_pending_write_ahead_log_is_replayed() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = sample_db(dir.path(), "b.db3");
+        let count = |p: &Path| {
+            let mut n = 0;
+            messages(p, &["/ble_scan"], &mut |_| {
+                n += 1;
+                Ok::<(), BagError>(())
+            })
+            .unwrap();
+            n
+        };
+        let before = count(&p);
+        let conn = Connection::open(&p).unwrap();
+        conn.query_row("PRAGMA journal_mode=WAL", [], |r| r.get::<_, String>(0))
+            .unwrap();
+        conn.execute_batch(
+            "PRAGMA wal_autocheckpoint=0;
+             INSERT INTO messages (topic_id, timestamp, data)
+             SELECT topic_id, timestamp + 1, data FROM messages
+             WHERE topic_id = (SELECT id FROM topics WHERE name = '/ble_scan') LIMIT 3;",
+        )
+        .unwrap();
+        // Leave the log un-checkpointed, as a recorder killed mid-run does.
+        std::mem::forget(conn);
+        assert!(
+            std::fs::metadata(dir.path().join("b.db3-wal"))
+                .unwrap()
+                .len()
+                > 0
+        );
+        assert_eq!(count(&p), before + 3);
+    }
 }

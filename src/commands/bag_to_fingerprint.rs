@@ -14,7 +14,7 @@ use crate::bag::fingerprint::{
     Alignment, SurveySettings, SurveySummary, fingerprint_table, poses_csv,
 };
 use crate::bag::{Bag, BagError};
-use crate::formats::fingerprint::{AnchorsDoc, sidecar};
+use crate::formats::fingerprint::{AnchorsDoc, parse_dbm, sidecar};
 use crate::io::{FileSet, Manifest};
 
 pub const FILES: &[FileDoc] = &[
@@ -146,8 +146,9 @@ pub struct Args {
     #[arg(long, default_value_t = 1_000_000_000, value_name = "CELLS")]
     pub dtw_max_cells: u64,
 
-    /// --align nearest: seconds within which a counterpart must lie.
-    #[arg(long, default_value_t = 0.5, value_name = "SECONDS")]
+    /// --align nearest: how near in time a counterpart must lie, with its unit (500ms, 0.5s;
+    /// a bare number is seconds).
+    #[arg(long, default_value_t = 0.5, value_name = "DURATION", value_parser = super::parse_seconds, allow_hyphen_values = true)]
     pub tolerance: f64,
 
     /// --align nearest: which counterpart (pandas merge_asof direction).
@@ -155,7 +156,7 @@ pub struct Args {
     pub direction: DirectionArg,
 
     /// Write this value (the paper uses -100 dBm) instead of NaN for anchors not heard.
-    #[arg(long, value_name = "DBM", allow_hyphen_values = true)]
+    #[arg(long, value_name = "DBM", allow_hyphen_values = true, value_parser = parse_dbm)]
     pub fill: Option<f64>,
 
     /// Reuse the anchor order of an existing FILE.anchors.json (new anchors are appended).

@@ -8,7 +8,8 @@ use serde::Serialize;
 use super::{FileDoc, Outcome, RunContext};
 use crate::io::{Manifest, OutputDir};
 use crate::reliability::{
-    Policy, ReliabilityReport, ReliabilitySpec, SpecSyntax, StageSpec, analyse, paper_spec,
+    Policy, ReliabilityError, ReliabilityReport, ReliabilitySpec, SpecSyntax, StageSpec, analyse,
+    paper_spec,
 };
 
 pub const FILES: &[FileDoc] = &[
@@ -170,6 +171,22 @@ fn build_spec(args: &Args) -> Result<ReliabilitySpec> {
     }
     if args.window_fp_rate.is_some() {
         spec.load.window_fp_rate = args.window_fp_rate;
+    }
+    // The library names the file's fields (`load.triggers_per_day`); a value that came from a
+    // flag is reported under the flag's name. The load flags replace the file's whole load;
+    // --window-fp-rate only its own field.
+    if load_flag_given || args.window_fp_rate.is_some() {
+        spec.load.resolve().map_err(|e| match e {
+            ReliabilityError::Field { field, message }
+                if load_flag_given || field == "load.window_fp_rate" =>
+            {
+                let flag = field
+                    .strip_prefix("load.")
+                    .map_or(field.clone(), |f| format!("--{}", f.replace('_', "-")));
+                anyhow::anyhow!("{flag}: {message}")
+            }
+            other => other.into(),
+        })?;
     }
     Ok(spec)
 }

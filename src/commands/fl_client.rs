@@ -96,12 +96,14 @@ pub struct Args {
     #[arg(long)]
     pub exit_when_run_finished: bool,
 
-    /// Seconds between heartbeats (flwr accepts 10 to 1800).
-    #[arg(long, default_value_t = 30.0, value_name = "S")]
+    /// Time between heartbeats, with its unit (30s, 1min; a bare number is seconds; flwr
+    /// accepts 10 s to 1800 s).
+    #[arg(long, default_value_t = 30.0, value_name = "DURATION", value_parser = super::parse_seconds)]
     pub heartbeat_interval: f64,
 
-    /// Seconds an unreachable SuperLink is retried (with backoff) before giving up.
-    #[arg(long, default_value_t = 60.0, value_name = "S")]
+    /// How long an unreachable SuperLink is retried (with backoff) before giving up, with its
+    /// unit (60s, 10min; a bare number is seconds).
+    #[arg(long, default_value_t = 60.0, value_name = "DURATION", value_parser = super::parse_seconds)]
     pub max_wait: f64,
 
     /// Write messages.json and a manifest here when the node leaves.

@@ -100,3 +100,83 @@ pub fn files_doc(subcommand: &str) -> &'static [FileDoc] {
         _ => &[],
     }
 }
+
+/// A duration flag's value in seconds: a number with its unit (`60s`, `500ms`, `250us`,
+/// `100ns`, `2min`, `1h`), or a bare number, which is seconds. Spelling the unit out is what
+/// guards against a time column in another unit (a gap of "60" against nanosecond stamps).
+pub(crate) fn parse_seconds(text: &str) -> Result<f64, String> {
+    let text = text.trim();
+    let split = text
+        .find(|c: char| c.is_alphabetic() && c != 'e' && c != 'E')
+        .filter(|&i| {
+            !text[i..].eq_ignore_ascii_case("inf") && !text[i..].eq_ignore_ascii_case("nan")
+        })
+        .unwrap_or(text.len());
+    let (number, unit) = text.split_at(split);
+    // Sub-second units divide, so that `250ms` is exactly the double nearest 0.25 s.
+    let (per, divisor) = match unit.trim() {
+        "" | "s" => (1.0, 1.0),
+        "ms" => (1.0, 1e3),
+        "us" | "µs" => (1.0, 1e6),
+        "ns" => (1.0, 1e9),
+        "min" => (60.0, 1.0),
+        "h" => (3600.0, 1.0),
+        other => {
+            return Err(format!(
+                "unknown unit '{other}' (use s, ms, us, ns, min or h, e.g. 60s)"
+            ));
+        }
+    };
+    let value: f64 = number
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{number}' is not a number of {}", unit_name(unit)))?;
+    if !value.is_finite() {
+        return Err("not a finite duration".into());
+    }
+    Ok(value * per / divisor)
+}
+
+fn unit_name(unit: &str) -> &str {
+    if unit.trim().is_empty() {
+        "seconds"
+    } else {
+        unit.trim()
+    }
+}
+
+/// A worker-thread count of at least 1 (0 would silently mean "all CPUs" to rayon).
+pub(crate) fn parse_threads(text: &str) -> Result<usize, String> {
+    match text.trim().parse::<usize>() {
+        Ok(0) => Err("must be at least 1 (leave the flag out for every CPU)".into()),
+        Ok(n) => Ok(n),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn durations_take_a_unit_and_bare_numbers_are_seconds() {
+        assert_eq!(parse_seconds("60"), Ok(60.0));
+        assert_eq!(parse_seconds("60s"), Ok(60.0));
+        assert_eq!(parse_seconds("1.5min"), Ok(90.0));
+        assert_eq!(parse_seconds("250ms"), Ok(0.25));
+        assert_eq!(parse_seconds("1e3ns"), Ok(1e-6));
+        assert_eq!(parse_seconds("2h"), Ok(7200.0));
+        assert_eq!(parse_seconds("250µs"), Ok(250e-6));
+        assert_eq!(parse_seconds("-5s"), Ok(-5.0));
+        assert!(
+            parse_seconds("60 parsecs")
+                .unwrap_err()
+                .contains("unknown unit")
+        );
+        assert!(parse_seconds("inf").is_err());
+        assert!(parse_seconds("NaN").is_err());
+        assert!(parse_seconds("s").is_err());
+        assert_eq!(parse_threads("2"), Ok(2));
+        assert!(parse_threads("0").unwrap_err().contains("at least 1"));
+    }
+}

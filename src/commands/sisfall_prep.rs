@@ -470,6 +470,29 @@ fn load(
     })
 }
 
+/// Why a prep holds no window at all, naming the flag to change: an empty prep folder is of
+/// no use to any later step.
+fn no_windows_reason(trials: &[Trial], p: &Preprocessing) -> String {
+    let longest = trials
+        .iter()
+        .map(|t| t.processed.series.len())
+        .max()
+        .unwrap_or(0);
+    if longest < p.window {
+        format!(
+            "no windows at all: --window {} is longer than every trial (the longest has {longest} \
+             samples at --rate {} Hz); lower --window or raise --rate",
+            p.window, p.rate_hz
+        )
+    } else {
+        format!(
+            "no windows at all: every window of the {} trials was dropped (see --fall-windows and \
+             --momentum-threshold)",
+            trials.len()
+        )
+    }
+}
+
 pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     let p = args.preprocessing()?;
     let split = args.split_settings()?;
@@ -498,6 +521,9 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
         );
     }
     let d = dataset::build(trials, &p, &split, scale);
+    if d.windows() == 0 {
+        bail!("{}", no_windows_reason(trials, &p));
+    }
     if d.scaler.n_samples_seen == 0 {
         ctx.warn("no training windows: the scaler is the identity on [-1, 1]");
     }

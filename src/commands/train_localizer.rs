@@ -74,7 +74,7 @@ const AFTER_HELP: &str = "\
 Examples:
   falltool train-localizer --fingerprint fp.csv --out loc/
   falltool train-localizer --fingerprint calibration_df.csv --x-col x --y-col y \\
-      --rssi-cols 'rssi_*' --time-col ts --time-unit ns --group-gap 60 --out loc/
+      --rssi-cols 'rssi_*' --time-col ts --time-unit ns --group-gap 60s --out loc/
   falltool train-localizer predict --model loc/model --input scan.csv --out pred.csv
 
 Preprocessing (the paper's): missing RSSI -> --missing-rssi (-100 dBm); anchors -> columns in \
@@ -147,9 +147,10 @@ pub struct Args {
     #[arg(long, value_name = "NAME", conflicts_with = "group_gap")]
     pub group_col: Option<String>,
 
-    /// Derive sessions from the time column: a new session starts after a gap longer than this
-    /// many seconds.
-    #[arg(long, value_name = "SECONDS")]
+    /// Derive sessions from the time column: a new session starts after a gap longer than
+    /// this DURATION, with its unit (60s, 500ms, 2min; a bare number is seconds). The time
+    /// column is read in --time-unit.
+    #[arg(long, value_name = "DURATION", value_parser = super::parse_seconds, allow_hyphen_values = true)]
     pub group_gap: Option<f64>,
 
     /// Time column for --group-gap (default Timestamp, else ts); excluded from the RSSI columns.
@@ -161,7 +162,13 @@ pub struct Args {
     pub time_unit: String,
 
     /// RSSI [dBm] substituted for a missing reading.
-    #[arg(long, value_name = "DBM", default_value_t = DEFAULT_MISSING_RSSI, allow_hyphen_values = true)]
+    #[arg(
+        long,
+        value_name = "DBM",
+        default_value_t = DEFAULT_MISSING_RSSI,
+        allow_hyphen_values = true,
+        value_parser = fingerprint::parse_dbm
+    )]
     pub missing_rssi: f64,
 
     /// Models to compare (comma-separated): svr, random-forest, decision-tree, mlp,
@@ -185,9 +192,9 @@ pub struct Args {
     #[arg(long, value_name = "MODEL[:FEATURES]")]
     pub select: Option<String>,
 
-    /// Worker threads for the parallel fits (default: all cores, also the most it takes);
-    /// results do not depend on it.
-    #[arg(long, value_name = "N")]
+    /// Worker threads for the parallel fits, at least 1 (default: all cores, also the most it
+    /// takes); results do not depend on it.
+    #[arg(long, value_name = "N", value_parser = super::parse_threads)]
     pub threads: Option<usize>,
 
     /// SVR regularisation C.
@@ -387,7 +394,7 @@ fn train_settings(args: &Args) -> Result<TrainSettings<'_>> {
     if let Some(gap) = args.group_gap
         && !(gap.is_finite() && gap > 0.0)
     {
-        bail!("--group-gap {gap} must be a number of seconds > 0");
+        bail!("--group-gap {gap}s must be a duration > 0");
     }
     Ok(TrainSettings {
         fingerprint,
@@ -416,6 +423,40 @@ fn table_error(path: &Path, e: FingerprintError) -> anyhow::Error {
         None => format!("cannot read the fingerprint {}", path.display()),
     };
     anyhow::Error::new(e).context(what)
+}
+
+/// Leave-one-session-out fits every model once per session: a gap or column that makes
+/// thousands of sessions (a time column in another unit than --time-unit, a per-row id as
+/// --group-col) would run for minutes and gigabytes to evaluate nothing meaningful.
+fn check_session_count(args: &Args, path: &Path, fp: &crate::localize::Fingerprint) -> Result<()> {
+    let Some(groups) = &fp.groups else {
+        return Ok(());
+    };
+    let n = groups
+        .iter()
+        .collect::<std::collections::BTreeSet<_>>()
+        .len();
+    if n <= training::MAX_SESSIONS {
+        return Ok(());
+    }
+    match (&args.group_col, args.group_gap) {
+        (Some(col), _) => bail!(
+            "{}: --group-col {col} has {n} distinct sessions among {} rows, more than the {} \
+             leave-one-session-out takes; name a column of recording sessions",
+            path.display(),
+            fp.len(),
+            training::MAX_SESSIONS
+        ),
+        _ => bail!(
+            "{}: --group-gap {}s splits the {} rows into {n} sessions, more than the {} \
+             leave-one-session-out takes; is --time-unit {} the time column's unit?",
+            path.display(),
+            args.group_gap.unwrap_or_default(),
+            fp.len(),
+            training::MAX_SESSIONS,
+            args.time_unit
+        ),
+    }
 }
 
 fn read_input(
@@ -504,6 +545,7 @@ fn run_train(args: &Args, ctx: &RunContext) -> Result<Outcome> {
     let (table, input) = read_input(path, &spec)?;
     run.manifest().inputs.push(input);
     let fp = training::fingerprint_from_table(table, args.group_gap, settings.time_scale);
+    check_session_count(args, path, &fp)?;
     if fp.groups.is_some() {
         settings.eval.protocols.push(Protocol::LeaveOneSessionOut);
     }

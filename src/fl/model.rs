@@ -223,6 +223,21 @@ pub struct SavedModel {
     pub classifier: Params,
 }
 
+impl ModelConfig {
+    /// Parses a model folder's `config.json`, which must be of [`MODEL_FORMAT`].
+    pub fn from_json(bytes: &[u8]) -> Result<Self, FlError> {
+        let config: Self =
+            serde_json::from_slice(bytes).map_err(|e| FlError::Model(e.to_string()))?;
+        if config.format != MODEL_FORMAT {
+            return Err(FlError::Model(format!(
+                "format {:?}, expected {MODEL_FORMAT:?}",
+                config.format
+            )));
+        }
+        Ok(config)
+    }
+}
+
 impl SavedModel {
     /// A model from its config and the bytes of its two safetensors files.
     pub fn from_parts(
@@ -231,6 +246,17 @@ impl SavedModel {
         classifier: &[u8],
     ) -> Result<Self, FlError> {
         let arch = &config.architecture;
+        arch.validate()
+            .map_err(|why| FlError::Model(format!("config.json architecture: {why}")))?;
+        config
+            .scaling
+            .check(arch.channels)
+            .map_err(|why| FlError::Model(format!("config.json scaling: {why}")))?;
+        if let Some(s) = &config.latent_standardization {
+            s.check(arch.window * arch.latent_units()).map_err(|why| {
+                FlError::Model(format!("config.json latent_standardization: {why}"))
+            })?;
+        }
         let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
         let autoencoder = from_safetensors(
             &init_autoencoder(arch, &mut rng),
@@ -267,15 +293,8 @@ impl SavedModel {
             std::fs::read(&p).with_context(|| format!("cannot read {}", p.display()))
         };
         let cfg_path = dir.join("config.json");
-        let config: ModelConfig = serde_json::from_slice(&read("config.json")?)
+        let config = ModelConfig::from_json(&read("config.json")?)
             .with_context(|| format!("invalid model config {}", cfg_path.display()))?;
-        if config.format != MODEL_FORMAT {
-            anyhow::bail!(
-                "{}: format {:?}, expected {MODEL_FORMAT:?}",
-                cfg_path.display(),
-                config.format
-            );
-        }
         Self::from_parts(
             config,
             &read("autoencoder.safetensors")?,

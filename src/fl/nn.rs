@@ -16,6 +16,9 @@ use super::cell::lstm_layer;
 
 pub type CResult<T> = candle_core::Result<T>;
 
+/// The most weights a model may have: 2²⁸ f32 (1 GiB), far above the paper's ~0.7 M.
+pub const MAX_PARAMETERS: usize = 1 << 28;
+
 /// Sizes of the autoencoder and classifier ([`Architecture::paper`]: the authors' Keras model
 /// as declared, `l2(0.01)` included; fl-sim's default drops the L2, see `fl::sim::Network`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -57,6 +60,69 @@ impl Architecture {
 
     pub fn latent_units(&self) -> usize {
         *self.encoder_units.last().unwrap_or(&0)
+    }
+
+    /// Checks what a config file or a run config can get wrong before any weight is
+    /// allocated: every size at least 1, dropout a probability below 1, and at most
+    /// [`MAX_PARAMETERS`] weights in all (a typo of a few digits must not ask for terabytes).
+    pub fn validate(&self) -> Result<(), String> {
+        if self.window == 0 || self.channels == 0 {
+            return Err(format!(
+                "window {} and channels {} must be at least 1",
+                self.window, self.channels
+            ));
+        }
+        if self.encoder_units.is_empty() {
+            return Err("encoder_units is empty: the encoder needs a latent layer".into());
+        }
+        let sizes = [
+            &self.encoder_units,
+            &self.decoder_units,
+            &self.classifier_units,
+        ];
+        if sizes.iter().any(|units| units.contains(&0)) || self.classes < 2 {
+            return Err("every layer needs at least 1 unit, and the classifier 2 classes".into());
+        }
+        for (name, p) in [
+            ("dropout", self.dropout),
+            ("classifier_dropout", self.classifier_dropout),
+        ] {
+            if !(0.0..1.0).contains(&p) {
+                return Err(format!("{name} {p} is not a probability below 1"));
+            }
+        }
+        if !(self.l2.is_finite() && self.l2 >= 0.0) {
+            return Err(format!("l2 {} must be a finite number ≥ 0", self.l2));
+        }
+        match self.parameter_count() {
+            Some(n) if n <= MAX_PARAMETERS => Ok(()),
+            n => Err(format!(
+                "{} weights, more than the {MAX_PARAMETERS} falltool allocates",
+                n.map_or("an overflowing number of".to_string(), |n| n.to_string())
+            )),
+        }
+    }
+
+    /// Weights of the autoencoder and the classifier together; None on overflow.
+    pub fn parameter_count(&self) -> Option<usize> {
+        let mut n = 0usize;
+        for (input, h) in self.lstm_layers() {
+            // w_ih [4H, I], w_hh [4H, H], b [4H]
+            let gates = h.checked_mul(4)?;
+            n = n.checked_add(gates.checked_mul(input.checked_add(h)?.checked_add(1)?)?)?;
+        }
+        let last = *self.decoder_units.last().unwrap_or(&self.latent_units());
+        n = n.checked_add(last.checked_add(1)?.checked_mul(self.channels)?)?;
+        let mut input = self.window.checked_mul(self.latent_units())?;
+        for &u in self
+            .classifier_units
+            .iter()
+            .chain(std::iter::once(&self.classes))
+        {
+            n = n.checked_add(input.checked_add(1)?.checked_mul(u)?)?;
+            input = u;
+        }
+        Some(n)
     }
 
     /// Units of the LSTM layers in order, with the input width of each.
@@ -474,6 +540,28 @@ impl Classifier {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn parameter_count_is_what_the_initialisers_allocate_and_is_bounded() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        for arch in [Architecture::paper(40, 6), Architecture::paper(7, 3)] {
+            let allocated = init_autoencoder(&arch, &mut rng).count()
+                + init_classifier(&arch, &mut rng).count();
+            assert_eq!(arch.parameter_count(), Some(allocated));
+            arch.validate().unwrap();
+        }
+        let mut huge = Architecture::paper(40, 6);
+        huge.classifier_units = vec![1 << 20, 1 << 20];
+        assert!(huge.validate().unwrap_err().contains("weights, more than"));
+        huge.classifier_units = vec![usize::MAX / 2];
+        assert!(huge.validate().unwrap_err().contains("overflowing"));
+        let mut empty = Architecture::paper(40, 6);
+        empty.encoder_units.clear();
+        assert!(empty.validate().unwrap_err().contains("latent"));
+        let mut dropout = Architecture::paper(40, 6);
+        dropout.dropout = 1.0;
+        assert!(dropout.validate().unwrap_err().contains("dropout 1"));
+    }
     use rand::SeedableRng;
 
     #[test]

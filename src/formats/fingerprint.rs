@@ -38,8 +38,19 @@ pub struct FingerprintColumns {
     pub rssi_cols: Vec<String>,
 
     /// Treat this RSSI value as "no reading" (e.g. -100 for a table written with --fill -100).
-    #[arg(long, value_name = "DBM", allow_negative_numbers = true)]
+    #[arg(long, value_name = "DBM", allow_negative_numbers = true, value_parser = parse_dbm)]
     pub missing_value: Option<f64>,
+}
+
+/// An RSSI value given on the command line (`--missing-value`, `--fill`, …): a finite number
+/// of dBm. NaN is refused because it is already what "not heard" means in a table, and NaN
+/// compares equal to nothing, so as a marker it would silently mark nothing.
+pub fn parse_dbm(text: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        Ok(_) => Err("not a finite dBm value (NaN already means \"not heard\")".into()),
+        Err(e) => Err(e.to_string()),
+    }
 }
 
 /// Each subcommand's manifest `parameters` keep the shape they had before the column flags
@@ -255,6 +266,28 @@ pub enum FingerprintError {
         column: String,
         text: String,
     },
+    #[error(
+        "{}: line {line}, column '{column}': '{text}' is not a finite number",
+        path.display()
+    )]
+    NotFinite {
+        path: PathBuf,
+        line: usize,
+        column: String,
+        text: String,
+    },
+    #[error(
+        "{}: every RSSI cell of the {} rows is missing (empty, NaN or --missing-value) in \
+         columns {}: there is nothing to learn from or draw",
+        path.display(),
+        rows,
+        listed_names(columns)
+    )]
+    AllRssiMissing {
+        path: PathBuf,
+        rows: usize,
+        columns: Vec<String>,
+    },
     #[error("{}: line {line}, column '{column}': the position is missing", path.display())]
     MissingPosition {
         path: PathBuf,
@@ -267,10 +300,20 @@ impl FingerprintError {
     /// The column a cell error is about.
     pub fn column(&self) -> Option<&str> {
         match self {
-            Self::NotANumber { column, .. } | Self::MissingPosition { column, .. } => Some(column),
+            Self::NotANumber { column, .. }
+            | Self::NotFinite { column, .. }
+            | Self::MissingPosition { column, .. } => Some(column),
             _ => None,
         }
     }
+}
+
+fn listed_names(names: &[String]) -> String {
+    names
+        .iter()
+        .map(|n| format!("'{n}'"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 fn quoted_names(names: &[String]) -> String {
@@ -391,6 +434,13 @@ pub fn read(
             Some(row) => table.rows.push(row),
             None => table.rows_without_position += 1,
         }
+    }
+    if !table.rows.is_empty() && table.rows.iter().all(|r| r.rssi.iter().all(|v| v.is_nan())) {
+        return Err(FingerprintError::AllRssiMissing {
+            path: path.to_path_buf(),
+            rows: table.rows.len(),
+            columns: table.anchors.clone(),
+        });
     }
     Ok(table)
 }
@@ -535,15 +585,28 @@ fn read_row(
     line: usize,
 ) -> Result<Option<Row>, FingerprintError> {
     let cell = |c: usize| record.get(c).unwrap_or("");
+    // Missing cells are caught before this; a number that parses but is not finite (`inf`,
+    // or `NaN` in a time column) would only surface later as a meaningless distance.
     let number = |c: usize| {
         let text = cell(c);
-        text.parse::<f64>()
+        let v = text
+            .parse::<f64>()
             .map_err(|_| FingerprintError::NotANumber {
                 path: path.to_path_buf(),
                 line,
                 column: header[c].clone(),
                 text: text.to_string(),
+            })?;
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(FingerprintError::NotFinite {
+                path: path.to_path_buf(),
+                line,
+                column: header[c].clone(),
+                text: text.to_string(),
             })
+        }
     };
     let reading = |c: usize| {
         if is_missing(cell(c)) {
@@ -824,6 +887,38 @@ mod tests {
         ));
         let err = read_text("X_Pos,Y_Pos\n1,2\n", &spec).unwrap_err();
         assert!(matches!(err, FingerprintError::NoRssiColumns { .. }));
+        for (text, column) in [
+            ("X_Pos,Y_Pos,a1\n1,2,-50\n1,inf,-60\n", "Y_Pos"),
+            ("X_Pos,Y_Pos,a1\n1,2,-50\n1,2,-inf\n", "a1"),
+        ] {
+            let err = read_text(text, &spec).unwrap_err();
+            assert!(
+                matches!(&err, FingerprintError::NotFinite { line: 3, .. }),
+                "{err}"
+            );
+            assert_eq!(err.column(), Some(column));
+        }
+        let mut skipping = spec;
+        skipping.positions = Positions::SkipMissing;
+        let err = read_text("X_Pos,Y_Pos,a1\n1,2,-50\ninf,2,-60\n", &skipping).unwrap_err();
+        assert!(matches!(err, FingerprintError::NotFinite { line: 3, .. }));
+    }
+
+    #[test]
+    fn a_table_without_any_reading_is_refused() {
+        let cols = FingerprintColumns {
+            missing_value: Some(-100.0),
+            ..FingerprintColumns::default()
+        };
+        let spec = ReadSpec::new(&cols, ColumnDefaults::ANY_TABLE);
+        let err = read_text("X_Pos,Y_Pos,a1,a2\n1,2,,NaN\n3,4,-100,\n", &spec).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "t.csv: every RSSI cell of the 2 rows is missing (empty, NaN or --missing-value) in \
+             columns 'a1', 'a2': there is nothing to learn from or draw"
+        );
+        let one = read_text("X_Pos,Y_Pos,a1,a2\n1,2,,NaN\n3,4,-100,-70\n", &spec).unwrap();
+        assert_eq!(one.rows.len(), 2);
     }
 
     #[test]

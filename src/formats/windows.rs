@@ -487,8 +487,115 @@ struct ParquetFile {
     schema: ArrowSchema,
 }
 
+/// The most values one page or column chunk may claim, for a file of `file_len` bytes: far
+/// above what a real file holds per byte (plain floats take 4 bytes, the run-length encoded
+/// label and split columns a few bits per row), and never above sisfall-prep's own cap of 2³¹
+/// window values.
+fn value_limit(file_len: usize) -> u64 {
+    (1u64 << 20)
+        .saturating_add((file_len as u64).saturating_mul(1024))
+        .min(1 << 31)
+}
+
+/// Parses the footer with polars-parquet-format's Thrift reader before polars' own reads it.
+/// polars-parquet 0.55's footer reader sizes every list from its header (`with_capacity` of
+/// up to 2³¹ row groups: a 135 GB allocation that aborts) and skips unknown fields without a
+/// byte budget (a hang); the format crate's reader refuses a list longer than the bytes left,
+/// so a footer it accepts is one polars' reader can read in bounded time and memory.
+fn check_footer(bytes: &[u8]) -> Result<(), BoxError> {
+    use polars_parquet_format::FileMetaData;
+    use polars_parquet_format::thrift::protocol::TCompactInputProtocol;
+    let n = bytes.len();
+    if n < 12 || &bytes[n - 4..] != b"PAR1" || &bytes[..4] != b"PAR1" {
+        return Err("not a Parquet file (no PAR1 magic at both ends)".into());
+    }
+    let footer_len = u32::from_le_bytes(bytes[n - 8..n - 4].try_into().expect("4 bytes")) as usize;
+    let footer = n
+        .checked_sub(8 + footer_len)
+        .filter(|&start| start >= 4)
+        .map(|start| &bytes[start..n - 8])
+        .ok_or("the footer length points before the start of the file")?;
+    // The reader's budget is what it may allocate (8 bytes a list element, a string's length):
+    // generous for any real footer, and small enough that a list polars then sizes from the
+    // same header stays bounded (a 64 KiB footer cannot ask for more than 2²¹ elements).
+    let budget = footer.len().saturating_mul(64).max(16 << 20);
+    FileMetaData::read_from_in_protocol(&mut TCompactInputProtocol::new(footer, budget))
+        .map_err(|e| format!("the footer is not valid Parquet metadata: {e}"))?;
+    Ok(())
+}
+
+/// Walks the page headers of one column chunk before polars decodes it. polars-parquet sizes
+/// its buffers from a page header's value count and uncompressed size before it reads the
+/// page, so a header claiming 2⁶¹ values aborts the process on the allocation (fuzzing found
+/// it): each page's counts and sizes are checked against the chunk, the file and
+/// [`value_limit`] first.
+fn check_page_headers(chunk: &[u8], chunk_values: i64, file_len: usize) -> Result<(), BoxError> {
+    use polars_parquet_format::thrift::protocol::TCompactInputProtocol;
+    use polars_parquet_format::{PageHeader, PageType};
+    let limit = value_limit(file_len);
+    let chunk_values = u64::try_from(chunk_values).map_err(|_| "a negative value count")?;
+    if chunk_values > limit {
+        return Err(
+            format!("a column chunk claims {chunk_values} values, more than {limit}").into(),
+        );
+    }
+    let mut cursor = Cursor::new(chunk);
+    let mut seen: u64 = 0;
+    while seen < chunk_values && (cursor.position() as usize) < chunk.len() {
+        let remaining = chunk.len() - cursor.position() as usize;
+        let header = PageHeader::read_from_in_protocol(&mut TCompactInputProtocol::new(
+            &mut cursor,
+            remaining,
+        ))?;
+        let uncompressed = u64::try_from(header.uncompressed_page_size).unwrap_or(u64::MAX);
+        let compressed = usize::try_from(header.compressed_page_size).unwrap_or(usize::MAX);
+        let after_header = chunk.len() - cursor.position() as usize;
+        if compressed > after_header {
+            return Err("a page runs past its column chunk".into());
+        }
+        // LZ4, the codec falltool writes, expands at most 255-fold; zstd on long runs some
+        // 30,000-fold.
+        let expansion_cap = (compressed as u64).saturating_mul(1 << 16) + (1 << 20);
+        if uncompressed > limit.saturating_mul(8) || uncompressed > expansion_cap {
+            return Err(format!("a page claims {uncompressed} uncompressed bytes").into());
+        }
+        let values = match header.type_ {
+            PageType::DATA_PAGE => header.data_page_header.map(|h| h.num_values),
+            PageType::DATA_PAGE_V2 => header.data_page_header_v2.map(|h| h.num_values),
+            PageType::DICTIONARY_PAGE => header.dictionary_page_header.map(|h| h.num_values),
+            _ => Some(0),
+        }
+        .ok_or("a page header lacks the header of its type")?;
+        let values = u64::try_from(values).map_err(|_| "a negative value count")?;
+        if values > limit {
+            return Err(format!("a page claims {values} values, more than {limit}").into());
+        }
+        if header.type_ != PageType::DICTIONARY_PAGE {
+            seen = seen.saturating_add(values);
+            if seen > chunk_values {
+                return Err(format!(
+                    "the pages hold more values than their column chunk's {chunk_values}"
+                )
+                .into());
+            }
+        }
+        cursor.set_position(cursor.position() + compressed as u64);
+    }
+    Ok(())
+}
+
+/// polars-parquet's panics on damaged files (see [`crate::io::contain`]) as errors.
+fn decoder_panic(message: String) -> BoxError {
+    format!("the Parquet decoder failed on damaged data ({message})").into()
+}
+
 impl ParquetFile {
     fn open(bytes: Buffer<u8>) -> Result<Self, BoxError> {
+        crate::io::contain::contain(|| Self::open_uncontained(bytes)).map_err(decoder_panic)?
+    }
+
+    fn open_uncontained(bytes: Buffer<u8>) -> Result<Self, BoxError> {
+        check_footer(&bytes)?;
         let metadata = read_metadata(&mut Cursor::new(bytes.clone()))?;
         let schema = infer_schema(&metadata)?;
         Ok(Self {
@@ -500,6 +607,10 @@ impl ParquetFile {
 
     /// One column, decoded, one Arrow array per row group (row groups in parallel).
     fn column(&self, field: &Field) -> Result<Vec<Box<dyn Array>>, BoxError> {
+        crate::io::contain::contain(|| self.column_uncontained(field)).map_err(decoder_panic)?
+    }
+
+    fn column_uncontained(&self, field: &Field) -> Result<Vec<Box<dyn Array>>, BoxError> {
         self.metadata
             .row_groups
             .par_iter()
@@ -508,6 +619,16 @@ impl ParquetFile {
                     .columns_under_root_iter(&field.name)
                     .ok_or("column missing from a row group")?
                     .collect();
+                for meta in &chunks {
+                    let range = meta.byte_range();
+                    let start = usize::try_from(range.start).unwrap_or(usize::MAX);
+                    let end = usize::try_from(range.end).unwrap_or(usize::MAX);
+                    let bytes = self
+                        .bytes
+                        .get(start..end)
+                        .ok_or("a column chunk lies outside the file")?;
+                    check_page_headers(bytes, meta.num_values(), self.bytes.len())?;
+                }
                 let (decompressors, types) = chunks
                     .iter()
                     .map(|meta| {

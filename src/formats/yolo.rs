@@ -15,6 +15,12 @@ pub enum DatasetError {
     Names,
     #[error("split {0:?} is not listed")]
     NoSplit(String),
+    #[error(
+        "`path: {path}` names no folder ({} does not exist; a relative path is taken from the \
+         YAML's folder, and without `path` the YAML's folder is the root)",
+        resolved.display()
+    )]
+    MissingRoot { path: String, resolved: PathBuf },
     #[error("line {line}: {reason}")]
     Label { line: usize, reason: String },
 }
@@ -96,13 +102,26 @@ impl DataYaml {
             .ok_or_else(|| DatasetError::NoSplit(name.to_string()))
     }
 
-    /// The dataset root: `path` if absolute, else relative to the YAML's folder; when that
-    /// folder does not exist (a moved dataset) the YAML's own folder.
-    pub fn root(&self, yaml_dir: &Path) -> PathBuf {
-        match &self.path {
-            Some(p) if Path::new(p).is_absolute() && Path::new(p).is_dir() => PathBuf::from(p),
-            Some(p) if !Path::new(p).is_absolute() && yaml_dir.join(p).is_dir() => yaml_dir.join(p),
-            _ => yaml_dir.to_path_buf(),
+    /// The dataset root: `path` if absolute, else relative to the YAML's folder; without
+    /// `path`, the YAML's own folder. A `path` that is not a folder is an error, as in
+    /// Ultralytics: evaluating whatever lies beside the YAML instead would score another
+    /// dataset than the one named.
+    pub fn root(&self, yaml_dir: &Path) -> Result<PathBuf, DatasetError> {
+        let Some(p) = &self.path else {
+            return Ok(yaml_dir.to_path_buf());
+        };
+        let root = if Path::new(p).is_absolute() {
+            PathBuf::from(p)
+        } else {
+            yaml_dir.join(p)
+        };
+        if root.is_dir() {
+            Ok(root)
+        } else {
+            Err(DatasetError::MissingRoot {
+                path: p.clone(),
+                resolved: root,
+            })
         }
     }
 }
@@ -317,7 +336,13 @@ impl Dataset {
     ) -> Result<Vec<SplitImage>, SplitError> {
         let data = &self.yaml_path;
         let nc = self.yaml.names.len();
-        let root = self.yaml.root(data.parent().unwrap_or(Path::new(".")));
+        let root = self
+            .yaml
+            .root(data.parent().unwrap_or(Path::new(".")))
+            .map_err(|error| SplitError::Invalid {
+                path: data.clone(),
+                error,
+            })?;
         let folders = self
             .yaml
             .split(split)

@@ -2,6 +2,7 @@
 //! summaries. Written once so that every subcommand behaves the same way for scripts.
 
 pub mod atomic;
+pub mod contain;
 pub mod manifest;
 pub mod progress;
 pub mod run;

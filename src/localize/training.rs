@@ -181,6 +181,10 @@ pub fn fingerprint_from_table(
     fp
 }
 
+/// The most sessions leave-one-session-out is run on (each is one fit per model and feature
+/// set); real surveys have a handful.
+pub const MAX_SESSIONS: usize = 100;
+
 /// Session names `session01`, `session02`, …: a new session starts after a gap longer than
 /// `gap` between consecutive times.
 pub fn sessions_from_gaps(times: &[f64], gap: f64) -> Vec<String> {

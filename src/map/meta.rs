@@ -118,6 +118,12 @@ impl MapMetadata {
                         ),
                     });
                 }
+                if let Some(bad) = values.iter().find(|v| !v.is_finite()) {
+                    return Err(MapError::BadKey {
+                        key: "origin",
+                        reason: format!("{bad} is not a finite number of metres or radians"),
+                    });
+                }
                 [values[0], values[1], values[2]]
             }
             Some(_) => {
@@ -250,6 +256,28 @@ mod tests {
         assert_eq!(m.mode, MapMode::Trinary);
         assert!(m.negate);
         assert_eq!(m.resolution, 0.05);
+    }
+
+    #[test]
+    fn every_number_must_be_finite() {
+        for origin in ["[.inf, 0.0, 0.0]", "[0, -.inf, 0]", "[0, 0, .nan]"] {
+            let e = MapMetadata::from_yaml_str(&format!(
+                "image: a.pgm\nresolution: 0.05\norigin: {origin}\nnegate: 0\n\
+                 occupied_thresh: 0.65\nfree_thresh: 0.196\n"
+            ))
+            .unwrap_err();
+            assert!(e.to_string().contains("'origin'"), "{origin}: {e}");
+            assert!(
+                e.to_string().contains("not a finite number"),
+                "{origin}: {e}"
+            );
+        }
+        let e = MapMetadata::from_yaml_str(
+            "image: a.pgm\nresolution: .inf\norigin: [0, 0, 0]\nnegate: 0\n\
+             occupied_thresh: 0.65\nfree_thresh: 0.196\n",
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("'resolution'"), "{e}");
     }
 
     #[test]

@@ -171,7 +171,10 @@ impl StageSpec {
                     format!("`{value}` is not a number"),
                 ));
             };
-            map.insert(key.to_string(), json);
+            // serde_json keeps the last of two equal keys: refuse the ambiguity instead.
+            if map.insert(key.to_string(), json).is_some() {
+                return Err(field_error(format!("--stage {text}: {key}"), "given twice"));
+            }
         }
         serde_json::from_value(serde_json::Value::Object(map))
             .map_err(|e| field_error(format!("--stage {text}"), e.to_string()))

@@ -52,7 +52,8 @@ impl BackendKind {
 pub enum BackendError {
     #[error(
         "ONNX Runtime library not found: {0}. Set ORT_DYLIB_PATH to libonnxruntime.so, or \
-         install it with `pip install onnxruntime==1.32.0` (>= 1.31 needed), or use --backend tract"
+         install it with `.ci/setup` (a venv at ~/.local/share/falltool/onnxruntime) or \
+         `pip install onnxruntime==1.32.0` in a venv (>= 1.31 needed), or use --backend tract"
     )]
     OrtNotFound(String),
     #[error("cannot load ONNX Runtime from {path}: {why}")]
@@ -71,8 +72,39 @@ pub enum BackendError {
 /// The minimum ONNX Runtime minor version (`ort` rc.15 with the `api-31` feature).
 pub const MIN_ORT_MINOR: u32 = 31;
 
-/// Where the ONNX Runtime library is: `ORT_DYLIB_PATH` if set, otherwise the `capi` folder of
-/// the `onnxruntime` package that `python3` imports, otherwise common site-packages folders.
+/// The virtual environment `.ci/setup` installs the `onnxruntime` package into, unless
+/// `FALLTOOL_ORT_VENV` names another: `$XDG_DATA_HOME/falltool/onnxruntime`, by default
+/// `~/.local/share/falltool/onnxruntime`. A venv, because the system Python of current Debian
+/// and Ubuntu refuses `pip install` outside one (PEP 668).
+#[cfg(feature = "ort")]
+pub fn onnxruntime_venv() -> Option<PathBuf> {
+    let var = |name: &str| {
+        std::env::var_os(name)
+            .filter(|v| !v.is_empty())
+            .map(PathBuf::from)
+    };
+    var("FALLTOOL_ORT_VENV").or_else(|| {
+        var("XDG_DATA_HOME")
+            .or_else(|| var("HOME").map(|h| h.join(".local/share")))
+            .map(|d| d.join("falltool/onnxruntime"))
+    })
+}
+
+/// The ONNX Runtime library of the `onnxruntime` package installed in the venv at `venv`.
+#[cfg(feature = "ort")]
+fn library_in_venv(venv: &Path) -> Option<PathBuf> {
+    let mut libs: Vec<PathBuf> = std::fs::read_dir(venv.join("lib"))
+        .ok()?
+        .flatten()
+        .filter_map(|python| library_in(&python.path().join("site-packages/onnxruntime/capi")))
+        .collect();
+    libs.sort();
+    libs.pop()
+}
+
+/// Where the ONNX Runtime library is, the first of: `ORT_DYLIB_PATH`; the active virtual
+/// environment (`VIRTUAL_ENV`); falltool's own venv ([`onnxruntime_venv`]); the `onnxruntime`
+/// package that `python3` (or `FALLTOOL_PYTHON`) imports; common site-packages folders.
 #[cfg(feature = "ort")]
 pub fn find_onnxruntime() -> Result<PathBuf, String> {
     if let Some(p) = std::env::var_os("ORT_DYLIB_PATH").filter(|p| !p.is_empty()) {
@@ -82,6 +114,14 @@ pub fn find_onnxruntime() -> Result<PathBuf, String> {
         } else {
             Err(format!("ORT_DYLIB_PATH={} is not a file", p.display()))
         };
+    }
+    let active = std::env::var_os("VIRTUAL_ENV")
+        .filter(|v| !v.is_empty())
+        .map(PathBuf::from);
+    for venv in active.into_iter().chain(onnxruntime_venv()) {
+        if let Some(lib) = library_in_venv(&venv) {
+            return Ok(lib);
+        }
     }
     let python = std::env::var_os("FALLTOOL_PYTHON").unwrap_or_else(|| "python3".into());
     let out = std::process::Command::new(&python)
@@ -113,7 +153,11 @@ pub fn find_onnxruntime() -> Result<PathBuf, String> {
             }
         }
     }
-    Err("ORT_DYLIB_PATH is not set and no onnxruntime Python package was found".to_string())
+    Err(format!(
+        "ORT_DYLIB_PATH is not set and no onnxruntime Python package was found (looked in {}, \
+         the active venv, python3's packages and site-packages)",
+        onnxruntime_venv().map_or("no venv".into(), |v| v.display().to_string())
+    ))
 }
 
 /// `libonnxruntime.so.X.Y.Z` (or `libonnxruntime.so`) in a folder, the highest version first.
