@@ -236,7 +236,7 @@ pub enum FingerprintError {
         #[source]
         source: csv::Error,
     },
-    #[error("{}: no column {} ({flag}); columns: {columns}", path.display(), quoted_names(names))]
+    #[error("{}: no column {} ({flag}); columns: {columns}", path.display(), quoted_names(names, " or "))]
     NoColumn {
         path: PathBuf,
         names: Vec<String>,
@@ -281,7 +281,7 @@ pub enum FingerprintError {
          columns {}: there is nothing to learn from or draw",
         path.display(),
         rows,
-        listed_names(columns)
+        quoted_names(columns, ", ")
     )]
     AllRssiMissing {
         path: PathBuf,
@@ -308,20 +308,13 @@ impl FingerprintError {
     }
 }
 
-fn listed_names(names: &[String]) -> String {
+/// `'a' or 'b'` (alternatives) or `'a', 'b'` (a list), as `separator` says.
+fn quoted_names(names: &[String], separator: &str) -> String {
     names
         .iter()
         .map(|n| format!("'{n}'"))
         .collect::<Vec<_>>()
-        .join(", ")
-}
-
-fn quoted_names(names: &[String]) -> String {
-    names
-        .iter()
-        .map(|n| format!("'{n}'"))
-        .collect::<Vec<_>>()
-        .join(" or ")
+        .join(separator)
 }
 
 /// Whether a cell means "no reading".

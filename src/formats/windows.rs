@@ -555,7 +555,9 @@ fn check_page_headers(chunk: &[u8], chunk_values: i64, file_len: usize) -> Resul
         }
         // LZ4, the codec falltool writes, expands at most 255-fold; zstd on long runs some
         // 30,000-fold.
-        let expansion_cap = (compressed as u64).saturating_mul(1 << 16) + (1 << 20);
+        let expansion_cap = (compressed as u64)
+            .saturating_mul(1 << 16)
+            .saturating_add(1 << 20);
         if uncompressed > limit.saturating_mul(8) || uncompressed > expansion_cap {
             return Err(format!("a page claims {uncompressed} uncompressed bytes").into());
         }
