@@ -354,3 +354,89 @@ fn classifier_and_reuse_flags_refuse_what_cannot_work() {
     );
     fails(&["--proximal-mu=-1"], "--proximal-mu -1 must be");
 }
+
+/// The column `column` of a per-trial CSV (falltool's `trials.csv`, or
+/// `cli-tests/fixtures/authors_int16/trials.csv`: pandas 2.0.3 running the authors' loading
+/// steps, `bench/sisfall/authors_int16.py`), by `SUBJECT/ACTIVITY_TRIAL`.
+fn trial_counts(path: &Path, column: &str) -> BTreeMap<String, u64> {
+    let mut reader = csv::Reader::from_path(path).unwrap();
+    let headers = reader.headers().unwrap().clone();
+    let at = |name: &str| headers.iter().position(|h| h == name).unwrap();
+    let (subject, activity, trial, count) =
+        (at("subject"), at("activity"), at("trial"), at(column));
+    reader
+        .records()
+        .map(|r| {
+            let r = r.unwrap();
+            let name = format!("{}/{}_{}", &r[subject], &r[activity], &r[trial]);
+            (name, r[count].parse().unwrap())
+        })
+        .collect()
+}
+
+#[test]
+fn authors_exact_counts_the_windows_pandas_made_of_the_authors_code() {
+    let t = CliTest::new();
+    let exact = prep_subset(&t, "authors-exact", "exact");
+    let manifest = read_json(&exact.join("manifest.json"));
+    let chain = &manifest["details"]["preprocessing"];
+    assert_eq!(chain["resampling"], "linear-int16", "{chain}");
+    assert_eq!(chain["fall_windows"]["rule"], "momentum-both", "{chain}");
+    assert_eq!(manifest["details"]["split"], "authors");
+
+    // The same trials without the overflow: plain linear stamps, the same fall rule.
+    let unwrapped = t.path("unwrapped");
+    let o = t
+        .cmd()
+        .args([
+            "sisfall-prep",
+            "--quiet",
+            "--split",
+            "authors",
+            "--scaler-fit",
+            "d",
+        ])
+        .args(["--fall-windows", "momentum-both", "--input"])
+        .arg(shared("data/sisfall/subset"))
+        .arg("--out")
+        .arg(&unwrapped)
+        .output()
+        .unwrap();
+    assert_success(&o);
+
+    let pandas =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("cli-tests/fixtures/authors_int16/trials.csv");
+    for (prep, suffix) in [(&exact, "int16"), (&unwrapped, "int32")] {
+        let ours_windows = trial_counts(&prep.join("trials.csv"), "n_windows");
+        let ours_kept = trial_counts(&prep.join("trials.csv"), "kept_windows");
+        assert_eq!(ours_windows.len(), 308);
+        let theirs_windows = trial_counts(&pandas, &format!("windows_{suffix}"));
+        let theirs_kept = trial_counts(&pandas, &format!("kept_{suffix}"));
+        for (trial, n) in &ours_windows {
+            assert_eq!(
+                Some(n),
+                theirs_windows.get(trial),
+                "{suffix} windows of {trial}"
+            );
+            assert_eq!(
+                theirs_kept.get(trial),
+                ours_kept.get(trial),
+                "{suffix} kept windows of {trial}"
+            );
+        }
+    }
+    // The 100 s walking and jogging trials (D01–D04) are the ones that wrap.
+    let exact_windows = trial_counts(&exact.join("trials.csv"), "n_windows");
+    let plain_windows = trial_counts(&unwrapped.join("trials.csv"), "n_windows");
+    let wrapped: Vec<&String> = exact_windows
+        .iter()
+        .filter(|(trial, n)| plain_windows[*trial] != **n)
+        .map(|(trial, _)| trial)
+        .collect();
+    assert_eq!(wrapped.len(), 8, "{wrapped:?}");
+    assert!(wrapped.iter().all(|t| t.contains("/D0")), "{wrapped:?}");
+    assert!(
+        wrapped.iter().all(|t| exact_windows[*t] == 128),
+        "{exact_windows:?}"
+    );
+}

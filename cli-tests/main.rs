@@ -4,6 +4,7 @@ mod authors_protocol;
 mod bad_inputs;
 mod bag_conformance;
 mod bag_to_fingerprint;
+mod benchmark_tables;
 mod combine_reliability;
 mod common;
 mod conventions;

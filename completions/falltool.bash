@@ -1019,7 +1019,7 @@ _falltool() {
                     return 0
                     ;;
                 --preset)
-                    COMPREPLY=($(compgen -W "paper authors" -- "${cur}"))
+                    COMPREPLY=($(compgen -W "paper authors authors-exact" -- "${cur}"))
                     return 0
                     ;;
                 --accel)
@@ -1031,7 +1031,7 @@ _falltool() {
                     return 0
                     ;;
                 --resample)
-                    COMPREPLY=($(compgen -W "linear poly" -- "${cur}"))
+                    COMPREPLY=($(compgen -W "linear poly linear-int16" -- "${cur}"))
                     return 0
                     ;;
                 --smooth)
@@ -1067,7 +1067,7 @@ _falltool() {
                     return 0
                     ;;
                 --fall-windows)
-                    COMPREPLY=($(compgen -W "all momentum" -- "${cur}"))
+                    COMPREPLY=($(compgen -W "all momentum momentum-both" -- "${cur}"))
                     return 0
                     ;;
                 --momentum-threshold)

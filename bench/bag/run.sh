@@ -1,29 +1,42 @@
 #!/usr/bin/env bash
 # bag-to-fingerprint benchmarks: decoding the nav2 bag (messages/s) and DTW at 4000x4000, full and
 # banded, falltool vs the Python references, on this machine in one run.
-#   pip install rosbags==0.10.11 mcap==1.3.1 dtaidistance==2.5.1
-#   bash bench/bag/run.sh            (from the repository root; ../shared beside it)
+#   bash bench/bag/run.sh [--smoke]   (from anywhere; ../shared beside the repository)
+# The Python side (reference.py: rosbags 0.10.11, mcap 1.3.1, dtaidistance 2.5.1, in the venv
+# .ci/setup makes) is reported as skipped where FALLTOOL_BENCH_PYTHON lacks them.
+# --smoke: one pass over the bags, DTW at 300x300, the harness built without optimisation.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
+FALLTOOL=${FALLTOOL:-/bin/true} source bench/lib.sh  # the harness, not the falltool binary
+bench_parse_smoke "$@"
 SHARED=../shared/data/ros2bags
-TARGET=${BENCH_TARGET_DIR:-/var/tmp/falltool-bench-target}
-# The harness compiles falltool's src/bag and src/align (by path) in release, without the rest
-# of falltool's dependency tree.
-(cd bench/bag/harness && CARGO_TARGET_DIR=$TARGET cargo build --release --quiet)
-H=$TARGET/release/falltool-bag-bench
-REPEAT=${REPEAT:-5}
+TARGET=${BENCH_TARGET_DIR:-${CARGO_TARGET_DIR:-/var/tmp/falltool-target}/bench-bag}
+REPEAT=${REPEAT:-5} N=4000 PROFILE=release
+[ "$bench_smoke" = 1 ] && REPEAT=1 N=300 PROFILE=dev
+# The harness compiles falltool's src/bag, src/align and src/formats/fingerprint.rs (by path),
+# without the rest of falltool's dependency tree.
+(cd bench/bag/harness && CARGO_TARGET_DIR=$TARGET cargo build --locked --profile "$PROFILE" --quiet)
+H=$TARGET/$([ "$PROFILE" = dev ] && echo debug || echo release)/falltool-bag-bench
+PY=$FALLTOOL_BENCH_PYTHON
+python=0
+bench_has_python "bag reference (rosbags, mcap, dtaidistance)" "$PY" rosbags mcap dtaidistance && python=1
 echo "== decode nav2_turtlebot (8197 messages) x $REPEAT"
 $H decode $SHARED/nav2_turtlebot/nav2_turtlebot.mcap $REPEAT
-python3 bench/bag/reference.py decode-mcap $SHARED/nav2_turtlebot/nav2_turtlebot.mcap $REPEAT
+[ $python = 1 ] && "$PY" bench/bag/reference.py decode-mcap $SHARED/nav2_turtlebot/nav2_turtlebot.mcap $REPEAT
 $H decode $SHARED/nav2_turtlebot_sqlite3 $REPEAT
-python3 bench/bag/reference.py decode-sqlite3 $SHARED/nav2_turtlebot_sqlite3 $REPEAT
-echo "== DTW 4000 x 4000 (time; peak RSS from /usr/bin/time -v)"
+[ $python = 1 ] && "$PY" bench/bag/reference.py decode-sqlite3 $SHARED/nav2_turtlebot_sqlite3 $REPEAT
+echo "== DTW $N x $N (time; peak RSS from /usr/bin/time -v)"
+times=$(mktemp)
+trap 'rm -f "$times"' EXIT
 for w in full 100; do
   for mode in distance path; do
     for tool in falltool dtaidistance; do
-      if [ $tool = falltool ]; then cmd=("$H" dtw 4000 $w $mode); else cmd=(python3 bench/bag/reference.py dtw 4000 $w $mode); fi
-      /usr/bin/time -v "${cmd[@]}" 2>/tmp/bench-bag-time.txt | grep '^{'
-      grep "Maximum resident" /tmp/bench-bag-time.txt | sed "s/^\s*/   $tool $w $mode: /"
+      if [ $tool = falltool ]; then cmd=("$H" dtw $N $w $mode); else
+        [ $python = 1 ] || continue
+        cmd=("$PY" bench/bag/reference.py dtw $N $w $mode)
+      fi
+      /usr/bin/time -v "${cmd[@]}" 2>"$times" | grep '^{'
+      grep "Maximum resident" "$times" | sed "s/^\s*/   $tool $w $mode: /"
     done
   done
 done

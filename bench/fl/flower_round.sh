@@ -3,14 +3,29 @@
 # sisfall-prep folder, the same machine, in one run (BENCHMARKS.md "Federated training on
 # Flower").
 #   bench/fl/flower_round.sh PREP WORK [ROUNDS]
+#   bench/fl/flower_round.sh --smoke WORK        (SisFall's two-subject subset, 1 round, one client)
 # PREP: sisfall-prep output; WORK: a scratch folder (replaced). Needs a release build
-# (FALLTOOL, default target/release/falltool) and flwr 1.42.0 in FALLTOOL_FLWR_VENV.
+# (FALLTOOL, default target/release/falltool) and flwr 1.42.0 in FALLTOOL_FLWR_VENV (without it
+# the Flower side is reported as skipped).
 set -euo pipefail
-prep=$1 work=$2 rounds=${3:-2}
-here=$(cd "$(dirname "$0")/../.." && pwd)
-falltool=${FALLTOOL:-$here/target/release/falltool}
+source "$(dirname "$0")/../lib.sh"
+bench_parse_smoke "$@"
+set -- "${bench_args[@]}"
+here=$bench_repo
+falltool=$bench_bin
 venv=${FALLTOOL_FLWR_VENV:-/var/tmp/venv-flwr}
-rm -rf "$work" && mkdir -p "$work"
+subjects=()
+if [ "$bench_smoke" = 1 ]; then
+  work=$1 rounds=1
+  rm -rf "$work" && mkdir -p "$work"
+  prep=$work/prep
+  "$falltool" sisfall-prep --quiet --input "$here/../shared/data/sisfall/subset" --out "$prep" >/dev/null
+  # The subset's one D_train subject is the one client.
+else
+  prep=$1 work=$2 rounds=${3:-2}
+  rm -rf "$work" && mkdir -p "$work"
+fi
+[ -x "$venv/bin/flwr" ] || { echo "skipped: flower round (no flwr in $venv)"; [ -n "${BENCH_SKIPS:-}" ] && echo "flower round" >>"$BENCH_SKIPS"; exit 0; }
 
 # fl-sim: the same rounds in one process (2 threads, one client per thread at a time).
 /usr/bin/time -f "%e %M" -o "$work/fl-sim.time" "$falltool" fl-sim --quiet --data "$prep" \
@@ -23,7 +38,7 @@ client=$("$venv/bin/python" -c 'import json,sys; print(json.load(open(sys.argv[1
     --subject "$client" --global "$work/init/arrays" --round 1 --npy --out "$work/client" >/dev/null
 
 # The Flower federation: a SuperLink and one SuperNode per client on loopback.
-"$here/flower/loopback.sh" --prep "$prep" --out "$work/fed" --rounds "$rounds" \
+"$here/flower/loopback.sh" --prep "$prep" --out "$work/fed" --rounds "$rounds" "${subjects[@]}" \
     --falltool "$falltool" --no-classifier --timeout 3000 &
 script=$!
 peak=0
@@ -38,7 +53,7 @@ wait "$script"
 "$venv/bin/python" - "$work" "$peak" <<'PY'
 import json, os, sys
 work, peak = sys.argv[1], int(sys.argv[2])
-sim = json.load(open(f"{work}/sim/manifest.json"))["details"]
+sim = json.load(open(f"{work}/sim/timing.json"))
 history = json.load(open(f"{work}/fed/flower/history.json"))
 sim_s, sim_rss = open(f"{work}/fl-sim.time").read().split()
 client_s, client_rss = open(f"{work}/client.time").read().split()

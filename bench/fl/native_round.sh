@@ -3,6 +3,7 @@
 # Python SuperNode (falltool ClientApp → fl-train-local), same prep, same SuperLink, same
 # machine, in one run (BENCHMARKS.md "Native SuperNode").
 #   bench/fl/native_round.sh PREP WORK [SUBJECTS]
+#   bench/fl/native_round.sh --smoke WORK        (SisFall's two-subject subset, one node)
 # PREP: sisfall-prep output; WORK: a scratch folder (replaced); SUBJECTS: the clients (default
 # every D_train subject). Needs a release build (FALLTOOL, default target/release/falltool) and
 # flwr 1.42.0 in FALLTOOL_FLWR_VENV. Reports per mode: the round's seconds (the ServerApp's
@@ -10,11 +11,22 @@
 # flower-supernode, its ClientApp processes and fl-train-local, or fl-client; summed, sampled
 # every 0.2 s) and the SuperLink's own count of the run's bytes on the wire.
 set -euo pipefail
-prep=$1 work=$2 subjects=${3:-}
-here=$(cd "$(dirname "$0")/../.." && pwd)
-falltool=${FALLTOOL:-$here/target/release/falltool}
+source "$(dirname "$0")/../lib.sh"
+bench_parse_smoke "$@"
+set -- "${bench_args[@]}"
+here=$bench_repo
+falltool=$bench_bin
 venv=${FALLTOOL_FLWR_VENV:-/var/tmp/venv-flwr}
-rm -rf "$work" && mkdir -p "$work"
+if [ "$bench_smoke" = 1 ]; then
+  work=$1 subjects=""  # the subset's one D_train subject
+  rm -rf "$work" && mkdir -p "$work"
+  prep=$work/prep
+  "$falltool" sisfall-prep --quiet --input "$here/../shared/data/sisfall/subset" --out "$prep" >/dev/null
+else
+  prep=$1 work=$2 subjects=${3:-}
+  rm -rf "$work" && mkdir -p "$work"
+fi
+[ -x "$venv/bin/flwr" ] || { echo "skipped: native round (no flwr in $venv)"; [ -n "${BENCH_SKIPS:-}" ] && echo "native round" >>"$BENCH_SKIPS"; exit 0; }
 
 for mode in python native; do
     args=(--prep "$prep" --out "$work/$mode" --rounds 1 --falltool "$falltool" --no-classifier --timeout 3000)

@@ -3,17 +3,27 @@
 # same processing, on the full SisFall dataset, on this machine, in one run. Prints wall time
 # and peak memory (GNU time -v) of each, then checks that the outputs agree.
 #
-# Usage: bench/sisfall/run.sh [SISFALL_ROOT]   (default: unpacks to /var/tmp/falltool-data)
+# Usage: bench/sisfall/run.sh [--smoke] [SISFALL_ROOT]   (default: unpacks to /var/tmp/falltool-data)
 #        FALLTOOL=/path/to/falltool bench/sisfall/run.sh ...   (another binary than the release one)
-# Needs: the release binary (cargo build --release), python3 with numpy, pandas, pyarrow.
+# Needs: the release binary (cargo build --release); the pandas side needs numpy, pandas and
+# pyarrow in FALLTOOL_BENCH_PYTHON (the venv .ci/setup makes) and is skipped by name without.
+# --smoke: SisFall's two-subject subset in ../shared, outputs in a temporary folder.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
-repo=$(cd "$here/../.." && pwd)
-root=${1:-$("$repo/../shared/scripts/unpack-sisfall.sh")}
-bin=${FALLTOOL:-${CARGO_TARGET_DIR:-$repo/target}/release/falltool}
-out=$repo/bench/out/sisfall
-mkdir -p "$out"
-[ -x "$bin" ] || { echo "build first: cargo build --release ($bin missing)" >&2; exit 2; }
+source "$here/../lib.sh"
+bench_parse_smoke "$@"
+set -- "${bench_args[@]}"
+repo=$bench_repo
+bin=$bench_bin
+if [ "$bench_smoke" = 1 ]; then
+  root=$repo/../shared/data/sisfall/subset
+  out=$(mktemp -d)
+  trap 'rm -rf "$out"' EXIT
+else
+  root=${1:-$("$repo/../shared/scripts/unpack-sisfall.sh")}
+  out=$repo/bench/out/sisfall
+  mkdir -p "$out"
+fi
 
 measure() { # name, command...
   local name=$1; shift
@@ -36,7 +46,8 @@ measure "falltool (2 threads)" env RAYON_NUM_THREADS=2 "$bin" -q sisfall-prep --
   --input "$root" --out "$out/falltool" --force
 measure "falltool (1 thread)" env RAYON_NUM_THREADS=1 "$bin" -q sisfall-prep --preset paper \
   --input "$root" --out "$out/falltool-1" --force
+bench_has_python "sisfall-prep reference (pandas)" "$FALLTOOL_BENCH_PYTHON" numpy pandas pyarrow || exit 0
 rm -rf "$out/python"
-measure "python pandas/numpy (1 process)" python3 "$here/prep_paper.py" "$root" "$out/python" \
+measure "python pandas/numpy (1 process)" "$FALLTOOL_BENCH_PYTHON" "$here/prep_paper.py" "$root" "$out/python" \
   --splits-from "$out/falltool/manifest.json"
-python3 "$here/compare.py" "$out/falltool" "$out/python"
+"$FALLTOOL_BENCH_PYTHON" "$here/compare.py" "$out/falltool" "$out/python"

@@ -67,7 +67,7 @@ Examples:
   falltool fl-sim --data prep/ --out fl-run/                 # the paper's FL protocol, 50 rounds
   falltool fl-sim --data prep/ --out cl-run/ --mode cl       # the CL baseline, 50 epochs
   falltool fl-sim --data prep/ --out smoke/ --quick          # seconds-long smoke run
-  falltool fl-sim --data authors-prep/ --out theirs/ --preset authors   # their effective model
+  falltool fl-sim --data authors-prep/ --out theirs/ --preset authors   # the authors' protocol
   falltool fl-sim --data prep/ --out fl-half/ --client-fraction 0.5 --dropout-rate 0.1";
 
 /// Rows and channels of a window.
@@ -124,7 +124,7 @@ impl Reuse {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Preset {
-    /// What the authors' code effectively trains (see --preset).
+    /// The authors' protocol, commit by commit (see --preset).
     Authors,
 }
 
@@ -141,7 +141,7 @@ pub enum Preset {
 /// metrics with fall as the positive class, with ADL positive (the paper's convention), macro
 /// and weighted; and a streaming evaluation that runs every window of each D trial through
 /// pipeline-run's debouncer (--k, --n, --threshold, --refractory-s). --preset authors trains
-/// what the authors' code effectively trains.
+/// the authors' protocol: their HEAD autoencoder with their paper-era classifier.
 #[derive(Debug, Clone, clap::Args, Serialize)]
 #[command(after_help = AFTER_HELP)]
 pub struct Args {
@@ -157,11 +157,13 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = Mode::Fl)]
     pub mode: Mode,
 
-    /// authors: what the authors' code effectively trains — no L2 (their GradientTape loops
-    /// minimise the MSE alone, so the declared l2(0.01) never reaches the gradient), classifier
-    /// 256-64, LSTM 64-32-64, batch 256, Adam 1e-4, the autoencoder on ADL windows; it differs
-    /// from the defaults in the classifier only. Use it on `sisfall-prep --preset authors`
-    /// output. Flags given explicitly override it.
+    /// authors: the authors' protocol as their code trains it — no L2 (their GradientTape
+    /// loops minimise the MSE alone, so the declared l2(0.01) never reaches the gradient), the
+    /// Flower App's autoencoder at HEAD (LSTM 64-32-64, batch 256, Adam 1e-4, on ADL windows;
+    /// the paper-era commit had LSTM 128, batch 128: --lstm-units 128 --batch-size 128) and
+    /// the paper-era classifier 256-64; it differs from the defaults in the classifier only.
+    /// Use it on `sisfall-prep --preset authors` or `authors-exact` output. Flags given
+    /// explicitly override it.
     #[arg(long, value_enum)]
     pub preset: Option<Preset>,
 

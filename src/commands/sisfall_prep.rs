@@ -78,6 +78,9 @@ pub enum Preset {
     Paper,
     /// The paper's settings with the authors' code's split and scaler (see --preset).
     Authors,
+    /// The authors' data as their code produced it, int16 overflow included (see --preset).
+    #[serde(rename = "authors-exact")]
+    AuthorsExact,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
@@ -98,6 +101,9 @@ pub enum FallWindowRule {
     All,
     /// The authors' rule: keep the windows around the impact (see --momentum-threshold).
     Momentum,
+    /// The rule as the authors' Flower App applies it: both tests, without momentum's
+    /// fall-back to the gyroscope test (a fall may keep no window).
+    MomentumBoth,
 }
 
 /// Turn the raw SisFall dataset into labelled, split, normalised windows for fl-sim.
@@ -134,7 +140,11 @@ pub struct Args {
     /// their code does 20 Hz), EWM span 5 adjust=false, no Savitzky–Golay, window 40 step 10,
     /// momentum fall windows, subject split. authors: the same processing with the authors'
     /// code's split (--split authors) and scaler (--scaler-fit d), the protocol their table
-    /// came from. Cannot be combined with the processing flags.
+    /// came from. authors-exact: authors, with the data their code actually produced —
+    /// millisecond stamps stored as int16, which wrap after 32.767 s (--resample linear-int16:
+    /// a 100 s trial becomes 65.5 s of interleaved pieces, 128 windows instead of 197), and
+    /// their Flower App's fall rule (--fall-windows momentum-both); a replica of their bug for
+    /// comparison, never a recommendation. Cannot be combined with the processing flags.
     #[arg(long, value_enum, conflicts_with_all = [
         "accel", "rate", "resample", "smooth", "ewm_span", "ewm_alpha", "ewm_adjust",
         "savgol_window", "savgol_order", "window", "step", "fall_windows", "momentum_threshold",
@@ -151,8 +161,10 @@ pub struct Args {
     pub rate: f64,
 
     /// Resampling method: linear (interpolate on the k/rate grid, the authors' code; for
-    /// integer ratios that is every k-th sample, which aliases) or poly (anti-aliased, exactly
-    /// scipy.signal.resample_poly: Kaiser β = 5 FIR, half-length 10·max(up, down)).
+    /// integer ratios that is every k-th sample, which aliases), poly (anti-aliased, exactly
+    /// scipy.signal.resample_poly: Kaiser β = 5 FIR, half-length 10·max(up, down)) or
+    /// linear-int16 (linear on the authors' int16 millisecond stamps, which wrap after
+    /// 32.767 s, as pandas 2.0.3 ran their code; whole milliseconds per sample only).
     #[arg(long, value_enum, default_value = "linear")]
     pub resample: Resampling,
 
@@ -197,7 +209,8 @@ pub struct Args {
     /// Which windows of fall trials to keep: all, or momentum (the authors' rule: a window is
     /// kept when its gyroscope momentum — Σ_t |value| averaged over gyro x y z — and its
     /// accelerometer momentum both exceed min + threshold·(max − min) over the trial's
-    /// windows; if none passes both, those passing the gyroscope test are kept).
+    /// windows; if none passes both, those passing the gyroscope test are kept), or
+    /// momentum-both (the same without that fall-back, as the authors' Flower App keeps them).
     #[arg(long, value_enum, default_value = "momentum")]
     pub fall_windows: FallWindowRule,
 
@@ -253,8 +266,10 @@ const MAX_WINDOW_VALUES: u128 = 1 << 31;
 impl Args {
     /// The preprocessing chain the flags (or the preset) ask for.
     pub fn preprocessing(&self) -> Result<Preprocessing> {
-        if self.preset.is_some() {
-            return Ok(Preprocessing::paper());
+        match self.preset {
+            Some(Preset::Paper | Preset::Authors) => return Ok(Preprocessing::paper()),
+            Some(Preset::AuthorsExact) => return Ok(Preprocessing::authors_exact()),
+            None => {}
         }
         if !(self.rate > 0.0 && self.rate.is_finite()) {
             bail!("--rate {}: must be a positive number of Hz", self.rate);
@@ -330,6 +345,9 @@ impl Args {
                 FallWindowRule::Momentum => FallWindows::Momentum {
                     threshold: self.momentum_threshold,
                 },
+                FallWindowRule::MomentumBoth => FallWindows::MomentumBoth {
+                    threshold: self.momentum_threshold,
+                },
             },
         })
     }
@@ -346,7 +364,7 @@ impl Args {
         }
         let (mode, scaler_fit) = match self.preset {
             Some(Preset::Paper) => (SplitMode::Subjects, ScalerFit::Training),
-            Some(Preset::Authors) => (SplitMode::Authors, ScalerFit::D),
+            Some(Preset::Authors | Preset::AuthorsExact) => (SplitMode::Authors, ScalerFit::D),
             None => (self.split, self.scaler_fit),
         };
         Ok(SplitSettings {

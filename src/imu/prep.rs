@@ -54,6 +54,11 @@ pub enum Resampling {
     Linear,
     /// Polyphase FIR resampling, as scipy.signal.resample_poly (anti-aliased).
     Poly,
+    /// Linear, on the authors' int16 millisecond stamps, which wrap after 32.767 s (their
+    /// code's overflow, replayed for `--preset authors-exact`; see
+    /// [`signal::Int16StampResampler`]). A live stream is resampled as `linear`.
+    #[serde(rename = "linear-int16")]
+    LinearInt16,
 }
 
 /// One smoothing step, applied per channel in the order given.
@@ -74,6 +79,12 @@ pub enum FallWindows {
     All,
     /// The authors' momentum rule (see [`momentum_kept_windows`]).
     Momentum {
+        threshold: f64,
+    },
+    /// The momentum rule as the authors' Flower App applies it (`two_class=True`): both tests,
+    /// no fall-back, so a fall whose two momenta peak in different windows keeps none.
+    #[serde(rename = "momentum-both")]
+    MomentumBoth {
         threshold: f64,
     },
 }
@@ -112,6 +123,27 @@ impl Preprocessing {
             fall_windows: FallWindows::Momentum { threshold: 0.7 },
         }
     }
+
+    /// The authors' data as their code produced it (issue 26): [`Preprocessing::paper`] with
+    /// the int16 stamps that wrap ([`Resampling::LinearInt16`]) and the two-class momentum
+    /// rule without its fall-back ([`FallWindows::MomentumBoth`]).
+    pub fn authors_exact() -> Self {
+        Self {
+            resampling: Resampling::LinearInt16,
+            fall_windows: FallWindows::MomentumBoth { threshold: 0.7 },
+            ..Self::paper()
+        }
+    }
+
+    /// The chain a live stream gets: the same, except that stamps do not wrap (a detector
+    /// trained on `--preset authors-exact` data meets real time stamps in a deployment).
+    pub fn for_live_stream(&self) -> Self {
+        let mut p = self.clone();
+        if p.resampling == Resampling::LinearInt16 {
+            p.resampling = Resampling::Linear;
+        }
+        p
+    }
 }
 
 impl Preprocessing {
@@ -120,7 +152,7 @@ impl Preprocessing {
     /// and [`process_trial`] never reads them).
     pub fn parse(&self, text: &[u8], raw: &mut Vec<[i32; COLUMNS]>) -> Result<(), ParseError> {
         match self.resampling {
-            Resampling::Poly => parse_sisfall(text, raw),
+            Resampling::Poly | Resampling::LinearInt16 => parse_sisfall(text, raw),
             Resampling::Linear => {
                 let mut grid = signal::LinearGridReads::new(self.source_rate_hz, self.rate_hz);
                 parse_sisfall_rows(text, raw, |row| grid.reads(row))
@@ -180,13 +212,15 @@ pub fn to_physical(raw: &[[i32; COLUMNS]], accel: Accel) -> [Vec<f64>; CHANNELS]
 /// momentum of a channel group is the sum over time of |value|, averaged over the group's
 /// channels. A window is kept when both its gyroscope momentum (channels 3..5) and its
 /// accelerometer momentum (channels 0..2) exceed min + threshold·(max − min) over the trial's
-/// windows; if no window passes both, those passing the gyroscope test alone are kept.
+/// windows; if no window passes both, those passing the gyroscope test alone are kept when
+/// `fall_back` (none otherwise, as in the authors' Flower App).
 pub fn momentum_kept_windows(
     series: &[[f64; CHANNELS]],
     n_windows: usize,
     window: usize,
     step: usize,
     threshold: f64,
+    fall_back: bool,
 ) -> Vec<usize> {
     let momentum = |w: usize, channels: std::ops::Range<usize>| -> f64 {
         let rows = &series[w * step..w * step + window];
@@ -210,7 +244,7 @@ pub fn momentum_kept_windows(
     let both: Vec<usize> = (0..n_windows)
         .filter(|&w| gyro[w] > g_cut && acc[w] > a_cut)
         .collect();
-    if !both.is_empty() {
+    if !both.is_empty() || !fall_back {
         return both;
     }
     (0..n_windows).filter(|&w| gyro[w] > g_cut).collect()
@@ -251,20 +285,36 @@ fn process_samples(
     is_fall: bool,
     p: &Preprocessing,
 ) -> Result<ProcessedTrial, SignalError> {
-    let poly = match p.resampling {
-        Resampling::Poly => Some(signal::poly_ratio(p.source_rate_hz, p.rate_hz)?),
-        Resampling::Linear => None,
+    enum Resampler {
+        Linear,
+        Poly(usize, usize),
+        Int16Stamps(signal::Int16StampResampler),
+    }
+    let resampler = match p.resampling {
+        Resampling::Linear => Resampler::Linear,
+        Resampling::Poly => {
+            let (up, down) = signal::poly_ratio(p.source_rate_hz, p.rate_hz)?;
+            Resampler::Poly(up, down)
+        }
+        Resampling::LinearInt16 => Resampler::Int16Stamps(signal::Int16StampResampler::new(
+            n_raw,
+            p.source_rate_hz,
+            p.rate_hz,
+        )?),
     };
     let mut out: [Vec<f64>; CHANNELS] = Default::default();
     for (c, y) in out.iter_mut().enumerate() {
         // Linear resampling converts only the raw samples the new grid reads.
         let physical = |i: usize| sample(c, i);
-        *y = match poly {
-            Some((up, down)) => {
+        *y = match &resampler {
+            Resampler::Poly(up, down) => {
                 let x: Vec<f64> = (0..n_raw).map(physical).collect();
-                signal::resample_poly(&x, up, down)
+                signal::resample_poly(&x, *up, *down)
             }
-            None => signal::resample_linear_by(n_raw, physical, p.source_rate_hz, p.rate_hz)?,
+            Resampler::Linear => {
+                signal::resample_linear_by(n_raw, physical, p.source_rate_hz, p.rate_hz)?
+            }
+            Resampler::Int16Stamps(r) => r.apply(physical),
         };
     }
     // Channels are smoothed independently, each step in order (EWM on all 6 at once).
@@ -289,7 +339,10 @@ fn process_samples(
     let n_windows = window_count(n, p.window, p.step);
     let kept = match (is_fall, p.fall_windows) {
         (true, FallWindows::Momentum { threshold }) => {
-            momentum_kept_windows(&series, n_windows, p.window, p.step, threshold)
+            momentum_kept_windows(&series, n_windows, p.window, p.step, threshold, true)
+        }
+        (true, FallWindows::MomentumBoth { threshold }) => {
+            momentum_kept_windows(&series, n_windows, p.window, p.step, threshold, false)
         }
         _ => (0..n_windows).collect(),
     };
@@ -382,6 +435,50 @@ mod tests {
         assert_eq!(checked, 4);
     }
 
+    /// `--preset authors-exact` against pandas 2.0.3 running the authors' loading steps
+    /// (`bench/sisfall/authors_int16.py`, `cli-tests/fixtures/authors_int16/windows.json`): two
+    /// 100 s trials whose int16 stamps wrap and one short fall, window counts and the first
+    /// and last window (after the EWM, before scaling) to 1e-9.
+    #[test]
+    fn authors_exact_matches_pandas_on_wrapped_stamps() {
+        let fixture = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("cli-tests/fixtures/authors_int16/windows.json");
+        let fx: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(fixture).unwrap()).unwrap();
+        let p = Preprocessing::authors_exact();
+        let mut raw = Vec::new();
+        for (name, g) in fx.as_object().unwrap() {
+            let text = std::fs::read(shared("data/sisfall/subset").join(name)).unwrap();
+            p.parse(&text, &mut raw).unwrap();
+            let t = process_trial(&raw, name.contains("/F"), &p).unwrap();
+            // Where the stamps wrap, the first is −32768 ms, and pandas' frame keeps the 50 ms
+            // label before it (NaN, dropped with its row).
+            let wrapped = raw.len() * 5 > i16::MAX as usize;
+            let pandas_rows = g["rows"].as_u64().unwrap() as usize;
+            assert_eq!(t.series.len() + usize::from(wrapped), pandas_rows, "{name}");
+            assert_eq!(t.n_windows as u64, g["windows"].as_u64().unwrap(), "{name}");
+            for (key, w) in [("first", 0), ("last", t.n_windows - 1)] {
+                let want = g[key].as_array().unwrap();
+                for (r, (row, wrow)) in t.window(w, &p).iter().zip(want).enumerate() {
+                    for (c, (&got, e)) in row.iter().zip(wrow.as_array().unwrap()).enumerate() {
+                        let e = e.as_f64().unwrap();
+                        assert!(
+                            (got - e).abs() <= 1e-9,
+                            "{name} {key} row {r} ch {c}: {got} vs {e}"
+                        );
+                    }
+                }
+            }
+        }
+        // A trial under 32.768 s is what plain linear resampling makes of it.
+        let text = std::fs::read(shared("data/sisfall/subset/SA01/F01_SA01_R01.txt")).unwrap();
+        p.parse(&text, &mut raw).unwrap();
+        let exact = process_trial(&raw, false, &p).unwrap();
+        Preprocessing::paper().parse(&text, &mut raw).unwrap();
+        let linear = process_trial(&raw, false, &Preprocessing::paper()).unwrap();
+        assert_eq!(exact.series, linear.series);
+    }
+
     /// Reading only the records linear resampling needs changes nothing, at integer and
     /// non-integer ratios, up- and downsampling.
     #[test]
@@ -420,11 +517,17 @@ mod tests {
         for r in &mut series[10..20] {
             r[3] = 5.0;
         }
-        assert_eq!(momentum_kept_windows(&series, 3, 10, 10, 0.7), vec![1]);
+        assert_eq!(
+            momentum_kept_windows(&series, 3, 10, 10, 0.7, true),
+            vec![1]
+        );
         for r in &mut series[10..20] {
             r[0] = 9.0;
         }
-        assert_eq!(momentum_kept_windows(&series, 3, 10, 10, 0.7), vec![1]);
-        assert!(momentum_kept_windows(&series, 0, 10, 10, 0.7).is_empty());
+        assert_eq!(
+            momentum_kept_windows(&series, 3, 10, 10, 0.7, true),
+            vec![1]
+        );
+        assert!(momentum_kept_windows(&series, 0, 10, 10, 0.7, true).is_empty());
     }
 }

@@ -19,6 +19,11 @@ pub enum SignalError {
         "poly resampling needs {to} Hz to be a ratio of small integers to {from} Hz (up, down <= 1000)"
     )]
     PolyRatio { from: f64, to: f64 },
+    #[error(
+        "int16-stamp resampling needs a whole number of milliseconds per output sample and per \
+         input sample (pandas' \"50ms\"/\"5ms\" frequencies), not {to} Hz from {from} Hz"
+    )]
+    StampGrid { from: f64, to: f64 },
 }
 
 /// Linear interpolation of a series sampled at `from_hz` onto the grid `k / to_hz` seconds,
@@ -66,6 +71,128 @@ pub fn resample_linear_by(
         }
     }
     Ok(out)
+}
+
+/// Linear resampling as the authors' code ran it, overflow included (issue 26).
+///
+/// Their cleaning step gives each sample a millisecond stamp from a `date_range` at the source
+/// period and casts it to `int16`, which numpy does without an overflow check: past 32.767 s
+/// the stamps wrap modulo 2¹⁶. Reading the CSV back, pandas sorts the samples by stamp
+/// (stably), upsamples to 1 ms by linear interpolation (dropping repeated stamps, first kept,
+/// when there are any) and takes the 50 ms grid. A 100 s SisFall trial thus becomes 65.5 s of
+/// interleaved pieces of itself (128 windows of 40 rows instead of 197). Trials under
+/// 32.768 s come out exactly as [`resample_linear`] makes them.
+///
+/// Built once per trial length (the stamps are the same for every channel), applied per
+/// channel with [`Int16StampResampler::apply`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Int16StampResampler {
+    points: Vec<StampGridPoint>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum StampGridPoint {
+    /// The grid time is a sample's stamp: that sample.
+    Sample(usize),
+    /// Between samples `a` and `b` (stamps `t_a < t < t_b`), as `np.interp` computes it on the
+    /// 1 ms grid: `(y_b − y_a) / (t_b − t_a) · (t − t_a) + y_a`.
+    Between {
+        a: usize,
+        b: usize,
+        span_ms: f64,
+        offset_ms: f64,
+    },
+}
+
+impl Int16StampResampler {
+    pub fn new(n: usize, from_hz: f64, to_hz: f64) -> Result<Self, SignalError> {
+        let valid = |r: f64| r > 0.0 && r.is_finite();
+        if !valid(from_hz) || !valid(to_hz) {
+            return Err(SignalError::Rate {
+                from: from_hz,
+                to: to_hz,
+            });
+        }
+        let whole_ms = |hz: f64| {
+            let ms = 1000.0 / hz;
+            (ms.fract() == 0.0 && ms >= 1.0).then_some(ms as i64)
+        };
+        let (Some(period_ms), Some(grid_ms)) = (whole_ms(from_hz), whole_ms(to_hz)) else {
+            return Err(SignalError::StampGrid {
+                from: from_hz,
+                to: to_hz,
+            });
+        };
+        // pandas: (stamp − first) in ns, `.total_seconds()` (ns / 1e9) · 1000, then the cast,
+        // which truncates toward zero and keeps the low 16 bits.
+        let stamp = |i: usize| -> i64 {
+            let ns = i as i64 * period_ms * 1_000_000;
+            let ms = (ns as f64 / 1e9) * 1000.0;
+            i64::from(ms as i64 as i16)
+        };
+        // Sorted by stamp, stably (pandas' mergesort), one sample per stamp (the first).
+        let mut samples: Vec<(i64, usize)> = (0..n).map(|i| (stamp(i), i)).collect();
+        samples.sort_by_key(|&(t, _)| t);
+        samples.dedup_by_key(|&mut (t, _)| t);
+        let mut points = Vec::new();
+        if let (Some(&(t_min, _)), Some(&(t_max, _))) = (samples.first(), samples.last()) {
+            // The 50 ms labels are multiples of 50 ms since midnight; one before the first
+            // stamp is NaN in pandas and dropped with its row.
+            let mut t = t_min.div_euclid(grid_ms) * grid_ms;
+            if t < t_min {
+                t += grid_ms;
+            }
+            let mut j = 0;
+            while t <= t_max {
+                while j + 1 < samples.len() && samples[j + 1].0 <= t {
+                    j += 1;
+                }
+                let (t_a, a) = samples[j];
+                points.push(if t_a == t {
+                    StampGridPoint::Sample(a)
+                } else {
+                    // t_a < t ≤ t_max, so a later sample exists.
+                    let (t_b, b) = samples[j + 1];
+                    StampGridPoint::Between {
+                        a,
+                        b,
+                        span_ms: (t_b - t_a) as f64,
+                        offset_ms: (t - t_a) as f64,
+                    }
+                });
+                t += grid_ms;
+            }
+        }
+        Ok(Self { points })
+    }
+
+    /// Rows of the resampled series.
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    /// The resampled series of the channel `x(0), …, x(n − 1)`.
+    pub fn apply(&self, x: impl Fn(usize) -> f64) -> Vec<f64> {
+        self.points
+            .iter()
+            .map(|p| match *p {
+                StampGridPoint::Sample(i) => x(i),
+                StampGridPoint::Between {
+                    a,
+                    b,
+                    span_ms,
+                    offset_ms,
+                } => {
+                    let (ya, yb) = (x(a), x(b));
+                    (yb - ya) / span_ms * offset_ms + ya
+                }
+            })
+            .collect()
+    }
 }
 
 /// The samples [`resample_linear_by`] reads, as a predicate asked about rows in increasing

@@ -48,7 +48,7 @@ impl PreparedStream {
 pub fn lookahead_s(p: &Preprocessing) -> f64 {
     let mut s = match p.resampling {
         // Interpolating at t needs the next raw sample.
-        Resampling::Linear => 1.0 / p.source_rate_hz,
+        Resampling::Linear | Resampling::LinearInt16 => 1.0 / p.source_rate_hz,
         Resampling::Poly => match crate::imu::signal::poly_ratio(p.source_rate_hz, p.rate_hz) {
             // scipy's filter half-length: 10·max(up, down) taps at the upsampled rate.
             Ok((up, down)) => (10 * up.max(down)) as f64 / (p.source_rate_hz * up as f64),
@@ -70,7 +70,7 @@ pub fn prepare(
     p: &Preprocessing,
     packet_s: f64,
 ) -> Result<PreparedStream, SignalError> {
-    let mut chain = p.clone();
+    let mut chain = p.for_live_stream();
     chain.source_rate_hz = stream.rate_hz;
     let trial: ProcessedTrial = crate::imu::process_physical(&stream.channels, false, &chain)?;
     let channels = crate::imu::CHANNELS;

@@ -4,9 +4,15 @@
 #[allow(dead_code)]
 #[path = "../../../../src/align/mod.rs"]
 mod align;
-#[allow(dead_code)]
+#[allow(dead_code, unused_imports)]
 #[path = "../../../../src/bag/mod.rs"]
 mod bag;
+/// The one format module the bag reader writes through (bag-to-fingerprint's table).
+#[allow(dead_code)]
+#[path = "../../../../src/formats"]
+mod formats {
+    pub mod fingerprint;
+}
 
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -15,7 +21,9 @@ fn series(n: usize, seed: u64) -> Vec<f64> {
     let mut s = seed;
     (0..n)
         .map(|i| {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             let noise = ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5;
             (i as f64 * 0.01).sin() + noise
         })
