@@ -361,7 +361,8 @@ pub fn encode_msgdef_cdr(
 }
 
 /// A message definition as a bag carries it, resolved as bag-to-fingerprint resolves it,
-/// driving the CDR decoder over a payload and a field path over the value.
+/// driving the CDR decoder over a payload and a field path over the value; whatever decodes
+/// and encodes again must decode to the same value (the writer mirrors the reader).
 pub fn msgdef_cdr(data: &[u8]) {
     let p = parts(data, 4);
     let (type_name, definition, payload, field) = (text(p[0]), text(p[1]), p[2], text(p[3]));
@@ -379,6 +380,25 @@ pub fn msgdef_cdr(data: &[u8]) {
         for x in path.get(v) {
             let _ = (x.as_f64(), x.as_id());
         }
+    }
+    if let Ok(v) = &value
+        && let Ok(encoder) = cdr::Encoder::new(decoder.registry().clone(), &type_name)
+        && let Ok(bytes) = encoder.encode(v)
+    {
+        let again = decoder.decode(&bytes).expect("falltool's own CDR decodes");
+        assert!(same_value(&again, v), "CDR round trip changed the value");
+    }
+}
+
+/// Equality of decoded values, with NaN equal to NaN.
+fn same_value(a: &cdr::Value, b: &cdr::Value) -> bool {
+    use cdr::Value::{Array, Float, Struct};
+    match (a, b) {
+        (Float(x), Float(y)) => x == y || (x.is_nan() && y.is_nan()),
+        (Array(x), Array(y)) | (Struct(x), Struct(y)) => {
+            x.len() == y.len() && x.iter().zip(y).all(|(p, q)| same_value(p, q))
+        }
+        _ => a == b,
     }
 }
 

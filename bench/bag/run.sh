@@ -2,7 +2,7 @@
 # bag-to-fingerprint benchmarks: decoding the nav2 bag (messages/s) and DTW at 4000x4000, full and
 # banded, falltool vs the Python references, on this machine in one run.
 #   bash bench/bag/run.sh [--smoke]   (from anywhere; ../shared beside the repository)
-# The Python side (reference.py: rosbags 0.10.11, mcap 1.3.1, dtaidistance 2.5.1, in the venv
+# The Python side (reference.py: rosbags 0.10.11, mcap 1.6.0, dtaidistance 2.5.1, in the venv
 # .ci/setup makes) is reported as skipped where FALLTOOL_BENCH_PYTHON lacks them.
 # --smoke: one pass over the bags, DTW at 300x300, the harness built without optimisation.
 set -euo pipefail

@@ -1,4 +1,5 @@
-//! A dynamic CDR (XCDR1 as ROS 2 writes it, and plain XCDR2) decoder driven by a [`Registry`].
+//! A dynamic CDR (XCDR1 as ROS 2 writes it, and plain XCDR2) decoder driven by a [`Registry`],
+//! and its mirror, an [`Encoder`] that writes XCDR1 little-endian as rclcpp does.
 //!
 //! Rules: a 4-byte encapsulation header (`00 01` little-endian, `00 00` big-endian; `00 07` /
 //! `00 06` XCDR2 plain); every primitive is aligned to its size relative to the byte after the
@@ -267,6 +268,220 @@ impl Decoder {
     }
 }
 
+/// A compiled encoder for one root type: the mirror of [`Decoder`], writing what ROS 2 writes
+/// (XCDR1 little-endian, header `00 01 00 00`), so that `decode(encode(v)) == v` and bytes
+/// decoded from a ROS 2 bag encode back to the same bytes.
+pub struct Encoder {
+    reg: Registry,
+    root: String,
+}
+
+impl Encoder {
+    pub fn new(reg: Registry, root: &str) -> Result<Self, BagError> {
+        let root = normalise_type_name(root);
+        reg.check_complete(&root)?;
+        Ok(Self { reg, root })
+    }
+
+    pub fn root(&self) -> &MessageDef {
+        // Checked in `new`.
+        &self.reg.types[&self.root]
+    }
+
+    /// Serializes `value` (a [`Value::Struct`] of the root type) with its encapsulation header.
+    pub fn encode(&self, value: &Value) -> Result<Vec<u8>, BagError> {
+        let mut w = Writer {
+            buf: vec![0, 1, 0, 0],
+            path: Vec::new(),
+            type_name: self.root.clone(),
+        };
+        self.message(&mut w, self.root(), value, 0)?;
+        Ok(w.buf)
+    }
+
+    fn message(
+        &self,
+        w: &mut Writer,
+        def: &MessageDef,
+        value: &Value,
+        depth: usize,
+    ) -> Result<(), BagError> {
+        if depth >= MAX_NESTING_DEPTH {
+            return Err(w.err(format!("messages nest more than {MAX_NESTING_DEPTH} deep")));
+        }
+        let Value::Struct(fields) = value else {
+            return Err(w.err(format!("a {} needs a struct value", def.name)));
+        };
+        if fields.len() != def.fields.len() {
+            return Err(w.err(format!(
+                "{} has {} fields, the value {}",
+                def.name,
+                def.fields.len(),
+                fields.len()
+            )));
+        }
+        if def.fields.is_empty() {
+            w.buf.push(0);
+            return Ok(());
+        }
+        for (f, v) in def.fields.iter().zip(fields) {
+            w.path.push(f.name.clone());
+            match f.arity {
+                Arity::Single => self.element(w, &f.base, v, depth)?,
+                Arity::Fixed(n) => self.elements(w, &f.base, v, Some(n), depth)?,
+                Arity::Sequence => self.elements(w, &f.base, v, None, depth)?,
+            }
+            w.path.pop();
+        }
+        Ok(())
+    }
+
+    /// A fixed array (`fixed = Some(n)`: exactly n elements, no count) or a sequence.
+    fn elements(
+        &self,
+        w: &mut Writer,
+        base: &BaseType,
+        value: &Value,
+        fixed: Option<usize>,
+        depth: usize,
+    ) -> Result<(), BagError> {
+        let len = match value {
+            Value::Bytes(b) => b.len(),
+            Value::Array(a) => a.len(),
+            _ => return Err(w.err("an array field needs an array value")),
+        };
+        match fixed {
+            Some(n) if n != len => {
+                return Err(w.err(format!("a fixed array of {n} holds {len} values")));
+            }
+            Some(_) => {}
+            None => {
+                let count = u32::try_from(len)
+                    .map_err(|_| w.err(format!("{len} elements do not fit a CDR sequence")))?;
+                w.fixed(&count.to_le_bytes());
+            }
+        }
+        match (value, base) {
+            (Value::Bytes(b), BaseType::Primitive(Primitive::UInt8 | Primitive::Byte)) => {
+                w.buf.extend_from_slice(b);
+                Ok(())
+            }
+            (Value::Bytes(_), _) => Err(w.err("bytes given for an array that is not uint8")),
+            (Value::Array(items), _) => {
+                for v in items {
+                    self.element(w, base, v, depth)?;
+                }
+                Ok(())
+            }
+            _ => unreachable!("checked above"),
+        }
+    }
+
+    fn element(
+        &self,
+        w: &mut Writer,
+        base: &BaseType,
+        value: &Value,
+        depth: usize,
+    ) -> Result<(), BagError> {
+        match base {
+            BaseType::Primitive(p) => w.primitive(*p, value),
+            BaseType::String => {
+                let Value::Str(s) = value else {
+                    return Err(w.err("a string field needs a string value"));
+                };
+                if s.as_bytes().contains(&0) {
+                    return Err(w.err("a CDR string cannot hold a NUL byte"));
+                }
+                let len = u32::try_from(s.len() + 1)
+                    .map_err(|_| w.err("the string is too long for CDR"))?;
+                w.fixed(&len.to_le_bytes());
+                w.buf.extend_from_slice(s.as_bytes());
+                w.buf.push(0);
+                Ok(())
+            }
+            BaseType::WString => Err(w.err("wstring fields are not supported")),
+            BaseType::Message(name) => self.message(w, &self.reg.types[name], value, depth + 1),
+        }
+    }
+}
+
+struct Writer {
+    /// The serialized message so far, encapsulation header included.
+    buf: Vec<u8>,
+    /// The field being written, for errors.
+    path: Vec<String>,
+    type_name: String,
+}
+
+impl Writer {
+    fn err(&self, why: impl Into<String>) -> BagError {
+        BagError::CdrEncode {
+            type_name: self.type_name.clone(),
+            field: self.path.join("."),
+            why: why.into(),
+        }
+    }
+
+    /// Pads to the value's size (alignment counts from the byte after the header), then
+    /// appends its little-endian bytes.
+    fn fixed(&mut self, bytes: &[u8]) {
+        let pos = self.buf.len() - 4;
+        let pad = (bytes.len() - pos % bytes.len()) % bytes.len();
+        self.buf.resize(self.buf.len() + pad, 0);
+        self.buf.extend_from_slice(bytes);
+    }
+
+    fn primitive(&mut self, p: Primitive, value: &Value) -> Result<(), BagError> {
+        let int = |w: &Self| -> Result<i128, BagError> {
+            match *value {
+                Value::Int(v) => Ok(i128::from(v)),
+                Value::UInt(v) => Ok(i128::from(v)),
+                Value::Bool(b) => Ok(i128::from(b)),
+                _ => Err(w.err(format!("a {p:?} field needs an integer value"))),
+            }
+        };
+        let out_of_range = |w: &Self, v: i128| w.err(format!("{v} is out of range for {p:?}"));
+        macro_rules! put_int {
+            ($t:ty) => {{
+                let v = int(&*self)?;
+                let x = <$t>::try_from(v).map_err(|_| out_of_range(&*self, v))?;
+                self.fixed(&x.to_le_bytes());
+            }};
+        }
+        match p {
+            Primitive::Bool => {
+                let Value::Bool(b) = *value else {
+                    return Err(self.err("a bool field needs a bool value"));
+                };
+                self.buf.push(u8::from(b));
+            }
+            Primitive::Byte | Primitive::UInt8 | Primitive::Char => put_int!(u8),
+            Primitive::Int8 => put_int!(i8),
+            Primitive::Int16 => put_int!(i16),
+            Primitive::UInt16 => put_int!(u16),
+            Primitive::Int32 => put_int!(i32),
+            Primitive::UInt32 => put_int!(u32),
+            Primitive::Int64 => put_int!(i64),
+            Primitive::UInt64 => put_int!(u64),
+            Primitive::Float32 | Primitive::Float64 => {
+                let x = match *value {
+                    Value::Float(v) => v,
+                    Value::Int(v) => v as f64,
+                    Value::UInt(v) => v as f64,
+                    _ => return Err(self.err(format!("a {p:?} field needs a number"))),
+                };
+                if p == Primitive::Float32 {
+                    self.fixed(&(x as f32).to_le_bytes());
+                } else {
+                    self.fixed(&x.to_le_bytes());
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 /// One step of a [`FieldPath`].
 #[derive(Debug, Clone, PartialEq, Eq)]
 enum Step {
@@ -449,6 +664,86 @@ mod tests {
 
     fn decoder(t: &str) -> Decoder {
         Decoder::new(builtin_registry(), t).unwrap()
+    }
+
+    fn encoder(t: &str) -> Encoder {
+        Encoder::new(builtin_registry(), t).unwrap()
+    }
+
+    fn hex(text: &str) -> Vec<u8> {
+        (0..text.len())
+            .step_by(2)
+            .map(|i| u8::from_str_radix(&text[i..i + 2], 16).unwrap())
+            .collect()
+    }
+
+    /// Every built-in type, serialized by Python `rosbags` (its ROS 2 Humble type store,
+    /// `scripts/make_cdr_fixture.py`), decodes with the built-in definitions and encodes back
+    /// to the same bytes; so the built-in field sets are Humble's, and the encoder writes what
+    /// ROS 2 writes.
+    #[test]
+    fn every_builtin_type_round_trips_rosbags_bytes() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("cli-tests/fixtures/cdr_rosbags.json");
+        let fixture: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+        let builtin = builtin_registry();
+        let mut checked = 0;
+        for (name, bytes) in fixture["cdr"].as_object().unwrap() {
+            let bytes = hex(bytes.as_str().unwrap());
+            let value = decoder(name).decode(&bytes).unwrap();
+            let again = encoder(name).encode(&value).unwrap();
+            // rosbags pads the message to a multiple of 4 bytes; rclcpp (and falltool) do not.
+            let unpadded = &bytes[..again.len()];
+            assert_eq!(again, unpadded, "{name}");
+            assert!(bytes[again.len()..].iter().all(|&b| b == 0), "{name}");
+            assert_eq!(decoder(name).decode(&again).unwrap(), value, "{name}");
+            checked += 1;
+        }
+        // The fixture covers every built-in type.
+        assert_eq!(checked, builtin.types.len());
+    }
+
+    #[test]
+    fn values_that_do_not_fit_the_definition_are_refused_naming_the_field() {
+        let err = |t: &str, v: Value| encoder(t).encode(&v).unwrap_err().to_string();
+        let header = |frame: Value| {
+            Value::Struct(vec![
+                Value::Struct(vec![Value::Int(1), Value::UInt(2)]),
+                frame,
+            ])
+        };
+        let e = err("std_msgs/msg/Header", header(Value::Int(3)));
+        assert!(
+            e.contains("field `frame_id`") && e.contains("string"),
+            "{e}"
+        );
+        let e = err(
+            "builtin_interfaces/msg/Time",
+            Value::Struct(vec![Value::Int(1), Value::Int(-1)]),
+        );
+        assert!(
+            e.contains("`nanosec`") && e.contains("-1 is out of range"),
+            "{e}"
+        );
+        let e = err(
+            "geometry_msgs/msg/PoseWithCovariance",
+            Value::Struct(vec![
+                Value::Struct(vec![
+                    Value::Struct(vec![Value::Float(0.0); 3]),
+                    Value::Struct(vec![Value::Float(0.0); 4]),
+                ]),
+                Value::Array(vec![Value::Float(0.0); 35]),
+            ]),
+        );
+        assert!(
+            e.contains("`covariance`") && e.contains("fixed array of 36 holds 35"),
+            "{e}"
+        );
+        let e = err("std_msgs/msg/Header", Value::Struct(vec![]));
+        assert!(e.contains("has 2 fields, the value 0"), "{e}");
+        let e = err("std_msgs/msg/Header", header(Value::Str("a\0b".into())));
+        assert!(e.contains("NUL"), "{e}");
     }
 
     #[test]

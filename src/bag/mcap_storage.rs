@@ -1,4 +1,5 @@
-//! MCAP storage through the `mcap` crate's sans-io readers, streaming.
+//! MCAP storage through the `mcap` crate: its sans-io readers, streaming, and its writer
+//! ([`McapFileWriter`], for [`super::writer::BagWriter`]).
 //!
 //! Topics come from the summary section when it lists them with their schemas; otherwise
 //! (no summary, a summary that repeats channels but not schemas, a damaged summary) from one
@@ -471,6 +472,94 @@ pub fn listing(path: &Path) -> Result<McapListing, BagError> {
         messages,
         unreadable_tail_bytes: cut.map(|t| t.unreadable_bytes),
     })
+}
+
+/// One MCAP storage file being written as rosbag2's MCAP plugin writes it: the `ros2` profile,
+/// one `ros2msg` schema per type, one `cdr` channel per topic with its offered QoS profiles in
+/// the channel metadata, messages in compressed chunks, and the summary (statistics, chunk and
+/// message indexes, summary offsets) with every CRC.
+pub(super) struct McapFileWriter {
+    path: std::path::PathBuf,
+    writer: mcap::Writer<std::io::BufWriter<std::fs::File>>,
+    schemas: std::collections::BTreeMap<String, u16>,
+}
+
+impl McapFileWriter {
+    pub(super) fn create(
+        path: &Path,
+        compression: super::writer::ChunkCompression,
+    ) -> Result<Self, BagError> {
+        use super::writer::ChunkCompression;
+        let file = std::fs::File::create_new(path).map_err(io_err(path))?;
+        let options = mcap::WriteOptions::new()
+            .profile("ros2")
+            .compression(match compression {
+                ChunkCompression::None => None,
+                ChunkCompression::Zstd => Some(mcap::Compression::Zstd),
+                ChunkCompression::Lz4 => Some(mcap::Compression::Lz4),
+            })
+            // In the calling thread: the same bytes whatever the machine's core count.
+            .compression_threads(0);
+        let writer = options
+            .create(std::io::BufWriter::new(file))
+            .map_err(|e| mcap_err(path, e))?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            writer,
+            schemas: Default::default(),
+        })
+    }
+
+    pub(super) fn add_channel(
+        &mut self,
+        topic: &super::writer::TopicSpec,
+        definition: &str,
+        qos: &str,
+    ) -> Result<i64, BagError> {
+        let schema = match self.schemas.get(&topic.type_name) {
+            Some(&id) => id,
+            None => {
+                let id = self
+                    .writer
+                    .add_schema(&topic.type_name, "ros2msg", definition.as_bytes())
+                    .map_err(|e| mcap_err(&self.path, e))?;
+                self.schemas.insert(topic.type_name.clone(), id);
+                id
+            }
+        };
+        let metadata = [("offered_qos_profiles".to_string(), qos.to_string())].into();
+        let channel = self
+            .writer
+            .add_channel(schema, &topic.name, "cdr", &metadata)
+            .map_err(|e| mcap_err(&self.path, e))?;
+        Ok(i64::from(channel))
+    }
+
+    pub(super) fn write(
+        &mut self,
+        channel: i64,
+        sequence: u64,
+        log_time_ns: i64,
+        data: &[u8],
+    ) -> Result<(), BagError> {
+        let header = mcap::records::MessageHeader {
+            channel_id: channel as u16,
+            // rosbag2 numbers messages per channel; MCAP's field is 32 bits and may wrap.
+            sequence: sequence as u32,
+            log_time: log_time_ns as u64,
+            publish_time: log_time_ns as u64,
+        };
+        self.writer
+            .write_to_known_channel(&header, data)
+            .map_err(|e| mcap_err(&self.path, e))
+    }
+
+    pub(super) fn finish(mut self) -> Result<(), BagError> {
+        self.writer.finish().map_err(|e| mcap_err(&self.path, e))?;
+        let mut file = self.writer.into_inner();
+        file.flush().map_err(io_err(&self.path))?;
+        file.get_ref().sync_all().map_err(io_err(&self.path))
+    }
 }
 
 #[cfg(test)]

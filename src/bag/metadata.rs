@@ -116,6 +116,92 @@ pub fn parse(yaml: &str) -> Result<BagMetadata, BagError> {
     Ok(md)
 }
 
+/// A topic as [`render`] lists it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WrittenTopic {
+    pub name: String,
+    pub type_name: String,
+    /// rosbag2's YAML text of the offered QoS profiles.
+    pub offered_qos_profiles: String,
+    pub message_count: u64,
+}
+
+/// The one storage file of a written bag.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WrittenFile {
+    /// Relative to the bag folder.
+    pub path: String,
+    pub start_ns: i64,
+    pub duration_ns: i64,
+    pub message_count: u64,
+}
+
+/// The metadata version falltool writes: rosbag2 Humble's (5, with `files`), which every
+/// later rosbag2 and Python `rosbags` read as well.
+pub const WRITTEN_VERSION: u64 = 5;
+
+/// `metadata.yaml` of a bag of one storage file, in rosbag2 Humble's layout.
+pub fn render(storage: super::Storage, topics: &[WrittenTopic], file: &WrittenFile) -> String {
+    use serde_yaml_ng::{Mapping, Value as Y};
+    fn map(entries: Vec<(&str, Y)>) -> Y {
+        let mut m = Mapping::new();
+        for (k, v) in entries {
+            m.insert(Y::String(k.into()), v);
+        }
+        Y::Mapping(m)
+    }
+    let ns = |v: i64| map(vec![("nanoseconds", Y::Number(v.into()))]);
+    let since_epoch = |v: i64| map(vec![("nanoseconds_since_epoch", Y::Number(v.into()))]);
+    let topics = topics
+        .iter()
+        .map(|t| {
+            map(vec![
+                (
+                    "topic_metadata",
+                    map(vec![
+                        ("name", Y::String(t.name.clone())),
+                        ("type", Y::String(t.type_name.clone())),
+                        ("serialization_format", Y::String("cdr".into())),
+                        (
+                            "offered_qos_profiles",
+                            Y::String(t.offered_qos_profiles.clone()),
+                        ),
+                    ]),
+                ),
+                ("message_count", Y::Number(t.message_count.into())),
+            ])
+        })
+        .collect();
+    let doc = map(vec![(
+        "rosbag2_bagfile_information",
+        map(vec![
+            ("version", Y::Number(WRITTEN_VERSION.into())),
+            ("storage_identifier", Y::String(storage.identifier().into())),
+            ("duration", ns(file.duration_ns)),
+            ("starting_time", since_epoch(file.start_ns)),
+            ("message_count", Y::Number(file.message_count.into())),
+            ("topics_with_message_count", Y::Sequence(topics)),
+            ("compression_format", Y::String(String::new())),
+            ("compression_mode", Y::String(String::new())),
+            (
+                "relative_file_paths",
+                Y::Sequence(vec![Y::String(file.path.clone())]),
+            ),
+            (
+                "files",
+                Y::Sequence(vec![map(vec![
+                    ("path", Y::String(file.path.clone())),
+                    ("starting_time", since_epoch(file.start_ns)),
+                    ("duration", ns(file.duration_ns)),
+                    ("message_count", Y::Number(file.message_count.into())),
+                ])]),
+            ),
+        ]),
+    )]);
+    // A mapping of strings and numbers always serialises.
+    serde_yaml_ng::to_string(&doc).unwrap_or_default()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -15,12 +15,14 @@ mod mcap_storage;
 pub mod metadata;
 pub mod msgdef;
 mod sqlite_storage;
+pub mod writer;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-pub use cdr::{Decoder, FieldPath, Value};
+pub use cdr::{Decoder, Encoder, FieldPath, Value};
 pub use metadata::BagMetadata;
+pub use writer::{BagWriter, ChunkCompression, TopicSpec};
 
 /// Errors reading a bag or decoding its messages.
 #[derive(Debug, thiserror::Error)]
@@ -50,6 +52,12 @@ pub enum BagError {
     Definition { type_name: String, why: String },
     #[error("CDR data at byte {offset}: {why}")]
     Cdr { offset: usize, why: String },
+    #[error("cannot encode {type_name} as CDR: field `{field}`: {why}")]
+    CdrEncode {
+        type_name: String,
+        field: String,
+        why: String,
+    },
     #[error("field path `{path}`: {type_name} has no field `{field}` (fields: {available})")]
     NoSuchField {
         path: String,

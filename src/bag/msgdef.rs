@@ -2,9 +2,10 @@
 //! `message_definitions` carry (the main type first, then dependencies, each after a line of
 //! `=` and a `MSG: pkg/Name` line), parsed into a registry that the CDR decoder walks.
 //!
-//! Built-in definitions for the types falltool needs (nav_msgs/msg/Odometry,
-//! tf2_msgs/msg/TFMessage, geometry_msgs/msg/PoseWithCovarianceStamped, std_msgs) are used when a
-//! bag carries no definition (older sqlite3 bags) or an unusable one.
+//! Built-in definitions for the standard types a trial recording carries (std_msgs,
+//! builtin_interfaces, geometry_msgs, sensor_msgs, nav_msgs, tf2_msgs, visualization_msgs,
+//! rcl_interfaces; field sets as ROS 2 Humble ships them) are used when a bag carries no
+//! definition (older sqlite3 bags) or an unusable one, and when falltool writes a bag.
 
 use std::collections::BTreeMap;
 
@@ -46,6 +47,44 @@ impl Primitive {
             "float64" => Self::Float64,
             _ => return None,
         })
+    }
+
+    /// The name a `.msg` file uses.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Bool => "bool",
+            Self::Byte => "byte",
+            Self::Char => "char",
+            Self::Int8 => "int8",
+            Self::UInt8 => "uint8",
+            Self::Int16 => "int16",
+            Self::UInt16 => "uint16",
+            Self::Int32 => "int32",
+            Self::UInt32 => "uint32",
+            Self::Int64 => "int64",
+            Self::UInt64 => "uint64",
+            Self::Float32 => "float32",
+            Self::Float64 => "float64",
+        }
+    }
+
+    /// The type id of REP 2011's type descriptions (`type_description_interfaces/FieldType`).
+    fn type_id(self) -> usize {
+        match self {
+            Self::Int8 => 2,
+            Self::UInt8 => 3,
+            Self::Int16 => 4,
+            Self::UInt16 => 5,
+            Self::Int32 => 6,
+            Self::UInt32 => 7,
+            Self::Int64 => 8,
+            Self::UInt64 => 9,
+            Self::Float32 => 10,
+            Self::Float64 => 11,
+            Self::Char => 13,
+            Self::Bool => 15,
+            Self::Byte => 16,
+        }
     }
 
     /// Size on the wire, which is also its CDR alignment.
@@ -241,6 +280,137 @@ impl Registry {
     pub fn get(&self, name: &str) -> Option<&MessageDef> {
         self.types.get(&normalise_type_name(name))
     }
+
+    /// The `ros2msg` text of `root` as rosbag2 writes it into MCAP schemas and `.db3`
+    /// `message_definitions`: the root's fields, then every type it depends on (in the order
+    /// first used, depth first), each after a line of 80 `=` and `MSG: pkg/Name`. [`parse`]
+    /// reads it back to the same registry.
+    ///
+    /// [`parse`]: Registry::parse
+    pub fn ros2msg(&self, root: &str) -> Result<String, BagError> {
+        let root = normalise_type_name(root);
+        self.check_complete(&root)?;
+        let mut order = vec![root.clone()];
+        let mut k = 0;
+        while k < order.len() {
+            for f in &self.types[&order[k]].fields {
+                if let BaseType::Message(name) = &f.base
+                    && !order.contains(name)
+                {
+                    order.push(name.clone());
+                }
+            }
+            k += 1;
+        }
+        let mut text = String::new();
+        for (i, name) in order.iter().enumerate() {
+            if i > 0 {
+                text.push_str(&"=".repeat(80));
+                text.push_str("\nMSG: ");
+                text.push_str(&short_type_name(name));
+                text.push('\n');
+            }
+            for f in &self.types[name].fields {
+                let base = match &f.base {
+                    BaseType::Primitive(p) => p.name().to_string(),
+                    BaseType::String => "string".into(),
+                    BaseType::WString => "wstring".into(),
+                    BaseType::Message(m) => short_type_name(m),
+                };
+                let arity = match f.arity {
+                    Arity::Single => String::new(),
+                    Arity::Fixed(n) => format!("[{n}]"),
+                    Arity::Sequence => "[]".into(),
+                };
+                text.push_str(&format!("{base}{arity} {}\n", f.name));
+            }
+        }
+        Ok(text)
+    }
+}
+
+impl Registry {
+    /// The RIHS01 type description hash of `root` (REP 2011), as rosbag2 (Jazzy) stores it
+    /// beside each `.db3` message definition and Python `rosbags` checks it: SHA-256 of the
+    /// type description as Python's `json.dumps` writes it, the root's fields and every type it
+    /// references, sorted by name. Bounded strings and sequences hash as unbounded ones (the
+    /// registry does not keep bounds; none of the built-in types has one).
+    pub fn type_description_hash(&self, root: &str) -> Result<String, BagError> {
+        use sha2::Digest;
+        let root = normalise_type_name(root);
+        self.check_complete(&root)?;
+        let mut referenced = std::collections::BTreeSet::new();
+        let mut stack = vec![root.clone()];
+        while let Some(name) = stack.pop() {
+            for f in &self.types[&name].fields {
+                if let BaseType::Message(m) = &f.base
+                    && m != &root
+                    && referenced.insert(m.clone())
+                {
+                    stack.push(m.clone());
+                }
+            }
+        }
+        let quote = |s: &str| serde_json::to_string(s).unwrap_or_default();
+        let describe = |name: &str| -> String {
+            let def = &self.types[name];
+            let placeholder = [FieldDef {
+                name: "structure_needs_at_least_one_member".into(),
+                base: BaseType::Primitive(Primitive::UInt8),
+                arity: Arity::Single,
+            }];
+            let fields = if def.fields.is_empty() {
+                &placeholder[..]
+            } else {
+                &def.fields[..]
+            };
+            let fields: Vec<String> = fields
+                .iter()
+                .map(|f| {
+                    let (increment, capacity) = match f.arity {
+                        Arity::Single => (0, 0),
+                        Arity::Fixed(n) => (48, n),
+                        Arity::Sequence => (144, 0),
+                    };
+                    let (id, nested) = match &f.base {
+                        BaseType::Primitive(p) => (p.type_id(), ""),
+                        BaseType::String => (17, ""),
+                        BaseType::WString => (18, ""),
+                        BaseType::Message(m) => (1, m.as_str()),
+                    };
+                    format!(
+                        "{{\"name\": {}, \"type\": {{\"type_id\": {}, \"capacity\": {capacity}, \
+                         \"string_capacity\": 0, \"nested_type_name\": {}}}}}",
+                        quote(&f.name),
+                        increment + id,
+                        quote(nested)
+                    )
+                })
+                .collect();
+            format!(
+                "{{\"type_name\": {}, \"fields\": [{}]}}",
+                quote(name),
+                fields.join(", ")
+            )
+        };
+        let references: Vec<String> = referenced.iter().map(|n| describe(n)).collect();
+        let json = format!(
+            "{{\"type_description\": {}, \"referenced_type_descriptions\": [{}]}}",
+            describe(&root),
+            references.join(", ")
+        );
+        let digest = sha2::Sha256::digest(json.as_bytes());
+        let hex: String = digest.iter().map(|b| format!("{b:02x}")).collect();
+        Ok(format!("RIHS01_{hex}"))
+    }
+}
+
+/// `pkg/msg/Name` as `.msg` files name it: `pkg/Name`.
+fn short_type_name(name: &str) -> String {
+    match name.split('/').collect::<Vec<_>>()[..] {
+        [pkg, "msg", ty] => format!("{pkg}/{ty}"),
+        _ => name.to_string(),
+    }
 }
 
 fn parse_arity(ty: &str) -> Result<(&str, Arity), String> {
@@ -340,6 +510,76 @@ const BUILTIN: &[(&str, &str)] = &[
         "std_msgs/Header header\nstring child_frame_id\ngeometry_msgs/PoseWithCovariance pose\n\
          geometry_msgs/TwistWithCovariance twist\n",
     ),
+    (
+        "nav_msgs/msg/MapMetaData",
+        "builtin_interfaces/Time map_load_time\nfloat32 resolution\nuint32 width\nuint32 height\n\
+         geometry_msgs/Pose origin\n",
+    ),
+    (
+        "nav_msgs/msg/OccupancyGrid",
+        "std_msgs/Header header\nnav_msgs/MapMetaData info\nint8[] data\n",
+    ),
+    (
+        "nav_msgs/msg/Path",
+        "std_msgs/Header header\ngeometry_msgs/PoseStamped[] poses\n",
+    ),
+    (
+        "std_msgs/msg/ColorRGBA",
+        "float32 r\nfloat32 g\nfloat32 b\nfloat32 a\n",
+    ),
+    (
+        "sensor_msgs/msg/Imu",
+        "std_msgs/Header header\ngeometry_msgs/Quaternion orientation\n\
+         float64[9] orientation_covariance\ngeometry_msgs/Vector3 angular_velocity\n\
+         float64[9] angular_velocity_covariance\ngeometry_msgs/Vector3 linear_acceleration\n\
+         float64[9] linear_acceleration_covariance\n",
+    ),
+    (
+        "sensor_msgs/msg/Image",
+        "std_msgs/Header header\nuint32 height\nuint32 width\nstring encoding\n\
+         uint8 is_bigendian\nuint32 step\nuint8[] data\n",
+    ),
+    (
+        "sensor_msgs/msg/CompressedImage",
+        "std_msgs/Header header\nstring format\nuint8[] data\n",
+    ),
+    (
+        "sensor_msgs/msg/RegionOfInterest",
+        "uint32 x_offset\nuint32 y_offset\nuint32 height\nuint32 width\nbool do_rectify\n",
+    ),
+    (
+        "sensor_msgs/msg/CameraInfo",
+        "std_msgs/Header header\nuint32 height\nuint32 width\nstring distortion_model\n\
+         float64[] d\nfloat64[9] k\nfloat64[9] r\nfloat64[12] p\nuint32 binning_x\n\
+         uint32 binning_y\nsensor_msgs/RegionOfInterest roi\n",
+    ),
+    (
+        "visualization_msgs/msg/UVCoordinate",
+        "float32 u\nfloat32 v\n",
+    ),
+    (
+        "visualization_msgs/msg/MeshFile",
+        "string filename\nuint8[] data\n",
+    ),
+    (
+        "visualization_msgs/msg/Marker",
+        "std_msgs/Header header\nstring ns\nint32 id\nint32 type\nint32 action\n\
+         geometry_msgs/Pose pose\ngeometry_msgs/Vector3 scale\nstd_msgs/ColorRGBA color\n\
+         builtin_interfaces/Duration lifetime\nbool frame_locked\ngeometry_msgs/Point[] points\n\
+         std_msgs/ColorRGBA[] colors\nstring texture_resource\n\
+         sensor_msgs/CompressedImage texture\nvisualization_msgs/UVCoordinate[] uv_coordinates\n\
+         string text\nstring mesh_resource\nvisualization_msgs/MeshFile mesh_file\n\
+         bool mesh_use_embedded_materials\n",
+    ),
+    (
+        "visualization_msgs/msg/MarkerArray",
+        "visualization_msgs/Marker[] markers\n",
+    ),
+    (
+        "rcl_interfaces/msg/Log",
+        "builtin_interfaces/Time stamp\nuint8 level\nstring name\nstring msg\nstring file\n\
+         string function\nuint32 line\n",
+    ),
 ];
 
 /// The built-in registry (every type in [`BUILTIN`]).
@@ -397,6 +637,40 @@ pub enum DefinitionSource {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every built-in type's RIHS01 hash is the one Python `rosbags` computes (fixture
+    /// `cli-tests/fixtures/cdr_rosbags.json`), and `nav_msgs/msg/Odometry`'s is the one the
+    /// shared nav2 bag's metadata records.
+    #[test]
+    fn type_description_hashes_match_rosbags() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("cli-tests/fixtures/cdr_rosbags.json");
+        let fixture: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+        let reg = builtin_registry();
+        let hashes = fixture["rihs01"].as_object().unwrap();
+        assert_eq!(hashes.len(), reg.types.len());
+        for (name, want) in hashes {
+            assert_eq!(
+                reg.type_description_hash(name).unwrap(),
+                want.as_str().unwrap(),
+                "{name}"
+            );
+        }
+        assert_eq!(
+            reg.type_description_hash("nav_msgs/msg/Odometry").unwrap(),
+            "RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0"
+        );
+        // The ros2msg text falltool writes parses back to the same types.
+        for name in reg.types.keys() {
+            let text = reg.ros2msg(name).unwrap();
+            let again = Registry::parse(name, &text).unwrap();
+            assert_eq!(
+                again.type_description_hash(name).unwrap(),
+                hashes[name].as_str().unwrap()
+            );
+        }
+    }
 
     #[test]
     fn parses_dependencies_constants_defaults_and_arrays() {

@@ -207,6 +207,100 @@ pub fn messages<E: From<BagError>>(
     Ok(())
 }
 
+/// One `.db3` storage file being written: rosbag2's sqlite3 schema version 4 (Jazzy's:
+/// `schema`, `metadata`, `topics` with offered QoS profiles and a type description hash
+/// column, `message_definitions` holding each type's `ros2msg` text, `messages` indexed by
+/// time), which Humble's rosbag2 and Python `rosbags` read too. Messages go into one
+/// transaction, committed by [`Db3Writer::finish`]; until then the file holds no message.
+pub(super) struct Db3Writer {
+    path: std::path::PathBuf,
+    conn: Connection,
+    types: std::collections::BTreeSet<String>,
+}
+
+impl Db3Writer {
+    pub(super) fn create(path: &Path) -> Result<Self, BagError> {
+        if path.exists() {
+            return Err(BagError::Io {
+                path: path.to_path_buf(),
+                source: std::io::Error::from(std::io::ErrorKind::AlreadyExists),
+            });
+        }
+        let conn = Connection::open(path).map_err(|e| sql_err(path, e))?;
+        conn.execute_batch(
+            "CREATE TABLE schema(schema_version INTEGER PRIMARY KEY, ros_distro TEXT NOT NULL);
+             INSERT INTO schema VALUES (4, 'jazzy');
+             CREATE TABLE metadata(id INTEGER PRIMARY KEY, metadata_version INTEGER NOT NULL,
+                 metadata TEXT NOT NULL);
+             CREATE TABLE topics(id INTEGER PRIMARY KEY, name TEXT NOT NULL, type TEXT NOT NULL,
+                 serialization_format TEXT NOT NULL, offered_qos_profiles TEXT NOT NULL,
+                 type_description_hash TEXT NOT NULL);
+             CREATE TABLE message_definitions(id INTEGER PRIMARY KEY, topic_type TEXT NOT NULL,
+                 encoding TEXT NOT NULL, encoded_message_definition TEXT NOT NULL,
+                 type_description_hash TEXT NOT NULL);
+             CREATE TABLE messages(id INTEGER PRIMARY KEY, topic_id INTEGER NOT NULL,
+                 timestamp INTEGER NOT NULL, data BLOB NOT NULL);
+             CREATE INDEX timestamp_idx ON messages (timestamp ASC);
+             BEGIN;",
+        )
+        .map_err(|e| sql_err(path, e))?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            conn,
+            types: Default::default(),
+        })
+    }
+
+    pub(super) fn add_topic(
+        &mut self,
+        topic: &super::writer::TopicSpec,
+        definition: &str,
+        type_hash: &str,
+        qos: &str,
+    ) -> Result<i64, BagError> {
+        if self.types.insert(topic.type_name.clone()) {
+            self.conn
+                .execute(
+                    "INSERT INTO message_definitions (topic_type, encoding, \
+                     encoded_message_definition, type_description_hash) VALUES (?1, 'ros2msg', ?2, ?3)",
+                    (&topic.type_name, definition, type_hash),
+                )
+                .map_err(|e| sql_err(&self.path, e))?;
+        }
+        self.conn
+            .execute(
+                "INSERT INTO topics (name, type, serialization_format, offered_qos_profiles, \
+                 type_description_hash) VALUES (?1, ?2, 'cdr', ?3, ?4)",
+                (&topic.name, &topic.type_name, qos, type_hash),
+            )
+            .map_err(|e| sql_err(&self.path, e))?;
+        Ok(self.conn.last_insert_rowid())
+    }
+
+    pub(super) fn write(
+        &mut self,
+        topic: i64,
+        log_time_ns: i64,
+        data: &[u8],
+    ) -> Result<(), BagError> {
+        let mut insert = self
+            .conn
+            .prepare_cached("INSERT INTO messages (topic_id, timestamp, data) VALUES (?1, ?2, ?3)")
+            .map_err(|e| sql_err(&self.path, e))?;
+        insert
+            .execute((topic, log_time_ns, data))
+            .map_err(|e| sql_err(&self.path, e))?;
+        Ok(())
+    }
+
+    pub(super) fn finish(self) -> Result<(), BagError> {
+        self.conn
+            .execute_batch("COMMIT;")
+            .map_err(|e| sql_err(&self.path, e))?;
+        self.conn.close().map_err(|(_, e)| sql_err(&self.path, e))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
