@@ -5,6 +5,8 @@
   reference.py decode-mcap FILE REPEAT        mcap reader + rosbags deserialize_cdr (types from
                                               the file's ros2msg schemas; rosbags itself needs
                                               a rosbag2 folder, the nav2 MCAP is a lone file)
+  reference.py write N mcap|sqlite3 OUT      rosbags Writer: N sensor_msgs/Imu messages, the
+                                              same values as the harness, serialize_cdr + write
   reference.py dtw N WINDOW|full distance|path   dtaidistance (C library) on the same seeded series
 """
 import json
@@ -59,6 +61,36 @@ def main():
                     n += 1
         s = time.perf_counter() - start
         print(json.dumps({"tool": "mcap+rosbags", "bag": sys.argv[2], "messages": n, "seconds": round(s, 4),
+                          "messages_per_s": round(n / s)}))
+    elif what == "write":
+        import numpy as np
+        from rosbags.rosbag2 import StoragePlugin, Writer
+        from rosbags.typesys import Stores, get_typestore
+        store = get_typestore(Stores.ROS2_HUMBLE)
+        Imu, Header, Time = (store.types[t] for t in (
+            "sensor_msgs/msg/Imu", "std_msgs/msg/Header", "builtin_interfaces/msg/Time"))
+        Quaternion, Vector3 = store.types["geometry_msgs/msg/Quaternion"], store.types["geometry_msgs/msg/Vector3"]
+        n, storage, out = int(sys.argv[2]), sys.argv[3], Path(sys.argv[4])
+        plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+        start = time.perf_counter()
+        with Writer(out, version=8, storage_plugin=plugin) as writer:
+            conn = writer.add_connection("/imu", Imu.__msgtype__, typestore=store)
+            zeros = np.zeros(9)
+            for i in range(n):
+                t_ns = 1_700_000_000_000_000_000 + i * 5_000_000
+                k = (i % 100) * 0.01
+                msg = Imu(
+                    header=Header(stamp=Time(sec=t_ns // 10**9, nanosec=t_ns % 10**9), frame_id="imu_link"),
+                    orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0),
+                    orientation_covariance=zeros,
+                    angular_velocity=Vector3(x=k, y=-k, z=9.81 + k),
+                    angular_velocity_covariance=zeros,
+                    linear_acceleration=Vector3(x=-k, y=k, z=9.81 - k),
+                    linear_acceleration_covariance=zeros,
+                )
+                writer.write(conn, t_ns, store.serialize_cdr(msg, Imu.__msgtype__))
+        s = time.perf_counter() - start
+        print(json.dumps({"tool": "rosbags", "write": storage, "messages": n, "seconds": round(s, 4),
                           "messages_per_s": round(n / s)}))
     elif what == "dtw":
         import numpy as np

@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
-# bag-to-fingerprint benchmarks: decoding the nav2 bag (messages/s) and DTW at 4000x4000, full and
-# banded, falltool vs the Python references, on this machine in one run.
+# bag benchmarks: decoding the nav2 bag (messages/s), writing rosbag2 bags (messages/s, WRITE
+# Imu messages, default 200,000) and DTW at 4000x4000, full and banded, falltool vs the Python
+# references, on this machine in one run.
 #   bash bench/bag/run.sh [--smoke]   (from anywhere; ../shared beside the repository)
 # The Python side (reference.py: rosbags 0.10.11, mcap 1.6.0, dtaidistance 2.5.1, in the venv
 # .ci/setup makes) is reported as skipped where FALLTOOL_BENCH_PYTHON lacks them.
-# --smoke: one pass over the bags, DTW at 300x300, the harness built without optimisation.
+# --smoke: one pass over the bags, 2,000 messages written, DTW at 300x300, the harness built
+# without optimisation.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 FALLTOOL=${FALLTOOL:-/bin/true} source bench/lib.sh  # the harness, not the falltool binary
@@ -25,9 +27,17 @@ $H decode $SHARED/nav2_turtlebot/nav2_turtlebot.mcap $REPEAT
 [ $python = 1 ] && "$PY" bench/bag/reference.py decode-mcap $SHARED/nav2_turtlebot/nav2_turtlebot.mcap $REPEAT
 $H decode $SHARED/nav2_turtlebot_sqlite3 $REPEAT
 [ $python = 1 ] && "$PY" bench/bag/reference.py decode-sqlite3 $SHARED/nav2_turtlebot_sqlite3 $REPEAT
+WRITE=${WRITE:-200000}
+[ "$bench_smoke" = 1 ] && WRITE=2000
+out=$(mktemp -d)
+times=$out/time.txt
+trap 'rm -rf "$out"' EXIT
+echo "== write $WRITE sensor_msgs/Imu messages (CDR encoding included), zstd chunks / one sqlite3 transaction"
+for storage in mcap sqlite3; do
+  $H write $WRITE $storage "$out/falltool-$storage"
+  [ $python = 1 ] && "$PY" bench/bag/reference.py write $WRITE $storage "$out/rosbags-$storage"
+done
 echo "== DTW $N x $N (time; peak RSS from /usr/bin/time -v)"
-times=$(mktemp)
-trap 'rm -f "$times"' EXIT
 for w in full 100; do
   for mode in distance path; do
     for tool in falltool dtaidistance; do

@@ -290,19 +290,28 @@ impl Encoder {
 
     /// Serializes `value` (a [`Value::Struct`] of the root type) with its encapsulation header.
     pub fn encode(&self, value: &Value) -> Result<Vec<u8>, BagError> {
-        let mut w = Writer {
-            buf: vec![0, 1, 0, 0],
-            path: Vec::new(),
-            type_name: self.root.clone(),
-        };
-        self.message(&mut w, self.root(), value, 0)?;
-        Ok(w.buf)
+        let mut buf = Vec::new();
+        self.encode_into(value, &mut buf)?;
+        Ok(buf)
     }
 
-    fn message(
-        &self,
-        w: &mut Writer,
-        def: &MessageDef,
+    /// [`Encoder::encode`] into `buf` (cleared first), so that a stream of messages reuses one
+    /// allocation.
+    pub fn encode_into(&self, value: &Value, buf: &mut Vec<u8>) -> Result<(), BagError> {
+        buf.clear();
+        buf.extend_from_slice(&[0, 1, 0, 0]);
+        let mut w = Writer {
+            buf,
+            path: Vec::new(),
+            type_name: &self.root,
+        };
+        self.message(&mut w, self.root(), value, 0)
+    }
+
+    fn message<'a>(
+        &'a self,
+        w: &mut Writer<'a>,
+        def: &'a MessageDef,
         value: &Value,
         depth: usize,
     ) -> Result<(), BagError> {
@@ -325,7 +334,7 @@ impl Encoder {
             return Ok(());
         }
         for (f, v) in def.fields.iter().zip(fields) {
-            w.path.push(f.name.clone());
+            w.path.push(&f.name);
             match f.arity {
                 Arity::Single => self.element(w, &f.base, v, depth)?,
                 Arity::Fixed(n) => self.elements(w, &f.base, v, Some(n), depth)?,
@@ -337,10 +346,10 @@ impl Encoder {
     }
 
     /// A fixed array (`fixed = Some(n)`: exactly n elements, no count) or a sequence.
-    fn elements(
-        &self,
-        w: &mut Writer,
-        base: &BaseType,
+    fn elements<'a>(
+        &'a self,
+        w: &mut Writer<'a>,
+        base: &'a BaseType,
         value: &Value,
         fixed: Option<usize>,
         depth: usize,
@@ -377,10 +386,10 @@ impl Encoder {
         }
     }
 
-    fn element(
-        &self,
-        w: &mut Writer,
-        base: &BaseType,
+    fn element<'a>(
+        &'a self,
+        w: &mut Writer<'a>,
+        base: &'a BaseType,
         value: &Value,
         depth: usize,
     ) -> Result<(), BagError> {
@@ -406,18 +415,18 @@ impl Encoder {
     }
 }
 
-struct Writer {
+struct Writer<'a> {
     /// The serialized message so far, encapsulation header included.
-    buf: Vec<u8>,
+    buf: &'a mut Vec<u8>,
     /// The field being written, for errors.
-    path: Vec<String>,
-    type_name: String,
+    path: Vec<&'a str>,
+    type_name: &'a str,
 }
 
-impl Writer {
+impl Writer<'_> {
     fn err(&self, why: impl Into<String>) -> BagError {
         BagError::CdrEncode {
-            type_name: self.type_name.clone(),
+            type_name: self.type_name.to_string(),
             field: self.path.join("."),
             why: why.into(),
         }

@@ -1,5 +1,7 @@
 //! Benchmark harness: `decode BAG REPEAT` (messages/s through falltool's reader and dynamic CDR
-//! decoder) and `dtw N WINDOW|full distance|path` (falltool's DTW on two seeded series).
+//! decoder), `write N mcap|mcap-lz4|mcap-none|sqlite3 OUT` (N sensor_msgs/Imu messages encoded to CDR and written
+//! to a rosbag2 folder) and `dtw N WINDOW|full distance|path` (falltool's DTW on two seeded
+//! series).
 
 #[allow(dead_code)]
 #[path = "../../../../src/align/mod.rs"]
@@ -61,6 +63,58 @@ fn main() -> anyhow::Result<()> {
                 n as f64 / s
             );
         }
+        Some("write") => {
+            use bag::Value::{Array, Float, Int, Str, Struct, UInt};
+            let n: usize = args[2].parse()?;
+            let (storage, compression) = match args[3].as_str() {
+                "mcap" => (bag::Storage::Mcap, bag::ChunkCompression::Zstd),
+                "mcap-lz4" => (bag::Storage::Mcap, bag::ChunkCompression::Lz4),
+                "mcap-none" => (bag::Storage::Mcap, bag::ChunkCompression::None),
+                "sqlite3" => (bag::Storage::Sqlite3, bag::ChunkCompression::None),
+                s => anyhow::bail!("storage {s}: mcap, mcap-lz4, mcap-none or sqlite3"),
+            };
+            let out = std::path::Path::new(&args[4]);
+            let registry = bag::msgdef::builtin_registry();
+            let encoder = bag::Encoder::new(registry.clone(), "sensor_msgs/msg/Imu")?;
+            let start = Instant::now();
+            let mut w = bag::BagWriter::create(out, storage, compression, registry)?;
+            let topic = w.add_topic(bag::TopicSpec {
+                name: "/imu".into(),
+                type_name: "sensor_msgs/msg/Imu".into(),
+                latched: false,
+            })?;
+            let vector = |k: f64| Struct(vec![Float(k), Float(-k), Float(9.81 + k)]);
+            let covariance = || Array(vec![Float(0.0); 9]);
+            let mut buf = Vec::new();
+            for i in 0..n {
+                let t_ns = 1_700_000_000_000_000_000 + i as i64 * 5_000_000;
+                let k = (i % 100) as f64 * 0.01;
+                let msg = Struct(vec![
+                    Struct(vec![
+                        Struct(vec![
+                            Int(t_ns / 1_000_000_000),
+                            UInt((t_ns % 1_000_000_000) as u64),
+                        ]),
+                        Str("imu_link".into()),
+                    ]),
+                    Struct(vec![Float(0.0), Float(0.0), Float(0.0), Float(1.0)]),
+                    covariance(),
+                    vector(k),
+                    covariance(),
+                    vector(-k),
+                    covariance(),
+                ]);
+                encoder.encode_into(&msg, &mut buf)?;
+                w.write(topic, t_ns, &buf)?;
+            }
+            w.finish()?;
+            let s = start.elapsed().as_secs_f64();
+            println!(
+                "{{\"tool\": \"falltool\", \"write\": \"{}\", \"messages\": {n}, \"seconds\": {s:.4}, \"messages_per_s\": {:.0}}}",
+                args[3],
+                n as f64 / s
+            );
+        }
         Some("dtw") => {
             let n: usize = args[2].parse()?;
             let window = match args[3].as_str() {
@@ -83,7 +137,9 @@ fn main() -> anyhow::Result<()> {
                 start.elapsed().as_secs_f64()
             );
         }
-        _ => anyhow::bail!("usage: decode BAG [REPEAT] | dtw N WINDOW|full distance|path"),
+        _ => anyhow::bail!(
+            "usage: decode BAG [REPEAT] | write N mcap|sqlite3 OUT | dtw N WINDOW|full distance|path"
+        ),
     }
     Ok(())
 }
