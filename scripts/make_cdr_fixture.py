@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 from importlib.metadata import version
-from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Nodetype
 
 TYPES = [
@@ -34,7 +34,23 @@ TYPES = [
     "sensor_msgs/msg/CameraInfo", "visualization_msgs/msg/UVCoordinate",
     "visualization_msgs/msg/MeshFile", "visualization_msgs/msg/Marker",
     "visualization_msgs/msg/MarkerArray", "rcl_interfaces/msg/Log",
+    "vision_msgs/msg/Point2D", "vision_msgs/msg/Pose2D", "vision_msgs/msg/BoundingBox2D",
+    "vision_msgs/msg/ObjectHypothesis", "vision_msgs/msg/ObjectHypothesisWithPose",
+    "vision_msgs/msg/Detection2D", "vision_msgs/msg/Detection2DArray",
 ]
+# vision_msgs is not in rosbags' Humble store: its 4.x definitions (ROS 2 Humble to Jazzy),
+# registered from their .msg text.
+VISION_MSGS = {
+    "vision_msgs/msg/Point2D": "float64 x\nfloat64 y\n",
+    "vision_msgs/msg/Pose2D": "vision_msgs/Point2D position\nfloat64 theta\n",
+    "vision_msgs/msg/BoundingBox2D": "vision_msgs/Pose2D center\nfloat64 size_x\nfloat64 size_y\n",
+    "vision_msgs/msg/ObjectHypothesis": "string class_id\nfloat64 score\n",
+    "vision_msgs/msg/ObjectHypothesisWithPose":
+        "vision_msgs/ObjectHypothesis hypothesis\ngeometry_msgs/PoseWithCovariance pose\n",
+    "vision_msgs/msg/Detection2D": "std_msgs/Header header\nvision_msgs/ObjectHypothesisWithPose[] results\n"
+                                   "vision_msgs/BoundingBox2D bbox\nstring id\n",
+    "vision_msgs/msg/Detection2DArray": "std_msgs/Header header\nvision_msgs/Detection2D[] detections\n",
+}
 INTS = {"int8": (-128, 127), "int16": (-32768, 32767), "int32": (-2**31, 2**31 - 1),
         "int64": (-2**63, 2**63 - 1), "uint8": (0, 255), "byte": (0, 255), "char": (0, 255),
         "uint16": (0, 65535), "uint32": (0, 2**32 - 1), "uint64": (0, 2**64 - 1)}
@@ -46,6 +62,10 @@ NUMPY = {"int8": np.int8, "int16": np.int16, "int32": np.int32, "int64": np.int6
 
 def main():
     store = get_typestore(Stores.ROS2_HUMBLE)
+    vision = {}
+    for name, text in VISION_MSGS.items():
+        vision.update(get_types_from_msg(text, name))
+    store.register(vision)
     tick = count(1)
 
     def base(name):

@@ -4,7 +4,8 @@
 //!
 //! Built-in definitions for the standard types a trial recording carries (std_msgs,
 //! builtin_interfaces, geometry_msgs, sensor_msgs, nav_msgs, tf2_msgs, visualization_msgs,
-//! rcl_interfaces; field sets as ROS 2 Humble ships them) are used when a bag carries no
+//! rcl_interfaces as ROS 2 Humble ships them; vision_msgs as its 4.x releases define them) are
+//! used when a bag carries no
 //! definition (older sqlite3 bags) or an unusable one, and when falltool writes a bag.
 
 use std::collections::BTreeMap;
@@ -574,6 +575,32 @@ const BUILTIN: &[(&str, &str)] = &[
     (
         "visualization_msgs/msg/MarkerArray",
         "visualization_msgs/Marker[] markers\n",
+    ),
+    ("vision_msgs/msg/Point2D", "float64 x\nfloat64 y\n"),
+    (
+        "vision_msgs/msg/Pose2D",
+        "vision_msgs/Point2D position\nfloat64 theta\n",
+    ),
+    (
+        "vision_msgs/msg/BoundingBox2D",
+        "vision_msgs/Pose2D center\nfloat64 size_x\nfloat64 size_y\n",
+    ),
+    (
+        "vision_msgs/msg/ObjectHypothesis",
+        "string class_id\nfloat64 score\n",
+    ),
+    (
+        "vision_msgs/msg/ObjectHypothesisWithPose",
+        "vision_msgs/ObjectHypothesis hypothesis\ngeometry_msgs/PoseWithCovariance pose\n",
+    ),
+    (
+        "vision_msgs/msg/Detection2D",
+        "std_msgs/Header header\nvision_msgs/ObjectHypothesisWithPose[] results\n\
+         vision_msgs/BoundingBox2D bbox\nstring id\n",
+    ),
+    (
+        "vision_msgs/msg/Detection2DArray",
+        "std_msgs/Header header\nvision_msgs/Detection2D[] detections\n",
     ),
     (
         "rcl_interfaces/msg/Log",
