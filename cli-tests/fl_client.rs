@@ -302,6 +302,56 @@ fn a_superlink_that_is_not_there_is_retried_then_reported() {
     assert!((1.5..30.0).contains(&took), "{took} s");
 }
 
+/// Without --max-wait or --max-retries the node retries forever, as flwr's SuperNode does;
+/// --max-retries bounds it by count.
+#[test]
+fn an_unreachable_superlink_is_retried_forever_unless_bounded() {
+    let t = CliTest::new();
+    let prep = prep(&t);
+    let port = TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let address = format!("127.0.0.1:{port}");
+    let base = |extra: &[&str]| {
+        let mut cmd = std::process::Command::new(assert_cmd::cargo::cargo_bin("falltool"));
+        cmd.env_clear()
+            .current_dir(t.path(""))
+            .stdin(std::process::Stdio::null())
+            .args([
+                "fl-client",
+                "--superlink",
+                &address,
+                "--insecure",
+                "--key",
+                "node.pem",
+            ])
+            .arg("--data")
+            .arg(&prep)
+            .args(["--subject", "SA01"])
+            .args(extra);
+        cmd
+    };
+    let o = base(&["--max-retries", "2"]).output().unwrap();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("(3 attempts; last:"), "{err}");
+
+    // Unbounded: still trying after 5 s (the 60 s give-up of before would have ended it at
+    // the earliest at 60 s, so this shows the retrying, not the limit's absence; the unit
+    // test of RetryLimit covers that).
+    let mut child = base(&[])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_secs(5));
+    let still_running = child.try_wait().unwrap().is_none();
+    child.kill().unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(still_running, "{}", String::from_utf8_lossy(&out.stderr));
+}
+
 #[test]
 fn a_superlink_of_another_flower_release_is_refused_by_name() {
     let t = CliTest::new();

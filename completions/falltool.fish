@@ -152,7 +152,8 @@ complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l data -d 
 complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l subject -d 'The client: a D_train subject with training windows' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l max-rounds -d 'Leave after answering this many train messages' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l heartbeat-interval -d 'Time between heartbeats, with its unit (30s, 1min; a bare number is seconds; flwr accepts 10 s to 1800 s)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l max-wait -d 'How long an unreachable SuperLink is retried (with backoff) before giving up, with its unit (60s, 10min; a bare number is seconds)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l max-wait -d 'Give up on an unreachable SuperLink after this long, with its unit (60s, 10min; a bare number is seconds). Without it (and without --max-retries) the node retries forever, backing off from 0.25 s to 8 s between tries, as flwr\'s SuperNode does' -r
+complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l max-retries -d 'Give up on an unreachable SuperLink after this many retries of one request' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l out -d 'Write messages.json and a manifest here when the node leaves' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l insecure -d 'Plain HTTP (a trusted network or loopback)'
 complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l exit-when-run-finished -d 'Leave when the run last answered has finished'

@@ -14,7 +14,7 @@ use crate::fl::PrepFolder;
 use crate::fl::flower::FLWR_VERSION;
 use crate::fl::flower::app::{FalltoolApp, StepReport};
 use crate::fl::flower::auth::NodeKey;
-use crate::fl::flower::fleet::{Connection, Fleet};
+use crate::fl::flower::fleet::{Connection, Fleet, RetryLimit};
 use crate::fl::flower::objects::RecordDict;
 use crate::fl::flower::run_config::RunConfig;
 use crate::fl::flower::supernode::{Answered, ClientApp, Leave, NodeSettings, Stopped, SuperNode};
@@ -101,10 +101,15 @@ pub struct Args {
     #[arg(long, default_value_t = 30.0, value_name = "DURATION", value_parser = super::parse_seconds)]
     pub heartbeat_interval: f64,
 
-    /// How long an unreachable SuperLink is retried (with backoff) before giving up, with its
-    /// unit (60s, 10min; a bare number is seconds).
-    #[arg(long, default_value_t = 60.0, value_name = "DURATION", value_parser = super::parse_seconds)]
-    pub max_wait: f64,
+    /// Give up on an unreachable SuperLink after this long, with its unit (60s, 10min; a bare
+    /// number is seconds). Without it (and without --max-retries) the node retries forever,
+    /// backing off from 0.25 s to 8 s between tries, as flwr's SuperNode does.
+    #[arg(long, value_name = "DURATION", value_parser = super::parse_seconds)]
+    pub max_wait: Option<f64>,
+
+    /// Give up on an unreachable SuperLink after this many retries of one request.
+    #[arg(long, value_name = "N")]
+    pub max_retries: Option<u32>,
 
     /// Write messages.json and a manifest here when the node leaves.
     #[arg(long, value_name = "DIR")]
@@ -167,11 +172,10 @@ impl Args {
                 self.heartbeat_interval
             );
         }
-        if !(self.max_wait.is_finite() && self.max_wait >= 0.0) {
-            bail!(
-                "--max-wait {} must be a number of seconds ≥ 0",
-                self.max_wait
-            );
+        if let Some(w) = self.max_wait
+            && !(w.is_finite() && w >= 0.0)
+        {
+            bail!("--max-wait {w} must be a number of seconds ≥ 0");
         }
         if self.max_rounds == Some(0) {
             bail!("--max-rounds counts train messages from 1");
@@ -202,7 +206,10 @@ impl Args {
         Ok(Connection {
             address: self.superlink.clone(),
             root_certificates,
-            max_wait: Duration::from_secs_f64(self.max_wait),
+            retry: RetryLimit {
+                max_wait: self.max_wait.map(Duration::from_secs_f64),
+                max_retries: self.max_retries,
+            },
             clock_offset: chrono::Duration::seconds(offset),
         })
     }

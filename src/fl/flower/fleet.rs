@@ -1,7 +1,8 @@
 //! The SuperLink's Fleet API as flwr 1.42 serves it: protobuf over HTTP, `POST
 //! /v1/fleet/<rpc>` with `content-type: application/protobuf` on the SuperLink's one port, each
 //! request signed by the node ([`super::auth`]) and carrying the runtime-version headers.
-//! Transport failures and 502/503/504 are retried with exponential backoff until `max_wait`.
+//! Transport failures and 502/503/504 are retried with exponential backoff (0.25 s doubling,
+//! capped at 8 s), as flwr's SuperNode retries, forever unless [`RetryLimit`] bounds it.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
@@ -27,11 +28,12 @@ const BEHIND: f64 = 305.0;
 #[derive(Debug, thiserror::Error)]
 pub enum FleetError {
     #[error(
-        "the SuperLink at {address} did not answer for {waited:.0} s (last: {last}); is it running, and is --superlink right?"
+        "the SuperLink at {address} did not answer for {waited:.0} s ({attempts} attempts; last: {last}); is it running, and is --superlink right?"
     )]
     Unreachable {
         address: String,
         waited: f64,
+        attempts: u32,
         last: String,
     },
     #[error(
@@ -85,11 +87,29 @@ pub struct Connection {
     pub address: String,
     /// PEM of the CA that signed the SuperLink's certificate; None: plain HTTP (`--insecure`).
     pub root_certificates: Option<Vec<u8>>,
-    /// How long an unreachable SuperLink is retried before giving up.
-    pub max_wait: Duration,
+    /// How long and how often an unreachable SuperLink is retried before giving up.
+    pub retry: RetryLimit,
     /// Added to this machine's clock when signing (only the tests set it, to show what a
     /// skewed clock gets).
     pub clock_offset: chrono::Duration,
+}
+
+/// When retrying an unreachable SuperLink stops: never by default, as flwr's SuperNode (a node
+/// in a home rides out the SuperLink's restarts and the home's network outages); after
+/// `max_wait` or `max_retries`, whichever comes first, for scripts.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct RetryLimit {
+    pub max_wait: Option<Duration>,
+    pub max_retries: Option<u32>,
+}
+
+impl RetryLimit {
+    /// Whether a request that has failed `attempts` times after `waited` may be retried after
+    /// sleeping `pause`.
+    fn allows(&self, attempts: u32, waited: Duration, pause: Duration) -> bool {
+        self.max_retries.is_none_or(|n| attempts <= n)
+            && self.max_wait.is_none_or(|w| waited + pause <= w)
+    }
 }
 
 /// Bytes of protobuf payload sent and received (HTTP framing not counted).
@@ -214,6 +234,7 @@ impl Fleet {
             Attempt::Transient(last) => FleetError::Unreachable {
                 address: self.connection.address.clone(),
                 waited: 0.0,
+                attempts: 1,
                 last,
             },
         })
@@ -225,16 +246,19 @@ impl Fleet {
     ) -> Result<T, FleetError> {
         let start = Instant::now();
         let mut pause = Duration::from_millis(250);
+        let mut attempts = 0u32;
         loop {
+            attempts = attempts.saturating_add(1);
             match attempt() {
                 Ok(v) => return Ok(v),
                 Err(Attempt::Fatal(e)) => return Err(e),
                 Err(Attempt::Transient(last)) => {
                     let waited = start.elapsed();
-                    if waited + pause > self.connection.max_wait {
+                    if !self.connection.retry.allows(attempts, waited, pause) {
                         return Err(FleetError::Unreachable {
                             address: self.connection.address.clone(),
                             waited: waited.as_secs_f64(),
+                            attempts,
                             last,
                         });
                     }
@@ -392,6 +416,31 @@ fn tls_config(pem: &[u8]) -> Result<ureq::tls::TlsConfig, FleetError> {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn retry_limits_stop_at_the_first_bound_and_none_means_forever() {
+        let s = Duration::from_secs;
+        let forever = RetryLimit::default();
+        assert!(forever.allows(u32::MAX, s(86_400 * 365), s(8)));
+        let by_count = RetryLimit {
+            max_retries: Some(2),
+            ..Default::default()
+        };
+        assert!(by_count.allows(2, s(1000), s(8)));
+        assert!(!by_count.allows(3, s(0), s(0)));
+        let by_time = RetryLimit {
+            max_wait: Some(s(60)),
+            ..Default::default()
+        };
+        assert!(by_time.allows(1000, s(52), s(8)));
+        assert!(!by_time.allows(1, s(53), s(8)));
+        let both = RetryLimit {
+            max_wait: Some(s(60)),
+            max_retries: Some(5),
+        };
+        assert!(!both.allows(6, s(1), s(1)));
+        assert!(!both.allows(1, s(59), s(2)));
+    }
+
     use super::*;
 
     #[test]
