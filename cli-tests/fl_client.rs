@@ -394,6 +394,60 @@ fn a_superlink_of_another_flower_release_is_refused_by_name() {
     );
 }
 
+/// A proxy that passes only `/v1/fleet/*` answers `/openapi.json` with 404: the node warns
+/// and goes on to its first Fleet request. That request is answered with a redirect to
+/// another listener, which the node must not follow (a signed request is not replayed to
+/// another host).
+#[test]
+fn a_superlink_without_openapi_is_used_and_redirects_are_not_followed() {
+    let t = CliTest::new();
+    let prep = prep(&t);
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let address = listener.local_addr().unwrap().to_string();
+    let elsewhere = TcpListener::bind("127.0.0.1:0").unwrap();
+    let elsewhere_port = elsewhere.local_addr().unwrap().port();
+    elsewhere.set_nonblocking(true).unwrap();
+    let read_request = |stream: &mut std::net::TcpStream| {
+        let mut request = Vec::new();
+        let mut buf = [0u8; 4096];
+        while !request.windows(4).any(|w| w == b"\r\n\r\n") {
+            let n = stream.read(&mut buf).unwrap();
+            assert!(n > 0);
+            request.extend_from_slice(&buf[..n]);
+        }
+        String::from_utf8_lossy(&request).into_owned()
+    };
+    let server = std::thread::spawn(move || {
+        let mut requests = Vec::new();
+        for answer in [
+            "HTTP/1.1 404 Not Found\r\ncontent-length: 0\r\nconnection: close\r\n\r\n".to_string(),
+            format!(
+                "HTTP/1.1 307 Temporary Redirect\r\nlocation: http://127.0.0.1:{elsewhere_port}/v1/fleet/x\r\n\
+                 content-length: 0\r\nconnection: close\r\n\r\n"
+            ),
+        ] {
+            let (mut stream, _) = listener.accept().unwrap();
+            requests.push(read_request(&mut stream));
+            stream.write_all(answer.as_bytes()).unwrap();
+        }
+        requests
+    });
+    let o = fl_client(&t, &prep, &address, &[]).output().unwrap();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("serves no /openapi.json"), "{err}");
+    let requests = server.join().unwrap();
+    assert!(
+        requests[0].starts_with("GET /openapi.json "),
+        "{requests:?}"
+    );
+    assert!(requests[1].starts_with("POST /v1/fleet/"), "{requests:?}");
+    assert!(
+        elsewhere.accept().is_err(),
+        "the node followed the redirect: {err}"
+    );
+}
+
 #[test]
 fn the_flower_release_ci_installs_is_the_one_the_protocol_module_was_generated_from() {
     let setup = std::fs::read_to_string(repo().join(".ci/setup")).unwrap();

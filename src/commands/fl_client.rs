@@ -259,10 +259,21 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     };
     let key = node_key(&args.key, ctx)?;
     let fleet = Fleet::new(connection, key)?;
-    let theirs = fleet.check_version()?;
+    let theirs = match fleet.check_version()? {
+        Some(version) => format!("flwr {version}"),
+        None => {
+            ctx.warn(format!(
+                "the SuperLink at {} serves no /openapi.json (a proxy in front of it?): its flwr \
+                 release is not checked; another release than {FLWR_VERSION} shows as protocol \
+                 errors",
+                args.superlink
+            ));
+            "flwr release unknown".into()
+        }
+    };
     let mut node = SuperNode::connect(fleet, settings)?;
     ctx.info(format!(
-        "fl-client: node {} on the SuperLink at {} (flwr {theirs}), client {}",
+        "fl-client: node {} on the SuperLink at {} ({theirs}), client {}",
         node.node_id(),
         args.superlink,
         args.subject

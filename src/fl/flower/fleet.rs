@@ -138,6 +138,9 @@ impl Fleet {
     pub fn new(connection: Connection, key: NodeKey) -> Result<Self, FleetError> {
         let builder = ureq::Agent::config_builder()
             .http_status_as_error(false)
+            // flwr's SuperNode follows no redirect: a signed request must not be replayed to
+            // another host.
+            .max_redirects(0)
             .timeout_global(Some(Duration::from_secs(120)))
             .timeout_connect(Some(Duration::from_secs(10)));
         let tls = connection.root_certificates.is_some();
@@ -175,10 +178,14 @@ impl Fleet {
 
     /// The SuperLink's flwr version (its OpenAPI document's `info.version`), checked against
     /// the version this module's protocol was generated from: major.minor must agree, as flwr's
-    /// own runtime-version check requires.
-    pub fn check_version(&self) -> Result<String, FleetError> {
+    /// own runtime-version check requires. `Ok(None)` when the SuperLink is reachable but
+    /// serves no readable document (a proxy that passes only `/v1/fleet/*`): the node goes on,
+    /// as flwr's SuperNode, which never asks, does.
+    pub fn check_version(&self) -> Result<Option<String>, FleetError> {
         let url = format!("{}/openapi.json", self.base);
         let theirs = self.retrying(|| {
+            // A status other than 502–504 (404 or 403 from a proxy) is an answer: the body is
+            // then no OpenAPI document, and the version unknown.
             let mut response =
                 (self.agent.get(&url).call()).map_err(|e| Attempt::Transient(e.to_string()))?;
             let status = response.status().as_u16();
@@ -191,20 +198,15 @@ impl Fleet {
                 .limit(16 << 20)
                 .read_to_vec())
             .map_err(|e| Attempt::Transient(e.to_string()))?;
-            let version = (serde_json::from_slice::<serde_json::Value>(&body).ok())
-                .and_then(|v| v["info"]["version"].as_str().map(str::to_string));
-            version.ok_or_else(|| {
-                Attempt::Fatal(FleetError::Decode {
-                    rpc: "GET /openapi.json".into(),
-                    what: "OpenAPI document with info.version (is this a flwr SuperLink?)",
-                    why: format!("HTTP {status}, {} bytes", body.len()),
-                })
-            })
+            Ok((serde_json::from_slice::<serde_json::Value>(&body).ok())
+                .and_then(|v| v["info"]["version"].as_str().map(str::to_string)))
         })?;
-        if minor(&theirs) != minor(FLWR_VERSION) {
+        if let Some(theirs) = &theirs
+            && minor(theirs) != minor(FLWR_VERSION)
+        {
             return Err(FleetError::Version {
                 address: self.connection.address.clone(),
-                theirs,
+                theirs: theirs.clone(),
                 ours: FLWR_VERSION,
                 ours_minor: minor(FLWR_VERSION),
             });
