@@ -154,7 +154,7 @@ impl ClientApp for NativeApp<'_> {
 #[derive(Debug, Serialize)]
 struct Summary<'a> {
     superlink: &'a str,
-    superlink_flwr: &'a str,
+    superlink_flwr: Option<&'a str>,
     protocol_flwr: &'a str,
     node_id: u64,
     subject: &'a str,
@@ -259,7 +259,9 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     };
     let key = node_key(&args.key, ctx)?;
     let fleet = Fleet::new(connection, key)?;
-    let theirs = match fleet.check_version()? {
+    // The SuperLink's flwr release, when it says (recorded as null otherwise).
+    let theirs = fleet.check_version()?;
+    let release = match &theirs {
         Some(version) => format!("flwr {version}"),
         None => {
             ctx.warn(format!(
@@ -273,7 +275,7 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     };
     let mut node = SuperNode::connect(fleet, settings)?;
     ctx.info(format!(
-        "fl-client: node {} on the SuperLink at {} ({theirs}), client {}",
+        "fl-client: node {} on the SuperLink at {} ({release}), client {}",
         node.node_id(),
         args.superlink,
         args.subject
@@ -290,7 +292,7 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     drop(node);
     let summary = Summary {
         superlink: &args.superlink,
-        superlink_flwr: &theirs,
+        superlink_flwr: theirs.as_deref(),
         protocol_flwr: FLWR_VERSION,
         node_id,
         subject: &args.subject,
