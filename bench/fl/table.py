@@ -138,11 +138,12 @@ def paper_table(rows):
             if not runs:
                 continue
             for name, value in zip(names, paper):
-                # Compared as printed: the paper gives two decimals.
-                ours = [round(f[name], 2) for _, f in runs]
+                ours = [f[name] for _, f in runs]
+                # Inside the spread as printed: the paper gives two decimals.
+                printed = [round(v, 2) for v in ours]
                 seeds = f"{len(ours)} seed{'s' if len(ours) > 1 else ''}"
                 if len(ours) > 1:
-                    inside = "yes" if min(ours) <= value <= max(ours) else "**no**"
+                    inside = "yes" if min(printed) <= value <= max(printed) else "**no**"
                     sd = statistics.stdev(ours)
                     z = f"{(value - statistics.mean(ours)) / sd:+.1f}" if sd > 0 else "–"
                 else:
