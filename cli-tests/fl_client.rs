@@ -279,16 +279,21 @@ fn a_skewed_clock_is_named_when_the_superlink_refuses_the_signature() {
     assert_eq!(mode & 0o077, 0, "{mode:o}");
 }
 
-#[test]
-fn a_superlink_that_is_not_there_is_retried_then_reported() {
-    let t = CliTest::new();
-    let prep = prep(&t);
+/// An address on 127.0.0.1 where nothing listens (a port the OS just gave out and took back).
+fn closed_port_address() -> String {
     let port = TcpListener::bind("127.0.0.1:0")
         .unwrap()
         .local_addr()
         .unwrap()
         .port();
-    let address = format!("127.0.0.1:{port}");
+    format!("127.0.0.1:{port}")
+}
+
+#[test]
+fn a_superlink_that_is_not_there_is_retried_then_reported() {
+    let t = CliTest::new();
+    let prep = prep(&t);
+    let address = closed_port_address();
     let start = Instant::now();
     let o = fl_client(&t, &prep, &address, &[]).output().unwrap();
     let err = stderr(&o);
@@ -308,12 +313,7 @@ fn a_superlink_that_is_not_there_is_retried_then_reported() {
 fn an_unreachable_superlink_is_retried_forever_unless_bounded() {
     let t = CliTest::new();
     let prep = prep(&t);
-    let port = TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
-    let address = format!("127.0.0.1:{port}");
+    let address = closed_port_address();
     let base = |extra: &[&str]| {
         let mut cmd = std::process::Command::new(assert_cmd::cargo::cargo_bin("falltool"));
         cmd.env_clear()
