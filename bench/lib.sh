@@ -39,4 +39,8 @@ bench_has_python() {
   return 1
 }
 
-[ -x "$bench_bin" ] || { echo "no falltool binary at $bench_bin (cargo build --release, or set FALLTOOL)" >&2; exit 2; }
+# BENCH_NO_FALLTOOL=1: a script that measures something else (bench/bag's harness).
+if [ "${BENCH_NO_FALLTOOL:-0}" != 1 ] && [ ! -x "$bench_bin" ]; then
+  echo "no falltool binary at $bench_bin (cargo build --release, or set FALLTOOL)" >&2
+  exit 2
+fi

@@ -32,6 +32,22 @@ run "fl/full_protocol.sh + table.py" bash -c "
     '$bench_repo/../shared/data/sisfall/subset' '$work/protocol' authors-fl si-cl-nol2 &&
   python3 '$here/fl/table.py' '$work/records'"
 run "fl/classifier_variants.sh" bash "$here/fl/classifier_variants.sh" "$work/variants"
+if bench_has_python "fl latent probes (latent_separability.py)" "$FALLTOOL_BENCH_PYTHON" numpy pyarrow safetensors; then
+  run "fl/latent_separability.py" "$FALLTOOL_BENCH_PYTHON" "$here/fl/latent_separability.py" \
+    "$work/variants/prep" "$work/variants/autoencoder/model"
+fi
+# The int16 replay on four trials of the subset (two wrap), against --preset authors-exact.
+mkdir -p "$work/int16/SA01" "$work/int16/SE06"
+for f in SA01/D01_SA01_R01 SA01/F01_SA01_R01 SE06/D01_SE06_R01 SE06/F01_SE06_R01; do
+  cp "$bench_repo/../shared/data/sisfall/subset/$f.txt" "$work/int16/$f.txt"
+done
+if bench_has_python "sisfall int16 replay (authors_int16.py)" "$FALLTOOL_BENCH_PYTHON" numpy pandas; then
+  run "sisfall/authors_int16.py + compare_int16.py" bash -c "
+    '$FALLTOOL_BENCH_PYTHON' '$here/sisfall/authors_int16.py' '$work/int16' '$work/int16.json' \
+      --trials-csv '$work/int16.csv' >/dev/null &&
+    '$bench_bin' sisfall-prep --quiet --preset authors-exact --input '$work/int16' --out '$work/int16-prep' >/dev/null &&
+    python3 '$here/sisfall/compare_int16.py' '$work/int16.csv' '$work/int16-prep' int16"
+fi
 run "fl/flower_round.sh" bash "$here/fl/flower_round.sh" "$work/flower"
 run "fl/native_round.sh" bash "$here/fl/native_round.sh" "$work/native"
 run "bag/run.sh" bash "$here/bag/run.sh"

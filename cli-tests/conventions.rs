@@ -483,6 +483,11 @@ fn meaningless_flag_values_exit_2_naming_the_flag_and_write_nothing() {
             with(&sisfall, &["--rate", "1e-9"]),
             "lower --window or raise --rate",
         ),
+        // Was reported as a bad SisFall file, suggesting --skip-bad.
+        (
+            with(&sisfall, &["--resample", "linear-int16", "--rate", "30"]),
+            "--rate 30 with --resample linear-int16",
+        ),
     ];
     let mut failures = Vec::new();
     for (args, expected) in &cases {

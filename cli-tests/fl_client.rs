@@ -279,6 +279,18 @@ fn a_skewed_clock_is_named_when_the_superlink_refuses_the_signature() {
     assert_eq!(mode & 0o077, 0, "{mode:o}");
 }
 
+/// One HTTP request's head (up to the blank line), as text.
+fn read_http_request(stream: &mut std::net::TcpStream) -> String {
+    let mut request = Vec::new();
+    let mut buf = [0u8; 4096];
+    while !request.windows(4).any(|w| w == b"\r\n\r\n") {
+        let n = stream.read(&mut buf).unwrap();
+        assert!(n > 0);
+        request.extend_from_slice(&buf[..n]);
+    }
+    String::from_utf8_lossy(&request).into_owned()
+}
+
 /// An address on 127.0.0.1 where nothing listens (a port the OS just gave out and took back).
 fn closed_port_address() -> String {
     let port = TcpListener::bind("127.0.0.1:0")
@@ -361,20 +373,14 @@ fn a_superlink_of_another_flower_release_is_refused_by_name() {
     // What a flwr 1.43 SuperLink's FastAPI serves at /openapi.json, in short.
     let server = std::thread::spawn(move || {
         let (mut stream, _) = listener.accept().unwrap();
-        let mut request = Vec::new();
-        let mut buf = [0u8; 1024];
-        while !request.windows(4).any(|w| w == b"\r\n\r\n") {
-            let n = stream.read(&mut buf).unwrap();
-            assert!(n > 0);
-            request.extend_from_slice(&buf[..n]);
-        }
+        let request = read_http_request(&mut stream);
         let body = r#"{"openapi":"3.1.0","info":{"title":"SuperLink API","version":"1.43.0"}}"#;
         let response = format!(
             "HTTP/1.1 200 OK\r\ncontent-type: application/json\r\ncontent-length: {}\r\nconnection: close\r\n\r\n{body}",
             body.len()
         );
         stream.write_all(response.as_bytes()).unwrap();
-        String::from_utf8_lossy(&request).into_owned()
+        request
     });
     let o = fl_client(&t, &prep, &address, &[]).output().unwrap();
     let err = stderr(&o);
@@ -407,16 +413,6 @@ fn a_superlink_without_openapi_is_used_and_redirects_are_not_followed() {
     let elsewhere = TcpListener::bind("127.0.0.1:0").unwrap();
     let elsewhere_port = elsewhere.local_addr().unwrap().port();
     elsewhere.set_nonblocking(true).unwrap();
-    let read_request = |stream: &mut std::net::TcpStream| {
-        let mut request = Vec::new();
-        let mut buf = [0u8; 4096];
-        while !request.windows(4).any(|w| w == b"\r\n\r\n") {
-            let n = stream.read(&mut buf).unwrap();
-            assert!(n > 0);
-            request.extend_from_slice(&buf[..n]);
-        }
-        String::from_utf8_lossy(&request).into_owned()
-    };
     let server = std::thread::spawn(move || {
         let mut requests = Vec::new();
         for answer in [
@@ -427,7 +423,7 @@ fn a_superlink_without_openapi_is_used_and_redirects_are_not_followed() {
             ),
         ] {
             let (mut stream, _) = listener.accept().unwrap();
-            requests.push(read_request(&mut stream));
+            requests.push(read_http_request(&mut stream));
             stream.write_all(answer.as_bytes()).unwrap();
         }
         requests

@@ -9,7 +9,7 @@
 # without optimisation.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-FALLTOOL=${FALLTOOL:-/bin/true} source bench/lib.sh  # the harness, not the falltool binary
+BENCH_NO_FALLTOOL=1 source bench/lib.sh  # measures the harness, not the falltool binary
 bench_parse_smoke "$@"
 SHARED=../shared/data/ros2bags
 TARGET=${BENCH_TARGET_DIR:-${CARGO_TARGET_DIR:-/var/tmp/falltool-target}/bench-bag}

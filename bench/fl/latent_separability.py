@@ -1,6 +1,6 @@
 """How well do an autoencoder's latents separate falls? (the CL classifier diagnosis in BENCHMARKS.md)
 
-Usage: latent_separability.py PREP_DIR [--keras-epochs N] MODEL_DIR...
+Usage: latent_separability.py PREP_DIR [--keras-epochs N] [--windows 3000] MODEL_DIR...
 (needs numpy, pyarrow and safetensors; tensorflow-cpu for --keras-epochs)
 
 For each falltool model folder (fl-sim's OUT/model), re-implements the encoder in numpy from
@@ -121,6 +121,8 @@ def main():
     ap.add_argument("models", nargs="*")
     ap.add_argument("--keras-epochs", type=int, default=0)
     ap.add_argument("--keras-loop", choices=["fit", "tape"], default="tape")
+    # Fewer when L has fewer (bench/smoke.sh's two-subject subset).
+    ap.add_argument("--windows", type=int, default=3000)
     a = ap.parse_args()
     table = pq.read_table(Path(a.prep) / "windows.parquet", columns=["split", "label", "window"])
     # sisfall-prep writes string_view columns, which arrow's comparison kernels do not take.
@@ -131,7 +133,8 @@ def main():
         return flat.reshape(rows.num_rows, -1, 6)
 
     labeled = table.filter(pc.equal(table["split"], "labeled"))
-    pick = labeled.take(np.random.default_rng(0).choice(labeled.num_rows, 3000, replace=False))
+    n = min(a.windows, labeled.num_rows)
+    pick = labeled.take(np.random.default_rng(0).choice(labeled.num_rows, n, replace=False))
     x, y = windows(pick), pick.column("label").to_numpy().astype(np.float64)
     for m in a.models:
         print(json.dumps({"model": m, **probes(falltool_latents(m, x), y)}))

@@ -3,7 +3,7 @@
 Usage: table.py [RECORDS]        (default: bench/fl/runs beside this script)
 
 A record is a folder RUN-sSEED written by bench/fl/full_protocol.sh: metrics.json,
-manifest.json, timing.json, model/config.json, time.txt (GNU time -v) and load.txt. Prints
+manifest.json, timing.json, model/config.json, time.txt (GNU time -v), load.txt and build.txt. Prints
 three markdown blocks, each opened by an HTML comment naming it, which BENCHMARKS.md holds
 verbatim (a test checks that):
 - `seeds`: per protocol row, mean ± sd over the seeds (sample sd) and min–max;

@@ -149,26 +149,49 @@ impl<'a> Reader<'a> {
     }
 }
 
-/// A compiled decoder for one root type.
-pub struct Decoder {
+/// A registry checked to hold every type a root type needs: what the decoder and the encoder
+/// walk.
+struct RootedRegistry {
     reg: Registry,
     root: String,
 }
 
-impl Decoder {
-    pub fn new(reg: Registry, root: &str) -> Result<Self, BagError> {
+impl RootedRegistry {
+    fn new(reg: Registry, root: &str) -> Result<Self, BagError> {
         let root = normalise_type_name(root);
         reg.check_complete(&root)?;
         Ok(Self { reg, root })
     }
 
+    fn root(&self) -> &MessageDef {
+        // Checked in `new`.
+        &self.reg.types[&self.root]
+    }
+
+    /// A nested type (every one is there: checked in `new`).
+    fn get(&self, name: &str) -> &MessageDef {
+        &self.reg.types[name]
+    }
+}
+
+/// A compiled decoder for one root type.
+pub struct Decoder {
+    types: RootedRegistry,
+}
+
+impl Decoder {
+    pub fn new(reg: Registry, root: &str) -> Result<Self, BagError> {
+        Ok(Self {
+            types: RootedRegistry::new(reg, root)?,
+        })
+    }
+
     pub fn registry(&self) -> &Registry {
-        &self.reg
+        &self.types.reg
     }
 
     pub fn root(&self) -> &MessageDef {
-        // Checked in `new`.
-        &self.reg.types[&self.root]
+        self.types.root()
     }
 
     /// Decodes one serialized message (with its encapsulation header).
@@ -204,7 +227,7 @@ impl Decoder {
         if left > 7 {
             return Err(r.err(format!(
                 "{left} bytes left after the message: the definition of {} does not match the data",
-                self.root
+                self.types.root
             )));
         }
         Ok(v)
@@ -261,7 +284,7 @@ impl Decoder {
             BaseType::String => r.string(),
             BaseType::WString => Err(r.err("wstring fields are not supported")),
             BaseType::Message(name) => {
-                let def = &self.reg.types[name];
+                let def = self.types.get(name);
                 self.message(r, def)
             }
         }
@@ -272,20 +295,18 @@ impl Decoder {
 /// (XCDR1 little-endian, header `00 01 00 00`), so that `decode(encode(v)) == v` and bytes
 /// decoded from a ROS 2 bag encode back to the same bytes.
 pub struct Encoder {
-    reg: Registry,
-    root: String,
+    types: RootedRegistry,
 }
 
 impl Encoder {
     pub fn new(reg: Registry, root: &str) -> Result<Self, BagError> {
-        let root = normalise_type_name(root);
-        reg.check_complete(&root)?;
-        Ok(Self { reg, root })
+        Ok(Self {
+            types: RootedRegistry::new(reg, root)?,
+        })
     }
 
     pub fn root(&self) -> &MessageDef {
-        // Checked in `new`.
-        &self.reg.types[&self.root]
+        self.types.root()
     }
 
     /// Serializes `value` (a [`Value::Struct`] of the root type) with its encapsulation header.
@@ -303,7 +324,7 @@ impl Encoder {
         let mut w = Writer {
             buf,
             path: Vec::new(),
-            type_name: &self.root,
+            type_name: &self.types.root,
         };
         self.message(&mut w, self.root(), value, 0)
     }
@@ -410,7 +431,7 @@ impl Encoder {
                 Ok(())
             }
             BaseType::WString => Err(w.err("wstring fields are not supported")),
-            BaseType::Message(name) => self.message(w, &self.reg.types[name], value, depth + 1),
+            BaseType::Message(name) => self.message(w, self.types.get(name), value, depth + 1),
         }
     }
 }
@@ -679,27 +700,16 @@ mod tests {
         Encoder::new(builtin_registry(), t).unwrap()
     }
 
-    fn hex(text: &str) -> Vec<u8> {
-        (0..text.len())
-            .step_by(2)
-            .map(|i| u8::from_str_radix(&text[i..i + 2], 16).unwrap())
-            .collect()
-    }
-
     /// Every built-in type, serialized by Python `rosbags` (its ROS 2 Humble type store,
     /// `scripts/make_cdr_fixture.py`), decodes with the built-in definitions and encodes back
     /// to the same bytes; so the built-in field sets are Humble's, and the encoder writes what
     /// ROS 2 writes.
     #[test]
     fn every_builtin_type_round_trips_rosbags_bytes() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("cli-tests/fixtures/cdr_rosbags.json");
-        let fixture: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
         let builtin = builtin_registry();
         let mut checked = 0;
-        for (name, bytes) in fixture["cdr"].as_object().unwrap() {
-            let bytes = hex(bytes.as_str().unwrap());
+        for (name, bytes) in crate::bag::rosbags_fixture::messages() {
+            let name = name.as_str();
             let value = decoder(name).decode(&bytes).unwrap();
             let again = encoder(name).encode(&value).unwrap();
             // rosbags pads the message to a multiple of 4 bytes; rclcpp (and falltool) do not.

@@ -24,6 +24,36 @@ pub use cdr::{Decoder, Encoder, FieldPath, Value};
 pub use metadata::BagMetadata;
 pub use writer::{BagWriter, ChunkCompression, TopicSpec};
 
+/// Python `rosbags`' side of the bag tests (`scripts/make_cdr_fixture.py`,
+/// `cli-tests/fixtures/cdr_rosbags.json`).
+#[cfg(test)]
+pub(crate) mod rosbags_fixture {
+    /// The whole fixture: `cdr` (type → hex of one message rosbags serialized) and `rihs01`
+    /// (type → the type description hash rosbags computes).
+    pub fn load() -> serde_json::Value {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("cli-tests/fixtures/cdr_rosbags.json");
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+    }
+
+    /// The serialized messages, by type name.
+    pub fn messages() -> Vec<(String, Vec<u8>)> {
+        load()["cdr"]
+            .as_object()
+            .unwrap()
+            .iter()
+            .map(|(name, hex)| {
+                let hex = hex.as_str().unwrap();
+                let bytes = (0..hex.len())
+                    .step_by(2)
+                    .map(|i| u8::from_str_radix(&hex[i..i + 2], 16).unwrap())
+                    .collect();
+                (name.clone(), bytes)
+            })
+            .collect()
+    }
+}
+
 /// Errors reading a bag or decoding its messages.
 #[derive(Debug, thiserror::Error)]
 pub enum BagError {
@@ -52,6 +82,8 @@ pub enum BagError {
     Definition { type_name: String, why: String },
     #[error("CDR data at byte {offset}: {why}")]
     Cdr { offset: usize, why: String },
+    #[error("cannot write {folder}: {why}")]
+    Write { folder: PathBuf, why: String },
     #[error("cannot encode {type_name} as CDR: field `{field}`: {why}")]
     CdrEncode {
         type_name: String,

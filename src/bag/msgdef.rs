@@ -670,10 +670,7 @@ mod tests {
     /// shared nav2 bag's metadata records.
     #[test]
     fn type_description_hashes_match_rosbags() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("cli-tests/fixtures/cdr_rosbags.json");
-        let fixture: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+        let fixture = crate::bag::rosbags_fixture::load();
         let reg = builtin_registry();
         let hashes = fixture["rihs01"].as_object().unwrap();
         assert_eq!(hashes.len(), reg.types.len());

@@ -7,7 +7,6 @@
 //! The folder should be staged by the caller (a run's output folder is renamed into place
 //! whole), so a crash never leaves a bag that looks complete.
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use super::metadata::{self, WrittenFile, WrittenTopic};
@@ -58,6 +57,8 @@ enum StorageWriter {
 
 struct TopicState {
     spec: TopicSpec,
+    /// Its offered QoS profiles (rosbag2's YAML text).
+    qos: String,
     /// The storage's channel (MCAP) or topic row (sqlite3) id.
     storage_id: i64,
     messages: u64,
@@ -123,8 +124,8 @@ impl BagWriter {
             ..spec
         };
         if self.topics.iter().any(|t| t.spec.name == spec.name) {
-            return Err(BagError::Definition {
-                type_name: spec.type_name,
+            return Err(BagError::Write {
+                folder: self.folder.clone(),
                 why: format!("topic {} is added twice", spec.name),
             });
         }
@@ -139,6 +140,7 @@ impl BagWriter {
         };
         self.topics.push(TopicState {
             spec,
+            qos,
             storage_id,
             messages: 0,
         });
@@ -148,9 +150,12 @@ impl BagWriter {
     /// Records one serialized (CDR) message received at `log_time_ns` (ns since the epoch).
     pub fn write(&mut self, topic: TopicId, log_time_ns: i64, data: &[u8]) -> Result<(), BagError> {
         if log_time_ns < 0 {
-            return Err(BagError::Definition {
-                type_name: self.topics[topic.0].spec.type_name.clone(),
-                why: format!("log time {log_time_ns} ns is before the epoch"),
+            return Err(BagError::Write {
+                folder: self.folder.clone(),
+                why: format!(
+                    "a message on {} logged at {log_time_ns} ns, before the epoch",
+                    self.topics[topic.0].spec.name
+                ),
             });
         }
         let t = &mut self.topics[topic.0];
@@ -191,7 +196,7 @@ impl BagWriter {
             .map(|t| WrittenTopic {
                 name: t.spec.name.clone(),
                 type_name: t.spec.type_name.clone(),
-                offered_qos_profiles: offered_qos_yaml(t.spec.latched),
+                offered_qos_profiles: t.qos.clone(),
                 message_count: t.messages,
             })
             .collect();
@@ -209,14 +214,6 @@ impl BagWriter {
         std::fs::write(&path, yaml).map_err(|source| BagError::Io { path, source })?;
         Ok(self.folder)
     }
-
-    /// Messages written per topic so far.
-    pub fn counts(&self) -> BTreeMap<&str, u64> {
-        self.topics
-            .iter()
-            .map(|t| (t.spec.name.as_str(), t.messages))
-            .collect()
-    }
 }
 
 #[cfg(test)]
@@ -229,29 +226,23 @@ mod tests {
     /// One topic per built-in type, three messages each: the rosbags-serialized fixture
     /// message of that type (`cli-tests/fixtures/cdr_rosbags.json`), decoded and encoded again.
     fn messages() -> Vec<(TopicSpec, Vec<u8>)> {
-        let path =
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("cli-tests/fixtures/cdr_rosbags.json");
-        let fixture: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
         let mut out = Vec::new();
-        for (k, (type_name, hex)) in fixture["cdr"].as_object().unwrap().iter().enumerate() {
-            let hex = hex.as_str().unwrap();
-            let bytes: Vec<u8> = (0..hex.len())
-                .step_by(2)
-                .map(|i| u8::from_str_radix(&hex[i..i + 2], 16).unwrap())
-                .collect();
-            let value = Decoder::new(builtin_registry(), type_name)
+        for (k, (type_name, bytes)) in crate::bag::rosbags_fixture::messages()
+            .into_iter()
+            .enumerate()
+        {
+            let value = Decoder::new(builtin_registry(), &type_name)
                 .unwrap()
                 .decode(&bytes)
                 .unwrap();
-            let data = Encoder::new(builtin_registry(), type_name)
+            let data = Encoder::new(builtin_registry(), &type_name)
                 .unwrap()
                 .encode(&value)
                 .unwrap();
             let spec = TopicSpec {
                 name: format!("/fixture/t{k:02}"),
-                type_name: type_name.clone(),
                 latched: type_name == "nav_msgs/msg/OccupancyGrid",
+                type_name,
             };
             out.push((spec, data));
         }
@@ -356,6 +347,38 @@ mod tests {
             };
             assert!(files(&folder) == files(&again), "{name}: two writes differ");
         }
+    }
+
+    #[test]
+    fn a_topic_added_twice_and_a_time_before_the_epoch_are_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let folder = dir.path().join("bag");
+        let mut w = BagWriter::create(
+            &folder,
+            Storage::Mcap,
+            ChunkCompression::Zstd,
+            builtin_registry(),
+        )
+        .unwrap();
+        let spec = TopicSpec {
+            name: "/imu".into(),
+            type_name: "sensor_msgs/msg/Imu".into(),
+            latched: false,
+        };
+        let id = w.add_topic(spec.clone()).unwrap();
+        let e = w.add_topic(spec).unwrap_err().to_string();
+        assert!(e.contains("topic /imu is added twice"), "{e}");
+        let e = w.write(id, -1, &[0, 1, 0, 0]).unwrap_err().to_string();
+        assert!(e.contains("/imu logged at -1 ns, before the epoch"), "{e}");
+        let e = w
+            .add_topic(TopicSpec {
+                name: "/x".into(),
+                type_name: "pkg/msg/Unknown".into(),
+                latched: false,
+            })
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("pkg/msg/Unknown"), "{e}");
     }
 
     #[test]

@@ -329,8 +329,17 @@ impl Args {
                 }
             }
         }
-        if self.resample == Resampling::Poly {
-            imu::signal::poly_ratio(SISFALL_RATE_HZ, self.rate).context("--rate")?;
+        match self.resample {
+            Resampling::Poly => {
+                imu::signal::poly_ratio(SISFALL_RATE_HZ, self.rate).context("--rate")?;
+            }
+            Resampling::LinearInt16 => {
+                imu::signal::Int16StampResampler::periods_ms(SISFALL_RATE_HZ, self.rate)
+                    .with_context(|| {
+                        format!("--rate {} with --resample linear-int16", self.rate)
+                    })?;
+            }
+            Resampling::Linear => {}
         }
         Ok(Preprocessing {
             accel: self.accel,

@@ -105,7 +105,9 @@ enum StampGridPoint {
 }
 
 impl Int16StampResampler {
-    pub fn new(n: usize, from_hz: f64, to_hz: f64) -> Result<Self, SignalError> {
+    /// The source period and the output grid in whole milliseconds, or why the rates do not
+    /// give them (pandas' `"5ms"` / `"50ms"` frequencies are whole milliseconds).
+    pub fn periods_ms(from_hz: f64, to_hz: f64) -> Result<(i64, i64), SignalError> {
         let valid = |r: f64| r > 0.0 && r.is_finite();
         if !valid(from_hz) || !valid(to_hz) {
             return Err(SignalError::Rate {
@@ -117,12 +119,17 @@ impl Int16StampResampler {
             let ms = 1000.0 / hz;
             (ms.fract() == 0.0 && ms >= 1.0).then_some(ms as i64)
         };
-        let (Some(period_ms), Some(grid_ms)) = (whole_ms(from_hz), whole_ms(to_hz)) else {
-            return Err(SignalError::StampGrid {
+        match (whole_ms(from_hz), whole_ms(to_hz)) {
+            (Some(period), Some(grid)) => Ok((period, grid)),
+            _ => Err(SignalError::StampGrid {
                 from: from_hz,
                 to: to_hz,
-            });
-        };
+            }),
+        }
+    }
+
+    pub fn new(n: usize, from_hz: f64, to_hz: f64) -> Result<Self, SignalError> {
+        let (period_ms, grid_ms) = Self::periods_ms(from_hz, to_hz)?;
         // pandas: (stamp − first) in ns, `.total_seconds()` (ns / 1e9) · 1000, then the cast,
         // which truncates toward zero and keeps the low 16 bits.
         let stamp = |i: usize| -> i64 {
@@ -164,15 +171,6 @@ impl Int16StampResampler {
             }
         }
         Ok(Self { points })
-    }
-
-    /// Rows of the resampled series.
-    pub fn len(&self) -> usize {
-        self.points.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.points.is_empty()
     }
 
     /// The resampled series of the channel `x(0), …, x(n − 1)`.
