@@ -184,3 +184,14 @@ pub fn require<T>(found: Option<T>, missing: &str) -> Option<T> {
     eprintln!("skipped: {test}: missing {missing}");
     None
 }
+
+/// The reference venv `.ci/setup` makes (`rosbags`, `mcap`, …), for the independent readers.
+pub fn bench_python() -> Option<PathBuf> {
+    let py = std::env::var_os("FALLTOOL_BENCH_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("/var/tmp/venv-bench/bin/python"));
+    require(
+        Some(py.clone()).filter(|p| p.is_file()),
+        &format!("{} (run .ci/setup: rosbags, mcap)", py.display()),
+    )
+}

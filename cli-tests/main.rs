@@ -16,6 +16,7 @@ mod fl_train_local;
 mod flower;
 mod generated;
 mod heatmap;
+mod pipeline_recordings;
 mod pipeline_run;
 mod sisfall_prep;
 mod snapshots;

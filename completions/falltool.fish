@@ -169,9 +169,9 @@ complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l
 complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l tf-topic -d 'TF topic carrying map→odom (the drift SLAM publishes); "none": map = odom' -r
 complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l map-frame -d 'Map frame id' -r
 complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l odom-frame -d 'Odometry frame id' -r
-complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l rssi-topic -d 'RSSI topic (any CDR message type the bag defines)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l rssi-topic -d 'RSSI topic (any CDR message type the bag defines; in pipeline-run also a std_msgs/msg/String holding a JSON object of dBm by anchor id)' -r
 complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l rssi-id-field -d 'Field path of the anchor id (MAC) in the RSSI message; `[]` reads every element of an array, for messages with several anchors (readings[].mac)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l rssi-value-field -d 'Field path of the RSSI value in dBm (readings[].rssi for several anchors per message)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l rssi-value-field -d 'Field path of the RSSI value in dBm (`rssi` for one anchor per message)' -r
 complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l rssi-stamp-field -d 'Field path of the RSSI message\'s stamp (used with --time header)' -r
 complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l time -d 'Time base: header (measurement time, header.stamp) or log (recorder receive time)' -r -f -a "header\t'`header.stamp`: when the measurement was taken, on the publisher\'s (ROS) clock'
 log\t'The recorder\'s receive time (rosbag2 / MCAP log time, wall clock)'"
@@ -314,6 +314,25 @@ complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -s q -l q
 complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c falltool -n "__fish_falltool_using_subcommand eval-vision" -s V -l version -d 'Print version'
 complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l scenario -d 'A scenario folder (with scenario.json), or a folder of scenario folders' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l bag -d 'A trial recording instead: a rosbag2 folder, an .mcap or .db3 file, or a folder of them (each replayed as one scenario, in name order)' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l imu-topic -d 'IMU topic (sensor_msgs/msg/Imu, m/s² and rad/s)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l rssi-topic -d 'RSSI topic (any CDR message type the bag defines; in pipeline-run also a std_msgs/msg/String holding a JSON object of dBm by anchor id)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l rssi-id-field -d 'Field path of the anchor id (MAC) in the RSSI message; `[]` reads every element of an array, for messages with several anchors (readings[].mac)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l rssi-value-field -d 'Field path of the RSSI value in dBm (`rssi` for one anchor per message)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l rssi-stamp-field -d 'Field path of the RSSI message\'s stamp (used with --time header)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l odom-topic -d 'The robot\'s odometry (nav_msgs/msg/Odometry, read as map-frame poses); "none", or a recording without the topic: the robot is simulated on the map' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l map-topic -d 'Map topic (nav_msgs/msg/OccupancyGrid); "none": --map only' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l map -d 'A nav2 map.yaml, used instead of the recording\'s map' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l camera-topic -d 'Camera topic (sensor_msgs/msg/CompressedImage, jpeg or png)' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l scenario-topic -d 'falltool\'s scenario record (std_msgs/msg/String: name, robot, ground truth); "none"' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l robot-start -d 'Robot station X,Y (map frame), for recordings without the scenario record' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l robot-speed-m-s -d 'Robot speed for --robot-start' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l robot-timeout-s -d 'Robot trip time-out for --robot-start' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l packet-s -d 'Seconds of IMU samples per wearable packet, for recordings without the scenario record' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l record -d 'Also write each scenario\'s trial recording (its inputs and the robot\'s trips) to OUT/recordings/STORAGE/NAME/, in these storages (mcap, sqlite3; comma-separated)' -r -f -a "mcap\t''
+sqlite3\t''"
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l rssi-layout -d 'How the recordings publish RSSI: ble-scan (ble_survey_msgs/msg/BleScan, as sample-data/ble-bag) or json-string (std_msgs/msg/String with a JSON object)' -r -f -a "ble-scan\t''
+json-string\t''"
 complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l out -d 'Output folder' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l detector -d 'fl-sim\'s model folder (or its output folder)' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l localizer -d 'train-localizer\'s model folder (or its output folder)' -r -F

@@ -436,6 +436,177 @@ impl Encoder {
     }
 }
 
+/// Builds values from JSON for [`Encoder::encode`]: objects keyed by field name, in any order;
+/// a field left out takes its ROS default (zero, false, the empty string or sequence, a fixed
+/// array of defaults), as a message constructed in rclcpp starts out. A key the type does not
+/// have is refused, so a misspelt field cannot vanish silently.
+impl Encoder {
+    pub fn value_from_json(&self, json: &serde_json::Value) -> Result<Value, BagError> {
+        let mut path = Vec::new();
+        self.struct_from_json(self.root(), json, &mut path)
+    }
+
+    /// Sets the root message's field `name` (bytes of an image, cells of a map: data that JSON
+    /// would hold slowly).
+    pub fn set_field(&self, value: &mut Value, name: &str, field: Value) -> Result<(), BagError> {
+        let def = self.root();
+        let k = def.fields.iter().position(|f| f.name == name);
+        match (value, k) {
+            (Value::Struct(fields), Some(k)) => {
+                fields[k] = field;
+                Ok(())
+            }
+            _ => Err(BagError::CdrEncode {
+                type_name: self.types.root.clone(),
+                field: name.to_string(),
+                why: "no such field".into(),
+            }),
+        }
+    }
+
+    fn json_err(&self, path: &[String], why: impl Into<String>) -> BagError {
+        BagError::CdrEncode {
+            type_name: self.types.root.clone(),
+            field: path.join("."),
+            why: why.into(),
+        }
+    }
+
+    fn struct_from_json(
+        &self,
+        def: &MessageDef,
+        json: &serde_json::Value,
+        path: &mut Vec<String>,
+    ) -> Result<Value, BagError> {
+        if path.len() >= MAX_NESTING_DEPTH {
+            return Err(self.json_err(path, "nests too deep"));
+        }
+        let empty = serde_json::Map::new();
+        let object = match json {
+            serde_json::Value::Object(o) => o,
+            serde_json::Value::Null => &empty,
+            _ => return Err(self.json_err(path, format!("a {} needs an object", def.name))),
+        };
+        if let Some(unknown) = object
+            .keys()
+            .find(|k| !def.fields.iter().any(|f| &f.name == *k))
+        {
+            let names: Vec<&str> = def.fields.iter().map(|f| f.name.as_str()).collect();
+            return Err(self.json_err(
+                path,
+                format!(
+                    "{} has no field `{unknown}` (fields: {})",
+                    def.name,
+                    names.join(", ")
+                ),
+            ));
+        }
+        let mut fields = Vec::with_capacity(def.fields.len());
+        for f in &def.fields {
+            path.push(f.name.clone());
+            let given = object.get(&f.name).unwrap_or(&serde_json::Value::Null);
+            let v = match f.arity {
+                Arity::Single => self.element_from_json(&f.base, given, path)?,
+                Arity::Fixed(n) => {
+                    let v = self.array_from_json(&f.base, given, path)?;
+                    match v {
+                        Value::Array(a) if a.is_empty() => {
+                            let one =
+                                self.element_from_json(&f.base, &serde_json::Value::Null, path)?;
+                            Value::Array(vec![one; n])
+                        }
+                        Value::Bytes(b) if b.is_empty() => Value::Bytes(vec![0; n]),
+                        v => v,
+                    }
+                }
+                Arity::Sequence => self.array_from_json(&f.base, given, path)?,
+            };
+            fields.push(v);
+            path.pop();
+        }
+        Ok(Value::Struct(fields))
+    }
+
+    fn array_from_json(
+        &self,
+        base: &BaseType,
+        json: &serde_json::Value,
+        path: &mut Vec<String>,
+    ) -> Result<Value, BagError> {
+        let items: &[serde_json::Value] = match json {
+            serde_json::Value::Array(a) => a,
+            serde_json::Value::Null => &[],
+            _ => return Err(self.json_err(path, "an array field needs an array")),
+        };
+        if let BaseType::Primitive(Primitive::UInt8 | Primitive::Byte) = base {
+            let bytes = items
+                .iter()
+                .map(|v| v.as_u64().and_then(|x| u8::try_from(x).ok()))
+                .collect::<Option<Vec<u8>>>()
+                .ok_or_else(|| self.json_err(path, "a byte array needs integers 0-255"))?;
+            return Ok(Value::Bytes(bytes));
+        }
+        items
+            .iter()
+            .map(|v| self.element_from_json(base, v, path))
+            .collect::<Result<_, _>>()
+            .map(Value::Array)
+    }
+
+    fn element_from_json(
+        &self,
+        base: &BaseType,
+        json: &serde_json::Value,
+        path: &mut Vec<String>,
+    ) -> Result<Value, BagError> {
+        use serde_json::Value as J;
+        let wrong = |what: &str| self.json_err(path, format!("needs {what}, got {json}"));
+        Ok(match base {
+            BaseType::Message(name) => {
+                return self.struct_from_json(self.types.get(name), json, path);
+            }
+            BaseType::String | BaseType::WString => match json {
+                J::Null => Value::Str(String::new()),
+                J::String(s) => Value::Str(s.clone()),
+                _ => return Err(wrong("a string")),
+            },
+            BaseType::Primitive(Primitive::Bool) => match json {
+                J::Null => Value::Bool(false),
+                J::Bool(b) => Value::Bool(*b),
+                _ => return Err(wrong("a bool")),
+            },
+            BaseType::Primitive(Primitive::Float32 | Primitive::Float64) => match json {
+                J::Null => Value::Float(0.0),
+                J::Number(n) => Value::Float(n.as_f64().ok_or_else(|| wrong("a number"))?),
+                _ => return Err(wrong("a number")),
+            },
+            // Unsigned and signed integers as the decoder gives them, so that a value built
+            // here equals the same message decoded.
+            BaseType::Primitive(
+                Primitive::Byte
+                | Primitive::UInt8
+                | Primitive::Char
+                | Primitive::UInt16
+                | Primitive::UInt32
+                | Primitive::UInt64,
+            ) => match json {
+                J::Null => Value::UInt(0),
+                J::Number(n) => {
+                    Value::UInt(n.as_u64().ok_or_else(|| wrong("an unsigned integer"))?)
+                }
+                J::Bool(b) => Value::UInt(u64::from(*b)),
+                _ => return Err(wrong("an unsigned integer")),
+            },
+            BaseType::Primitive(_) => match json {
+                J::Null => Value::Int(0),
+                J::Number(n) => Value::Int(n.as_i64().ok_or_else(|| wrong("an integer"))?),
+                J::Bool(b) => Value::Int(i64::from(*b)),
+                _ => return Err(wrong("an integer")),
+            },
+        })
+    }
+}
+
 struct Writer<'a> {
     /// The serialized message so far, encapsulation header included.
     buf: &'a mut Vec<u8>,
@@ -763,6 +934,56 @@ mod tests {
         assert!(e.contains("has 2 fields, the value 0"), "{e}");
         let e = err("std_msgs/msg/Header", header(Value::Str("a\0b".into())));
         assert!(e.contains("NUL"), "{e}");
+    }
+
+    #[test]
+    fn values_from_json_take_ros_defaults_and_refuse_unknown_fields() {
+        let e = encoder("sensor_msgs/msg/Imu");
+        let v = e
+            .value_from_json(&serde_json::json!({
+                "header": {"frame_id": "imu"},
+                "orientation_covariance": [-1.0, 0, 0, 0, 0, 0, 0, 0, 0],
+                "linear_acceleration": {"z": 9.8},
+            }))
+            .unwrap();
+        let d = decoder("sensor_msgs/msg/Imu");
+        let back = d.decode(&e.encode(&v).unwrap()).unwrap();
+        let get = |p: &str| FieldPath::compile(&d, p).unwrap().get_one(&back).cloned();
+        assert_eq!(get("header.frame_id"), Some(Value::Str("imu".into())));
+        assert_eq!(get("header.stamp.sec"), Some(Value::Int(0)));
+        assert_eq!(get("linear_acceleration.z"), Some(Value::Float(9.8)));
+        assert_eq!(get("orientation_covariance[0]"), Some(Value::Float(-1.0)));
+        // A fixed array left out is its length of defaults.
+        assert_eq!(
+            get("angular_velocity_covariance[8]"),
+            Some(Value::Float(0.0))
+        );
+        // Every built-in type has a default message that encodes.
+        for name in builtin_registry().types.keys() {
+            let e = encoder(name);
+            let v = e.value_from_json(&serde_json::Value::Null).unwrap();
+            assert_eq!(
+                decoder(name).decode(&e.encode(&v).unwrap()).unwrap(),
+                v,
+                "{name}"
+            );
+        }
+        let err = e
+            .value_from_json(&serde_json::json!({"header": {"frame": "x"}}))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("no field `frame`") && err.contains("frame_id"),
+            "{err}"
+        );
+        let err = e
+            .value_from_json(&serde_json::json!({"linear_acceleration": {"x": "fast"}}))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("linear_acceleration.x") && err.contains("a number"),
+            "{err}"
+        );
     }
 
     #[test]

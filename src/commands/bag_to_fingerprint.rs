@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use serde::Serialize;
 
+use super::rssi_args::RssiArgs;
 use super::{FileDoc, Outcome, RunContext};
 use crate::align::AsofDirection;
 use crate::align::survey::Method;
@@ -59,9 +60,9 @@ time instead, which includes transport delays but is the only choice when the RS
 stamps with another clock or its message has no header.
 
 Examples:
-  falltool bag-to-fingerprint --bag sample-data/ble-bag/calib4_mcap --out fp.csv \\
-      --rssi-topic /ble_scan --rssi-id-field 'readings[].anchor_id' \\
-      --rssi-value-field 'readings[].rssi'
+  falltool bag-to-fingerprint --bag sample-data/ble-bag/calib4_mcap --out fp.csv
+  falltool bag-to-fingerprint --bag wifi.db3 --out fp.csv --rssi-topic /wifi \\
+      --rssi-id-field mac --rssi-value-field rssi
   falltool bag-to-fingerprint --bag run.mcap --out fp.csv --align nearest --tolerance 0.2 --fill -100
   falltool bag-to-fingerprint --bag nav2_turtlebot.mcap --poses-csv poses.csv";
 
@@ -113,22 +114,9 @@ pub struct Args {
     #[arg(long, default_value = "odom", value_name = "FRAME")]
     pub odom_frame: String,
 
-    /// RSSI topic (any CDR message type the bag defines).
-    #[arg(long, default_value = "/rssi", value_name = "TOPIC")]
-    pub rssi_topic: String,
-
-    /// Field path of the anchor id (MAC) in the RSSI message; `[]` reads every element of an
-    /// array, for messages with several anchors (readings[].mac).
-    #[arg(long, default_value = "mac", value_name = "PATH")]
-    pub rssi_id_field: String,
-
-    /// Field path of the RSSI value in dBm (readings[].rssi for several anchors per message).
-    #[arg(long, default_value = "rssi", value_name = "PATH")]
-    pub rssi_value_field: String,
-
-    /// Field path of the RSSI message's stamp (used with --time header).
-    #[arg(long, default_value = "header.stamp", value_name = "PATH")]
-    pub rssi_stamp_field: String,
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub rssi: RssiArgs,
 
     /// Time base: header (measurement time, header.stamp) or log (recorder receive time).
     #[arg(long, value_enum, default_value_t = TimeBase::Header)]
@@ -190,12 +178,12 @@ fn extract_spec(args: &Args) -> ExtractSpec {
         odom_frame: args.odom_frame.clone(),
         rssi: args.out.is_some().then(|| {
             (
-                args.rssi_topic.clone(),
+                args.rssi.rssi_topic.clone(),
                 RssiFields {
-                    id_field: args.rssi_id_field.clone(),
-                    value_field: args.rssi_value_field.clone(),
+                    id_field: args.rssi.rssi_id_field.clone(),
+                    value_field: args.rssi.rssi_value_field.clone(),
                     stamp_field: (args.time == TimeBase::Header)
-                        .then(|| args.rssi_stamp_field.clone()),
+                        .then(|| args.rssi.rssi_stamp_field.clone()),
                 },
             )
         }),
@@ -205,7 +193,7 @@ fn extract_spec(args: &Args) -> ExtractSpec {
 fn survey_settings(args: &Args) -> Result<SurveySettings> {
     Ok(SurveySettings {
         time: args.time,
-        stamp_field: args.rssi_stamp_field.clone(),
+        stamp_field: args.rssi.rssi_stamp_field.clone(),
         method: match args.align {
             Alignment::Dtw => Method::Dtw {
                 window: args.dtw_window,
@@ -237,15 +225,15 @@ fn name_topic_flag(args: &Args, e: BagError) -> anyhow::Error {
         BagError::NoSuchTopic { topic, .. } => [
             (&args.odom_topic, "--odom-topic"),
             (&args.tf_topic, "--tf-topic (or --tf-topic none)"),
-            (&args.rssi_topic, "--rssi-topic"),
+            (&args.rssi.rssi_topic, "--rssi-topic"),
         ]
         .into_iter()
         .find(|(value, _)| *value == topic)
         .map(|(_, flag)| format!("{flag} names a topic the bag does not have")),
         BagError::NoSuchField { path, .. } | BagError::BadPath { path, .. } => [
-            (&args.rssi_id_field, "--rssi-id-field"),
-            (&args.rssi_value_field, "--rssi-value-field"),
-            (&args.rssi_stamp_field, "--rssi-stamp-field"),
+            (&args.rssi.rssi_id_field, "--rssi-id-field"),
+            (&args.rssi.rssi_value_field, "--rssi-value-field"),
+            (&args.rssi.rssi_stamp_field, "--rssi-stamp-field"),
         ]
         .into_iter()
         .find(|(value, _)| *value == path)
@@ -274,7 +262,10 @@ fn check_streams(args: &Args, ex: &Extracted) -> Result<()> {
         );
     }
     if ex.rssi.is_empty() {
-        bail!("{bag}: no messages on the RSSI topic {}", args.rssi_topic);
+        bail!(
+            "{bag}: no messages on the RSSI topic {}",
+            args.rssi.rssi_topic
+        );
     }
     Ok(())
 }

@@ -10,6 +10,7 @@ pub mod fl_sim;
 pub mod fl_train_local;
 pub mod heatmap;
 pub mod pipeline_run;
+mod rssi_args;
 pub mod sisfall_prep;
 pub mod train_localizer;
 pub mod yolo_convert;

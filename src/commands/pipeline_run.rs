@@ -8,14 +8,22 @@ use anyhow::{Context, Result, bail};
 use serde::Serialize;
 
 use super::debounce_args::DebounceArgs;
+use super::rssi_args::RssiArgs;
 use super::{FileDoc, Outcome, RunContext};
+use crate::bag::{BagError, ChunkCompression, Storage};
 use crate::fl::FallDetector;
 use crate::imu::Preprocessing;
 use crate::io::{Manifest, RunOutput};
 use crate::localize::Localizer;
 use crate::map::planner::PlannerConfig;
+use crate::pipeline::recording::{
+    RecordingError, RecordingOptions, RecordingTopics, RssiLayout, RssiSource, TrialToRecord,
+    TrialTopics, read_recording, recording_paths, write_recording,
+};
 use crate::pipeline::report::{RunReport, latency_stats, table};
-use crate::pipeline::scenario::{Scenario, ScenarioReader, load_scenarios, unique_names};
+use crate::pipeline::scenario::{
+    RecordingFallbacks, Scenario, ScenarioReader, load_scenarios, unique_names,
+};
 use crate::pipeline::second_stage;
 use crate::pipeline::session::{Session, replay_scenario};
 use crate::pipeline::stages::{Models, VisionClasses, VisionRule};
@@ -163,8 +171,38 @@ Examples:
 #[command(after_help = AFTER_HELP)]
 pub struct Args {
     /// A scenario folder (with scenario.json), or a folder of scenario folders.
-    #[arg(long, value_name = "DIR")]
-    pub scenario: PathBuf,
+    #[arg(
+        long,
+        value_name = "DIR",
+        required_unless_present = "bag",
+        conflicts_with = "bag"
+    )]
+    pub scenario: Option<PathBuf>,
+
+    /// A trial recording instead: a rosbag2 folder, an .mcap or .db3 file, or a folder of
+    /// them (each replayed as one scenario, in name order).
+    #[arg(long, value_name = "BAG")]
+    pub bag: Option<PathBuf>,
+
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub topics: RecordingArgs,
+
+    /// Also write each scenario's trial recording (its inputs and the robot's trips) to
+    /// OUT/recordings/STORAGE/NAME/, in these storages (mcap, sqlite3; comma-separated).
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        value_name = "STORAGE",
+        requires = "scenario"
+    )]
+    pub record: Vec<StorageArg>,
+
+    /// How the recordings publish RSSI: ble-scan (ble_survey_msgs/msg/BleScan, as
+    /// sample-data/ble-bag) or json-string (std_msgs/msg/String with a JSON object).
+    #[arg(long, value_enum, default_value_t = RssiLayoutArg::BleScan, requires = "record")]
+    pub rssi_layout: RssiLayoutArg,
 
     /// Output folder.
     #[arg(long, value_name = "DIR")]
@@ -284,6 +322,123 @@ pub struct Args {
     /// Exit 1 if false alarms per hour of non-fall recording exceed this.
     #[arg(long, value_name = "N")]
     pub max_false_alarms_per_hour: Option<f64>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum StorageArg {
+    Mcap,
+    Sqlite3,
+}
+
+impl StorageArg {
+    fn storage(self) -> Storage {
+        match self {
+            Self::Mcap => Storage::Mcap,
+            Self::Sqlite3 => Storage::Sqlite3,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum RssiLayoutArg {
+    BleScan,
+    JsonString,
+}
+
+/// Where a recording's streams are (--bag), and what to use where it has none.
+#[derive(Debug, Clone, clap::Args, Serialize)]
+pub struct RecordingArgs {
+    /// IMU topic (sensor_msgs/msg/Imu, m/s² and rad/s).
+    #[arg(long, default_value = "/imu", value_name = "TOPIC")]
+    pub imu_topic: String,
+
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub rssi: RssiArgs,
+
+    /// The robot's odometry (nav_msgs/msg/Odometry, read as map-frame poses); "none", or a
+    /// recording without the topic: the robot is simulated on the map.
+    #[arg(long, default_value = "/odom", value_name = "TOPIC")]
+    pub odom_topic: String,
+
+    /// Map topic (nav_msgs/msg/OccupancyGrid); "none": --map only.
+    #[arg(long, default_value = "/map", value_name = "TOPIC")]
+    pub map_topic: String,
+
+    /// A nav2 map.yaml, used instead of the recording's map.
+    #[arg(long, value_name = "FILE")]
+    pub map: Option<PathBuf>,
+
+    /// Camera topic (sensor_msgs/msg/CompressedImage, jpeg or png).
+    #[arg(
+        long,
+        default_value = "/camera/image_raw/compressed",
+        value_name = "TOPIC"
+    )]
+    pub camera_topic: String,
+
+    /// falltool's scenario record (std_msgs/msg/String: name, robot, ground truth); "none".
+    #[arg(long, default_value = "/falltool/scenario", value_name = "TOPIC")]
+    pub scenario_topic: String,
+
+    /// Robot station X,Y (map frame), for recordings without the scenario record.
+    #[arg(
+        long,
+        value_name = "X,Y",
+        value_delimiter = ',',
+        num_args = 2,
+        allow_hyphen_values = true
+    )]
+    pub robot_start: Option<Vec<f64>>,
+
+    /// Robot speed for --robot-start.
+    #[arg(long, default_value_t = 0.5, value_name = "M/S")]
+    pub robot_speed_m_s: f64,
+
+    /// Robot trip time-out for --robot-start.
+    #[arg(long, default_value_t = 300.0, value_name = "S")]
+    pub robot_timeout_s: f64,
+
+    /// Seconds of IMU samples per wearable packet, for recordings without the scenario record.
+    #[arg(long, default_value_t = 0.5, value_name = "S")]
+    pub packet_s: f64,
+}
+
+impl RecordingArgs {
+    fn topics(&self) -> RecordingTopics {
+        let some = |t: &str| (t != "none").then(|| t.to_string());
+        RecordingTopics {
+            imu: self.imu_topic.clone(),
+            rssi: RssiSource {
+                topic: self.rssi.rssi_topic.clone(),
+                id_field: self.rssi.rssi_id_field.clone(),
+                value_field: self.rssi.rssi_value_field.clone(),
+                stamp_field: self.rssi.rssi_stamp_field.clone(),
+            },
+            odom: some(&self.odom_topic),
+            tf: None,
+            map: some(&self.map_topic),
+            camera: self.camera_topic.clone(),
+            scenario: some(&self.scenario_topic),
+        }
+    }
+
+    /// The flag that names a topic or field the recording lacks.
+    fn flag_naming(&self, value: &str) -> Option<&'static str> {
+        [
+            (&self.imu_topic, "--imu-topic"),
+            (&self.odom_topic, "--odom-topic"),
+            (&self.map_topic, "--map-topic"),
+            (&self.camera_topic, "--camera-topic"),
+            (&self.scenario_topic, "--scenario-topic"),
+        ]
+        .into_iter()
+        .find(|(v, _)| *v == value)
+        .map(|(_, flag)| flag)
+        .or_else(|| self.rssi.flag_naming(value))
+    }
 }
 
 /// pipeline-run's flags, checked and resolved into the replay's settings.
@@ -458,6 +613,122 @@ fn load_vision(args: &Args, multi_stage: bool, manifest: &mut Manifest) -> Resul
     Ok(vision)
 }
 
+/// The recordings under `root`, read and checked as scenarios; their files go to the
+/// manifest.
+fn load_recordings(
+    root: &Path,
+    flags: &RecordingArgs,
+    manifest: &mut Manifest,
+) -> Result<Vec<Scenario>> {
+    let topics = flags.topics();
+    let mut fallbacks = RecordingFallbacks {
+        packet_s: flags.packet_s,
+        ..Default::default()
+    };
+    if !(flags.packet_s > 0.0 && flags.packet_s.is_finite()) {
+        bail!(
+            "--packet-s {} must be a positive number of seconds",
+            flags.packet_s
+        );
+    }
+    if let Some(map) = &flags.map {
+        let loaded = crate::map::load(map).with_context(|| format!("--map {}", map.display()))?;
+        manifest.add_input(map)?;
+        fallbacks.map = Some(loaded.grid);
+    }
+    if let Some(xy) = &flags.robot_start {
+        fallbacks.robot = Some(crate::pipeline::Robot {
+            start: (xy[0], xy[1]),
+            speed_m_s: flags.robot_speed_m_s,
+            timeout_s: flags.robot_timeout_s,
+        });
+    }
+    let name_flag = |e: RecordingError| -> anyhow::Error {
+        let flag = match &e {
+            RecordingError::Bag(BagError::NoSuchTopic { topic, .. }) => flags
+                .flag_naming(topic)
+                .map(|f| format!("{f} names a topic the recording does not have")),
+            RecordingError::Bag(
+                BagError::NoSuchField { path, .. } | BagError::BadPath { path, .. },
+            ) => flags
+                .flag_naming(path)
+                .map(|f| format!("{f} names a field the messages do not have")),
+            RecordingError::WrongType { topic, .. } => flags
+                .flag_naming(topic)
+                .map(|f| format!("{f} names a topic of another type")),
+            _ => None,
+        };
+        match flag {
+            Some(flag) => anyhow::Error::new(e).context(flag),
+            None => e.into(),
+        }
+    };
+    let mut scenarios = Vec::new();
+    for path in recording_paths(root).map_err(name_flag)? {
+        let trial = read_recording(&path, &topics)
+            .map_err(name_flag)
+            .with_context(|| format!("cannot read the recording {}", path.display()))?;
+        scenarios.push(Scenario::from_recording(&path, trial, &fallbacks)?);
+        let files: Vec<PathBuf> = if path.is_dir() {
+            let mut f: Vec<PathBuf> = std::fs::read_dir(&path)
+                .with_context(|| format!("cannot list {}", path.display()))?
+                .filter_map(Result::ok)
+                .map(|e| e.path())
+                .filter(|p| p.is_file())
+                .collect();
+            f.sort();
+            f
+        } else {
+            vec![path.clone()]
+        };
+        for f in files {
+            manifest.add_input(&f)?;
+        }
+    }
+    Ok(scenarios)
+}
+
+/// Writes every scenario's trial recording in `storage` to OUT/recordings/STORAGE/NAME/.
+fn record_all(
+    scenarios: &[Scenario],
+    replays: &[Replay],
+    params: &ReplayParams,
+    args: &Args,
+    storage: StorageArg,
+    out: &RunOutput,
+) -> Result<()> {
+    let options = RecordingOptions {
+        storage: storage.storage(),
+        compression: ChunkCompression::Zstd,
+        rssi_layout: match args.rssi_layout {
+            RssiLayoutArg::BleScan => RssiLayout::BleScan,
+            RssiLayoutArg::JsonString => RssiLayout::JsonString,
+        },
+        topics: TrialTopics::default(),
+    };
+    let dir = format!("recordings/{}", storage.storage().identifier());
+    out.dir().subdir(&dir)?;
+    for (sc, replay) in scenarios.iter().zip(replays) {
+        let trial = TrialToRecord {
+            name: &sc.name,
+            stream: &sc.stream,
+            packet_s: sc.packet_s,
+            rssi: &sc.rssi,
+            grid: &sc.grid,
+            robot: sc.robot,
+            camera: &sc.camera,
+            truth: sc.truth,
+            contact: sc.contact.as_ref(),
+            replay,
+            params,
+        };
+        let folder = out.dir().path(format!("{dir}/{}", sc.name));
+        write_recording(&folder, &trial, &options)
+            .with_context(|| format!("cannot record scenario {}", sc.name))?;
+    }
+    Ok(())
+}
+
 /// Replays every scenario, writing its own files as it goes; returns the replays and the
 /// lines of `events.jsonl` and `labelled_false_positives.jsonl`.
 fn replay_all(
@@ -494,9 +765,16 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     let detector_load_s = t0.elapsed().as_secs_f64();
 
     // Scenarios: all read and checked before the other models load or anything is replayed.
-    let mut reader = ScenarioReader::new(settings.shared.as_deref(), preprocessing.accel);
-    let (scenarios, inputs) = load_scenarios(&args.scenario, &mut reader, &settings.planner)?;
-    out.manifest().inputs.extend(inputs);
+    let scenarios = match (&args.scenario, &args.bag) {
+        (Some(dir), _) => {
+            let mut reader = ScenarioReader::new(settings.shared.as_deref(), preprocessing.accel);
+            let (scenarios, inputs) = load_scenarios(dir, &mut reader, &settings.planner)?;
+            out.manifest().inputs.extend(inputs);
+            scenarios
+        }
+        (None, Some(bag)) => load_recordings(bag, &args.topics, out.manifest())?,
+        (None, None) => bail!("give --scenario or --bag"),
+    };
     let Some(names) = unique_names(&scenarios) else {
         bail!("two scenarios share a folder name; names must be unique");
     };
@@ -539,6 +817,17 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
         preprocessing: &preprocessing,
     };
     let (replays, events, labelled) = replay_all(&scenarios, &mut models, &session, &out, ctx)?;
+
+    for storage in &args.record {
+        record_all(
+            &scenarios,
+            &replays,
+            &settings.params,
+            &args,
+            *storage,
+            &out,
+        )?;
+    }
 
     let report = RunReport::new(&replays, args.match_before_s);
     out.write("events.jsonl", events.as_bytes())?;

@@ -61,6 +61,52 @@ pub enum Camera {
         approach: Vec<String>,
         arrival: Vec<String>,
     },
+    /// The frames a recording holds, with their capture times: the vision stage judges those
+    /// taken from the robot's arrival to the end of its watch, at most one per vision tick,
+    /// each at its capture time.
+    Recorded(Vec<(f64, String)>),
+}
+
+/// A pose of the robot a recording holds (map frame).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TrackPose {
+    pub t_s: f64,
+    pub x: f64,
+    pub y: f64,
+    pub yaw: f64,
+}
+
+/// Within this of the goal, and stopped, the recorded robot has arrived (nav2's default
+/// `xy_goal_tolerance`).
+pub const ARRIVAL_TOLERANCE_M: f64 = 0.25;
+/// Slower than this to its next recorded pose, the robot has stopped.
+pub const STOPPED_M_S: f64 = 0.05;
+
+/// The recorded pose at `t`: the last one at or before it (the first before the track begins).
+pub fn pose_at(track: &[TrackPose], t: f64) -> Option<TrackPose> {
+    let k = track.partition_point(|p| p.t_s <= t + 1e-9);
+    track.get(k.saturating_sub(1)).copied()
+}
+
+/// When the recorded robot arrived at `goal` after `depart`: the first pose within
+/// [`ARRIVAL_TOLERANCE_M`] of it at which the robot has stopped, within `timeout_s`.
+pub fn recorded_arrival(
+    track: &[TrackPose],
+    depart: f64,
+    goal: (f64, f64),
+    timeout_s: f64,
+) -> Option<f64> {
+    let from = track.partition_point(|p| p.t_s < depart - 1e-9);
+    track[from..].windows(2).find_map(|w| {
+        let (p, next) = (w[0], w[1]);
+        if p.t_s - depart > timeout_s + 1e-9 {
+            return None;
+        }
+        let near = (p.x - goal.0).hypot(p.y - goal.1) <= ARRIVAL_TOLERANCE_M;
+        let dt = next.t_s - p.t_s;
+        let stopped = dt > 0.0 && (next.x - p.x).hypot(next.y - p.y) / dt < STOPPED_M_S;
+        (near && stopped).then_some(p.t_s)
+    })
 }
 
 /// Where the robot is and how it drives.
@@ -109,6 +155,9 @@ pub struct ReplayInput<'a> {
     pub stream: &'a PreparedStream,
     pub rssi: &'a [RssiSample],
     pub robot: Robot,
+    /// The robot as a recording holds it: then where it was and when it arrived are read
+    /// from the poses, not simulated.
+    pub track: Option<&'a [TrackPose]>,
     pub camera: &'a Camera,
     pub truth: Truth,
     pub contact: Option<&'a Contact>,
@@ -176,7 +225,7 @@ impl Log<'_> {
 }
 
 /// The frames the vision stage takes on one trip: `(time, view, key)`.
-fn schedule(
+pub(super) fn schedule(
     camera: &Camera,
     depart_s: f64,
     arrive_s: f64,
@@ -226,7 +275,33 @@ fn schedule(
             );
             out
         }
+        Camera::Recorded(frames) => {
+            let mut out = Vec::new();
+            let mut next_tick = arrive_s;
+            for (t, key) in frames {
+                if *t > end + 1e-9 {
+                    break;
+                }
+                if *t >= next_tick - 1e-9 {
+                    out.push((*t, "recorded", key.clone()));
+                    next_tick = t + tick;
+                }
+            }
+            out
+        }
     }
+}
+
+/// How far the recorded robot drove between `from` and `to`.
+fn recorded_distance(track: &[TrackPose], from: f64, to: f64) -> f64 {
+    let a = track
+        .partition_point(|p| p.t_s < from - 1e-9)
+        .saturating_sub(1);
+    let b = track.partition_point(|p| p.t_s <= to + 1e-9);
+    track[a..b.max(a)]
+        .windows(2)
+        .map(|w| (w[1].x - w[0].x).hypot(w[1].y - w[0].y))
+        .sum()
 }
 
 /// Mean dBm per anchor over the reports in `[from, to]`, and how many reports there were.
@@ -399,11 +474,38 @@ pub fn replay(
                     "error_m": outcome.localization_error_m,
                 }),
             );
+            let start = match input.track.and_then(|track| pose_at(track, located_at)) {
+                Some(p) => (p.x, p.y),
+                None => input.robot.start,
+            };
             let t0 = Instant::now();
-            let planned = stages.plan(input.robot.start, estimate);
+            let planned = stages.plan(start, estimate);
             let plan_ms = ms(t0);
-            let (navigation, plan) = match planned {
-                Ok(plan) => {
+            let (navigation, plan) = match (planned, input.track) {
+                (planned, Some(track)) => {
+                    let goal = planned.as_ref().map_or(estimate, |p| p.goal);
+                    let navigation =
+                        match recorded_arrival(track, located_at, goal, input.robot.timeout_s) {
+                            Some(arrived) => NavigationOutcome::Reached {
+                                path_m: recorded_distance(track, located_at, arrived),
+                                travel_s: arrived - located_at,
+                            },
+                            // The planner's reason when it found no path: the recording
+                            // then shows the robot staying, as a simulated one would.
+                            None => NavigationOutcome::Failed {
+                                reason: match &planned {
+                                    Err(e) => e.to_string(),
+                                    Ok(_) => format!(
+                                        "the recorded robot did not stop within \
+                                         {ARRIVAL_TOLERANCE_M} m of ({:.2}, {:.2}) within {} s",
+                                        goal.0, goal.1, input.robot.timeout_s
+                                    ),
+                                },
+                            },
+                        };
+                    (navigation, planned.ok())
+                }
+                (Ok(plan), None) => {
                     let travel_s = plan.length_m / input.robot.speed_m_s;
                     if travel_s > input.robot.timeout_s {
                         let reason = format!(
@@ -421,7 +523,7 @@ pub fn replay(
                         )
                     }
                 }
-                Err(e) => (
+                (Err(e), None) => (
                     NavigationOutcome::Failed {
                         reason: e.to_string(),
                     },
@@ -438,7 +540,7 @@ pub fn replay(
                 plan_ms,
                 json!({
                     "trigger": index,
-                    "start": point(input.robot.start),
+                    "start": point(start),
                     "goal": plan.as_ref().map(|p| point(p.goal)),
                     "goal_snap_m": plan.as_ref().map(|p| p.goal_snap_m),
                     "navigation": &navigation,
@@ -446,7 +548,7 @@ pub fn replay(
             );
             trips.push(Trip {
                 trigger: index,
-                start: input.robot.start,
+                start,
                 estimate,
                 plan,
             });
@@ -688,6 +790,7 @@ mod tests {
                 speed_m_s: 0.5,
                 timeout_s: 60.0,
             },
+            track: None,
             camera: &camera,
             truth: fall_truth(10.0),
             contact: Some(&contact),
@@ -723,6 +826,105 @@ mod tests {
         assert_eq!(o.positive_windows, 2);
     }
 
+    /// A robot that waits at (0, 0), leaves at 14 s, drives to (5.5, 0) at 0.5 m/s and stops
+    /// there at 25 s, sampled at 10 Hz.
+    fn recorded_trip() -> Vec<TrackPose> {
+        (0..=400)
+            .map(|k| {
+                let t = k as f64 / 10.0;
+                let x = ((t - 14.0) * 0.5).clamp(0.0, 5.5);
+                TrackPose {
+                    t_s: t,
+                    x,
+                    y: 0.0,
+                    yaw: 0.0,
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_recorded_robot_arrives_when_it_stops_at_the_goal_and_judges_what_it_saw_there() {
+        let mut probs = vec![0.1f32; 40];
+        probs[20] = 0.9;
+        probs[21] = 0.95;
+        let s = stream(&probs);
+        let samples = [rssi(11.0, -50.0), rssi(12.0, -60.0)];
+        // Frames at 2 per second from 20 s: standing before the robot is there, then fallen.
+        // Frames 0.1 s apart after arrival are taken at most one per vision tick.
+        let mut frames: Vec<(f64, String)> = (0..10)
+            .map(|k| (20.0 + k as f64 * 0.5, "standing".to_string()))
+            .collect();
+        frames.extend([
+            (25.0, "fallen".into()),
+            (25.1, "empty".into()),
+            (25.5, "fallen".into()),
+        ]);
+        let camera = Camera::Recorded(frames);
+        let track = recorded_trip();
+        let input = ReplayInput {
+            name: "recorded",
+            stream: &s,
+            rssi: &samples,
+            robot: Robot {
+                start: (9.0, 9.0),
+                speed_m_s: 0.5,
+                timeout_s: 60.0,
+            },
+            track: Some(&track),
+            camera: &camera,
+            truth: fall_truth(10.0),
+            contact: None,
+        };
+        let r = replay(&input, &params(2, 3), &mut Fake).unwrap();
+        let t = &r.outcome.triggers[0];
+        // Departs at 13 s from where the recording has it (not the station given), reaches
+        // 5.5 m at 25 s, and has stopped there.
+        assert_eq!(r.trips[0].start, (0.0, 0.0));
+        let Some(NavigationOutcome::Reached { path_m, travel_s }) = t.navigation.clone() else {
+            panic!("{:?}", t.navigation)
+        };
+        assert!((travel_s - 12.0).abs() < 1e-9, "{travel_s}");
+        assert!((path_m - 5.5).abs() < 1e-9, "{path_m}");
+        // Judged: 25.0 fallen, 25.5 fallen (25.1 is inside the first tick): confirmed at 26 s.
+        let judged: Vec<(f64, &str)> = r
+            .frames
+            .iter()
+            .map(|f| (f.time_s, f.frame.as_str()))
+            .collect();
+        assert_eq!(judged, [(25.0, "fallen"), (25.5, "fallen")]);
+        assert!(t.decision.is_confirmed_alert());
+        assert_eq!(t.alert_s, Some(26.0));
+
+        // A robot that never gets there fails navigation, saying so.
+        let idle: Vec<TrackPose> = track.iter().map(|p| TrackPose { x: 0.0, ..*p }).collect();
+        let input = ReplayInput {
+            track: Some(&idle),
+            ..input
+        };
+        let r = replay(&input, &params(2, 3), &mut Fake).unwrap();
+        let Some(NavigationOutcome::Failed { reason }) = &r.outcome.triggers[0].navigation else {
+            panic!()
+        };
+        assert!(
+            reason.contains("did not stop within 0.25 m of (5.50, 0.00)"),
+            "{reason}"
+        );
+        assert!(r.frames.is_empty());
+    }
+
+    #[test]
+    fn arrival_needs_the_robot_near_the_goal_and_stopped() {
+        let track = recorded_trip();
+        // Within 0.25 m from 24.5 s, but still moving until 25 s.
+        assert_eq!(recorded_arrival(&track, 13.0, (5.5, 0.0), 60.0), Some(25.0));
+        // Passing by a goal on the way is not arriving.
+        assert_eq!(recorded_arrival(&track, 13.0, (2.0, 0.0), 60.0), None);
+        // Too late for the time-out.
+        assert_eq!(recorded_arrival(&track, 13.0, (5.5, 0.0), 5.0), None);
+        assert_eq!(pose_at(&track, 20.05).unwrap().t_s, 20.0);
+    }
+
     #[test]
     fn a_sit_down_seen_standing_is_a_labelled_false_positive() {
         let mut probs = vec![0.1f32; 20];
@@ -739,6 +941,7 @@ mod tests {
                 speed_m_s: 1.0,
                 timeout_s: 60.0,
             },
+            track: None,
             camera: &camera,
             truth: Truth {
                 fall: false,
@@ -775,6 +978,7 @@ mod tests {
                 speed_m_s: 1.0,
                 timeout_s: 60.0,
             },
+            track: None,
             camera: &camera,
             truth: fall_truth(2.0),
             contact: None,
@@ -822,6 +1026,7 @@ mod tests {
                 speed_m_s: 0.5,
                 timeout_s: 60.0,
             },
+            track: None,
             camera: &camera,
             truth: Truth {
                 fall: false,
@@ -842,6 +1047,7 @@ mod tests {
             arrival: vec!["corrupt".into()],
         };
         let input = ReplayInput {
+            track: None,
             camera: &bad,
             ..input
         };

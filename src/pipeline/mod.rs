@@ -8,6 +8,7 @@
 
 mod debounce;
 mod engine;
+pub mod recording;
 mod replay;
 pub mod report;
 pub mod scenario;
@@ -19,8 +20,8 @@ pub mod stream;
 
 pub use debounce::{DebounceConfig, Debouncer};
 pub use engine::{
-    Camera, JudgedFrame, Judgement, Replay, ReplayInput, ReplayParams, Robot, StageError, Stages,
-    Trip, replay,
+    ARRIVAL_TOLERANCE_M, Camera, JudgedFrame, Judgement, Replay, ReplayInput, ReplayParams, Robot,
+    StageError, Stages, TrackPose, Trip, pose_at, recorded_arrival, replay,
 };
 pub use replay::{
     Decision, Event, FrameVerdict, NavigationOutcome, ReplayConfig, ScenarioOutcome,

@@ -3,7 +3,9 @@
 //! planner (positions on the map, a robot start the planner can leave, a fall inside the
 //! recording).
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+use std::rc::Rc;
 
 use crate::formats::scenario::FrameSource;
 pub use crate::formats::scenario::{
@@ -14,7 +16,7 @@ use crate::io::InputFile;
 use crate::map::OccupancyGrid;
 use crate::map::planner::{Blocked, PlannerConfig};
 
-use super::{Camera, Robot, Truth};
+use super::{Camera, Robot, TrackPose, Truth};
 
 /// One scenario, read and checked, ready to replay.
 #[derive(Debug, Clone)]
@@ -30,6 +32,11 @@ pub struct Scenario {
     pub rssi: Vec<RssiSample>,
     pub robot: Robot,
     pub camera: Camera,
+    /// Encoded camera frames by key, for frames a recording holds (folder frames are files,
+    /// their keys paths).
+    pub images: HashMap<String, Rc<[u8]>>,
+    /// The robot's recorded poses, when a recording holds them.
+    pub track: Option<Vec<TrackPose>>,
     pub truth: Truth,
     pub contact: Option<Contact>,
 }
@@ -138,12 +145,102 @@ impl Scenario {
                 timeout_s: spec.robot.timeout_s,
             },
             camera,
+            images: HashMap::new(),
+            track: None,
             truth: Truth {
                 fall: spec.truth.fall,
                 fall_time_s: spec.truth.fall_time_s,
                 position: spec.truth.position.map(|p| (p[0], p[1])),
             },
             contact: spec.emergency_contact,
+        })
+    }
+}
+
+/// What a recording may lack and the run supplies.
+#[derive(Debug, Clone, Default)]
+pub struct RecordingFallbacks {
+    /// The map (`--map`), used when the recording has no map topic, or instead of it.
+    pub map: Option<OccupancyGrid>,
+    /// The robot (`--robot-start`, …), for recordings without falltool's scenario record.
+    pub robot: Option<Robot>,
+    pub packet_s: f64,
+}
+
+impl Scenario {
+    /// A trial recording as a scenario: the robot's recorded poses are what happened where
+    /// the recording holds them; the ground truth is the scenario record's (a recording
+    /// without one is scored as a trial without a fall).
+    pub fn from_recording(
+        path: &Path,
+        trial: super::recording::RecordedTrial,
+        fallbacks: &RecordingFallbacks,
+    ) -> Result<Self, super::recording::RecordingError> {
+        use super::recording::RecordingError;
+        let bad = |why: String| RecordingError::Recording {
+            bag: path.to_path_buf(),
+            why,
+        };
+        let grid = match (&fallbacks.map, trial.grid) {
+            (Some(map), _) => map.clone(),
+            (None, Some(grid)) => grid,
+            (None, None) => {
+                return Err(bad(
+                    "the recording has no map (--map-topic); give the map with --map".into(),
+                ));
+            }
+        };
+        let info = trial.info;
+        let robot = match (&info, fallbacks.robot, &trial.track) {
+            (Some(i), _, _) => Robot {
+                start: (i.robot.start[0], i.robot.start[1]),
+                speed_m_s: i.robot.speed_m_s,
+                timeout_s: i.robot.timeout_s,
+            },
+            (None, Some(r), _) => r,
+            (None, None, Some(track)) if !track.is_empty() => Robot {
+                start: (track[0].x, track[0].y),
+                speed_m_s: 0.5,
+                timeout_s: 300.0,
+            },
+            _ => {
+                return Err(bad(
+                    "the recording holds neither the robot's poses (--odom-topic) nor falltool's \
+                     scenario record (--scenario-topic); give --robot-start"
+                        .into(),
+                ));
+            }
+        };
+        let name = info.as_ref().map_or_else(
+            || {
+                path.file_stem()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_else(|| "recording".into())
+            },
+            |i| i.scenario.clone(),
+        );
+        let truth = info.as_ref().map_or(
+            Truth {
+                fall: false,
+                fall_time_s: None,
+                position: None,
+            },
+            |i| i.truth.into(),
+        );
+        Ok(Self {
+            name,
+            dir: path.to_path_buf(),
+            file: path.to_path_buf(),
+            grid,
+            stream: trial.stream,
+            packet_s: info.as_ref().map_or(fallbacks.packet_s, |i| i.packet_s),
+            rssi: trial.rssi,
+            robot,
+            camera: Camera::Recorded(trial.frames),
+            images: trial.images,
+            track: trial.track,
+            truth,
+            contact: info.and_then(|i| i.emergency_contact),
         })
     }
 }

@@ -84,12 +84,13 @@ pub fn replay_scenario(
         dir: sc.dir.clone(),
         source,
     };
-    let mut stages = ModelStages::new(models, &sc.grid, session.planner);
+    let mut stages = ModelStages::new(models, &sc.grid, session.planner, &sc.images);
     let input = ReplayInput {
         name: &sc.name,
         stream: &stream,
         rssi: &sc.rssi,
         robot: sc.robot,
+        track: sc.track.as_deref(),
         camera: &sc.camera,
         truth: sc.truth,
         contact: sc.contact.as_ref(),

@@ -91,7 +91,9 @@ pub struct ModelStages<'m, 'a> {
     models: &'m mut Models<'a>,
     grid: &'m OccupancyGrid,
     planner: &'m PlannerConfig,
-    /// Decoded frames by path: a replay shows the same recorded image more than once.
+    /// Encoded frames by key (a recording's); other keys are image paths.
+    encoded: &'m HashMap<String, Rc<[u8]>>,
+    /// Decoded frames by key: a replay shows the same recorded image more than once.
     images: HashMap<String, Rc<image::RgbImage>>,
 }
 
@@ -100,11 +102,13 @@ impl<'m, 'a> ModelStages<'m, 'a> {
         models: &'m mut Models<'a>,
         grid: &'m OccupancyGrid,
         planner: &'m PlannerConfig,
+        encoded: &'m HashMap<String, Rc<[u8]>>,
     ) -> Self {
         Self {
             models,
             grid,
             planner,
+            encoded,
             images: HashMap::new(),
         }
     }
@@ -113,12 +117,16 @@ impl<'m, 'a> ModelStages<'m, 'a> {
         &self.models.rule
     }
 
-    /// The decoded frame with this key (its path).
+    /// The decoded frame with this key (a recording's frame, or an image path).
     pub fn image(&mut self, frame: &str) -> Result<Rc<image::RgbImage>, StageError> {
         if let Some(img) = self.images.get(frame) {
             return Ok(img.clone());
         }
-        let img = image::open(frame)
+        let decoded = match self.encoded.get(frame) {
+            Some(bytes) => image::load_from_memory(bytes),
+            None => image::open(frame),
+        };
+        let img = decoded
             .map_err(|e| StageError {
                 stage: "vision",
                 message: format!("cannot read frame {frame}: {e}"),

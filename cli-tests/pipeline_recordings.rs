@@ -1,0 +1,228 @@
+//! pipeline-run on trial recordings: the shipped scenarios recorded as rosbag2 bags (both
+//! storages), read by independent readers, and replayed from the bags to the same outcome as
+//! from their folders.
+
+#![cfg_attr(not(feature = "tract"), allow(dead_code, unused_imports))]
+
+use std::path::{Path, PathBuf};
+
+use serde_json::Value;
+
+use crate::common::{
+    CliTest, bench_python, fall_model, onnxruntime_library, read_json, repo, shared,
+};
+
+fn sample(rel: &str) -> PathBuf {
+    repo().join("sample-data").join(rel)
+}
+
+fn base(t: &CliTest, localizer: &Path, model: &Path, out: &str) -> assert_cmd::Command {
+    let mut cmd = t.cmd();
+    if let Some(lib) = onnxruntime_library() {
+        cmd.env("ORT_DYLIB_PATH", lib);
+    }
+    cmd.arg("pipeline-run")
+        .arg("--detector")
+        .arg(sample("pipeline/detector"))
+        .arg("--localizer")
+        .arg(localizer)
+        .arg("--vision-model")
+        .arg(model)
+        .args(["--out", out, "-q"]);
+    cmd
+}
+
+fn localizer(t: &CliTest) -> PathBuf {
+    t.cmd()
+        .arg("train-localizer")
+        .arg("--fingerprint")
+        .arg(sample("calib2021/calibration_df.csv"))
+        .args(["--x-col", "x", "--y-col", "y", "--rssi-cols", "rssi_*"])
+        .args(["--models", "random-forest", "--out", "L", "-q"])
+        .assert()
+        .success();
+    t.path("L")
+}
+
+fn close(a: &Value, b: &Value, tol: f64, what: &str) {
+    match (a.as_f64(), b.as_f64()) {
+        (Some(x), Some(y)) => assert!((x - y).abs() <= tol, "{what}: {x} vs {y}"),
+        _ => assert_eq!(a, b, "{what}"),
+    }
+}
+
+/// Every scenario's outcome from its recording equals the one from its folder: triggers,
+/// localization, trip, verdicts and decision. What differs, by design: a recording's robot is
+/// judged only on the frames after its arrival (the folder replay also judges the approach
+/// viewpoints), and its driven distance starts at the station itself, not at its cell's
+/// centre where the plan starts.
+fn assert_same_outcomes(folder: &Value, bag: &Value, storage: &str) {
+    let (fs, bs) = (
+        folder["scenarios"].as_array().unwrap(),
+        bag["scenarios"].as_array().unwrap(),
+    );
+    assert_eq!(fs.len(), bs.len(), "{storage}");
+    for (f, b) in fs.iter().zip(bs) {
+        let name = f["scenario"].as_str().unwrap();
+        let what = |field: &str| format!("{storage} {name}: {field}");
+        assert_eq!(f["scenario"], b["scenario"]);
+        assert_eq!(f["truth"], b["truth"], "{}", what("truth"));
+        for k in ["windows", "positive_windows", "ignored_triggers"] {
+            assert_eq!(f[k], b[k], "{}", what(k));
+        }
+        close(
+            &f["duration_s"],
+            &b["duration_s"],
+            1e-9,
+            &what("duration_s"),
+        );
+        let (ft, bt) = (
+            f["triggers"].as_array().unwrap(),
+            b["triggers"].as_array().unwrap(),
+        );
+        assert_eq!(ft.len(), bt.len(), "{}", what("triggers"));
+        for (x, y) in ft.iter().zip(bt) {
+            for k in ["window", "matches_fall", "rssi_samples", "decision"] {
+                assert_eq!(x[k], y[k], "{}", what(k));
+            }
+            close(&x["time_s"], &y["time_s"], 1e-9, &what("time_s"));
+            close(&x["alert_s"], &y["alert_s"], 1e-6, &what("alert_s"));
+            // RSSI travels as float32 dBm: the estimate may move by that rounding.
+            for i in 0..2 {
+                close(
+                    &x["estimated_position"][i],
+                    &y["estimated_position"][i],
+                    1e-3,
+                    &what("estimated_position"),
+                );
+            }
+            let (xn, yn) = (&x["navigation"], &y["navigation"]);
+            assert_eq!(xn["outcome"], yn["outcome"], "{}", what("navigation"));
+            assert_eq!(xn["reason"], yn["reason"], "{}", what("navigation reason"));
+            close(&xn["travel_s"], &yn["travel_s"], 1e-6, &what("travel_s"));
+            close(&xn["path_m"], &yn["path_m"], 0.05, &what("path_m"));
+            // The folder replay's verdicts are the approach frames' and then the arrival
+            // frames'; the recording's are the arrival frames' alone.
+            let xv = x["verdicts"].as_array().unwrap();
+            let yv = y["verdicts"].as_array().unwrap();
+            assert!(!yv.is_empty() || xv.is_empty(), "{}", what("verdicts"));
+            assert_eq!(&xv[xv.len() - yv.len()..], &yv[..], "{}", what("verdicts"));
+        }
+    }
+}
+
+#[test]
+fn recordings_of_the_sample_scenarios_replay_as_their_folders() {
+    let Some(model) = fall_model() else { return };
+    let t = CliTest::new();
+    let localizer = localizer(&t);
+    base(&t, &localizer, &model, "F")
+        .arg("--scenario")
+        .arg(sample("pipeline/scenarios"))
+        .arg("--shared")
+        .arg(shared(""))
+        .args(["--record", "mcap,sqlite3"])
+        .assert()
+        .success();
+    let folder = read_json(&t.path("F/summary.json"));
+    let names = [
+        "adl-no-fall",
+        "fall-living-room",
+        "fall-unreachable-corner",
+        "sit-down-false-alarm",
+    ];
+    for storage in ["mcap", "sqlite3"] {
+        let recordings = t.path("F/recordings").join(storage);
+        for name in names {
+            let meta =
+                std::fs::read_to_string(recordings.join(name).join("metadata.yaml")).unwrap();
+            assert!(
+                meta.contains(&format!("storage_identifier: {storage}")),
+                "{meta}"
+            );
+        }
+        let out = format!("B-{storage}");
+        base(&t, &localizer, &model, &out)
+            .arg("--bag")
+            .arg(&recordings)
+            .assert()
+            .success();
+        let bag = read_json(&t.path(&out).join("summary.json"));
+        assert_same_outcomes(&folder, &bag, storage);
+        // The recording's files are the run's inputs.
+        let manifest = read_json(&t.path(&out).join("manifest.json"));
+        let inputs = manifest["inputs"].to_string();
+        assert!(
+            inputs.contains("fall-living-room/metadata.yaml"),
+            "{inputs}"
+        );
+    }
+    // One alert, confirmed, with the scenario's emergency contact: the recording carries it.
+    let events = std::fs::read_to_string(t.path("B-mcap/events.jsonl")).unwrap();
+    assert!(events.contains("\"phone\":\"+1-555-0100\""), "{events}");
+
+    let Some(py) = bench_python() else { return };
+    let script = repo().join("scripts/read_bag_independently.py");
+    for storage in ["mcap", "sqlite3"] {
+        let bag = t
+            .path("F/recordings")
+            .join(storage)
+            .join("fall-living-room");
+        let out = std::process::Command::new(&py)
+            .arg(&script)
+            .arg(&bag)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let seen: Value = serde_json::from_slice(&out.stdout).unwrap();
+        let meta = std::fs::read_to_string(bag.join("metadata.yaml")).unwrap();
+        // Every topic falltool wrote, with every message, decoded by rosbags (and, for MCAP,
+        // by the mcap package with CRCs checked): 30 s + the fall trial of IMU at 200 Hz, the
+        // five camera frames of the trip, the map and the scenario record once.
+        let rosbags = seen["rosbags"].as_object().unwrap();
+        assert_eq!(rosbags.len(), 7, "{seen}");
+        assert_eq!(seen["rosbags"]["/map"], 1);
+        assert_eq!(seen["rosbags"]["/falltool/scenario"], 1);
+        assert_eq!(seen["rosbags"]["/camera/image_raw/compressed"], 5);
+        assert_eq!(seen["rosbags"]["/imu"], 9000);
+        let total: u64 = rosbags.values().map(|v| v.as_u64().unwrap()).sum();
+        assert!(meta.contains(&format!("message_count: {total}")), "{meta}");
+        if storage == "mcap" {
+            assert_eq!(seen["mcap"], seen["rosbags"]);
+            assert_eq!(seen["mcap_summary_message_count"], total);
+            assert_eq!(seen["mcap_profile"], "ros2");
+        }
+    }
+}
+
+/// The JSON-in-String RSSI layout some scanners publish reads like the BleScan layout.
+#[test]
+fn json_string_rssi_recordings_give_the_same_estimate() {
+    let Some(model) = fall_model() else { return };
+    let t = CliTest::new();
+    let localizer = localizer(&t);
+    let scenario = sample("pipeline/scenarios/sit-down-false-alarm");
+    base(&t, &localizer, &model, "F")
+        .arg("--scenario")
+        .arg(&scenario)
+        .arg("--shared")
+        .arg(shared(""))
+        .args(["--record", "mcap", "--rssi-layout", "json-string"])
+        .assert()
+        .success();
+    base(&t, &localizer, &model, "B")
+        .arg("--bag")
+        .arg(t.path("F/recordings/mcap/sit-down-false-alarm"))
+        .args(["--rssi-topic", "/ble_scan"])
+        .assert()
+        .success();
+    assert_same_outcomes(
+        &read_json(&t.path("F/summary.json")),
+        &read_json(&t.path("B/summary.json")),
+        "json-string",
+    );
+}
