@@ -1168,6 +1168,226 @@ fn fl_cases(prep: &Path) -> Vec<Case> {
     ]
 }
 
+/// What [`trial_recording`] gets wrong.
+#[derive(Clone, Copy)]
+enum TrialDefect {
+    None,
+    ImuNan(usize),
+    ImuBackwards(usize),
+    ImageFormat,
+    Short,
+    RssiNotJson,
+}
+
+/// A small trial recording (one .mcap file): 10 s of IMU at 200 Hz, RSSI as JSON strings at
+/// 1 Hz, a free 10 × 10 m map, one camera frame; with one defect.
+fn trial_recording(defect: TrialDefect) -> Vec<u8> {
+    use falltool::bag::msgdef::builtin_registry;
+    use falltool::bag::{BagWriter, ChunkCompression, Encoder, Storage, TopicSpec, Value};
+    use serde_json::json;
+    let dir = tempfile::tempdir().unwrap();
+    let folder = dir.path().join("rec");
+    let reg = builtin_registry();
+    let mut w =
+        BagWriter::create(&folder, Storage::Mcap, ChunkCompression::Zstd, reg.clone()).unwrap();
+    let topic = |w: &mut BagWriter, name: &str, type_name: &str| {
+        w.add_topic(TopicSpec {
+            name: name.into(),
+            type_name: type_name.into(),
+            latched: false,
+        })
+        .unwrap()
+    };
+    let enc = |t: &str| Encoder::new(reg.clone(), t).unwrap();
+    let t0: i64 = 1_767_225_600_000_000_000;
+    let stamp = |ns: i64| json!({"sec": ns / 1_000_000_000, "nanosec": ns % 1_000_000_000});
+    let map = topic(&mut w, "/map", "nav_msgs/msg/OccupancyGrid");
+    let e = enc("nav_msgs/msg/OccupancyGrid");
+    let mut v = e
+        .value_from_json(&json!({"header": {"stamp": stamp(t0), "frame_id": "map"},
+            "info": {"resolution": 0.5, "width": 20, "height": 20,
+                     "origin": {"orientation": {"w": 1.0}}}}))
+        .unwrap();
+    e.set_field(&mut v, "data", Value::Array(vec![Value::Int(0); 400]))
+        .unwrap();
+    w.write(map, t0, &e.encode(&v).unwrap()).unwrap();
+    let imu = topic(&mut w, "/imu", "sensor_msgs/msg/Imu");
+    let e = enc("sensor_msgs/msg/Imu");
+    let n = if matches!(defect, TrialDefect::Short) {
+        200
+    } else {
+        2000
+    };
+    for i in 0..n {
+        let mut ns = t0 + i as i64 * 5_000_000;
+        if matches!(defect, TrialDefect::ImuBackwards(k) if k == i) {
+            ns -= 20_000_000;
+        }
+        let x = if matches!(defect, TrialDefect::ImuNan(k) if k == i) {
+            f64::NAN
+        } else {
+            0.0
+        };
+        let mut v = e
+            .value_from_json(&json!({"header": {"stamp": stamp(ns)},
+                "linear_acceleration": {"z": 9.80665}}))
+            .unwrap();
+        if let Value::Struct(f) = &mut v
+            && let Value::Struct(acc) = &mut f[5]
+        {
+            acc[0] = Value::Float(x);
+        }
+        w.write(imu, ns, &e.encode(&v).unwrap()).unwrap();
+    }
+    let rssi = topic(&mut w, "/rssi", "std_msgs/msg/String");
+    let e = enc("std_msgs/msg/String");
+    for k in 0..10 {
+        let data = if matches!(defect, TrialDefect::RssiNotJson) {
+            "rssi_1=-60".to_string()
+        } else {
+            json!({"rssi_1": -60.0, "rssi_2": -70.0}).to_string()
+        };
+        let ns = t0 + k * 1_000_000_000;
+        w.write(
+            rssi,
+            ns,
+            &e.encode(&e.value_from_json(&json!({"data": data})).unwrap())
+                .unwrap(),
+        )
+        .unwrap();
+    }
+    let camera = topic(
+        &mut w,
+        "/camera/image_raw/compressed",
+        "sensor_msgs/msg/CompressedImage",
+    );
+    let e = enc("sensor_msgs/msg/CompressedImage");
+    let mut jpeg = Vec::new();
+    image::RgbImage::new(8, 8)
+        .write_to(
+            &mut std::io::Cursor::new(&mut jpeg),
+            image::ImageFormat::Jpeg,
+        )
+        .unwrap();
+    let format = if matches!(defect, TrialDefect::ImageFormat) {
+        "bmp"
+    } else {
+        "jpeg"
+    };
+    let ns = t0 + 5_000_000_000;
+    let mut v = e
+        .value_from_json(&json!({"header": {"stamp": stamp(ns)}, "format": format}))
+        .unwrap();
+    e.set_field(&mut v, "data", Value::Bytes(jpeg)).unwrap();
+    w.write(camera, ns, &e.encode(&v).unwrap()).unwrap();
+    let folder = w.finish().unwrap();
+    std::fs::read(folder.join("rec_0.mcap")).unwrap()
+}
+
+fn recording_case(name: &str, defect: TrialDefect, extra: &[&str], expect: &[&str]) -> Case {
+    let detector = repo().join("sample-data/pipeline/detector");
+    let mut c = case(
+        name,
+        &[
+            "pipeline-run",
+            "-q",
+            "--bag",
+            "rec.mcap",
+            "--localizer",
+            "loc",
+            "--vision-model",
+            "v.onnx",
+            "--out",
+            "out",
+            "--rssi-topic",
+            "/rssi",
+            "--robot-start",
+            "1,1",
+        ],
+        expect,
+    )
+    .file("rec.mcap", trial_recording(defect))
+    .arg("--detector")
+    .arg(detector);
+    for a in extra {
+        c = c.arg(*a);
+    }
+    c
+}
+
+/// pipeline-run --bag: a recording's defects name the topic, the message and its stamp, or
+/// the flag that would fix them.
+fn recording_cases() -> Vec<Case> {
+    use TrialDefect as D;
+    vec![
+        recording_case(
+            "recording IMU not finite",
+            D::ImuNan(50),
+            &[],
+            &[
+                "rec.mcap",
+                "topic /imu, message 50 (stamp 1767225600250000000 ns)",
+                "NaN",
+            ],
+        ),
+        recording_case(
+            "recording IMU stamps backwards",
+            D::ImuBackwards(60),
+            &[],
+            &["rec.mcap", "topic /imu, message 60", "does not increase"],
+        ),
+        recording_case(
+            "recording image format",
+            D::ImageFormat,
+            &[],
+            &[
+                "topic /camera/image_raw/compressed, message 0",
+                "\"bmp\" is not jpeg or png",
+            ],
+        ),
+        recording_case(
+            "recording shorter than a window",
+            D::Short,
+            &[],
+            &["rec.mcap", "shorter than one detector window"],
+        ),
+        recording_case(
+            "recording RSSI not JSON",
+            D::RssiNotJson,
+            &[],
+            &[
+                "topic /rssi, message 0",
+                "not a JSON object of dBm by anchor id",
+            ],
+        ),
+        recording_case(
+            "recording topic missing",
+            D::None,
+            &["--imu-topic", "/nope"],
+            &[
+                "--imu-topic names a topic the recording does not have",
+                "/nope",
+                "/rssi (std_msgs/msg/String)",
+            ],
+        ),
+        recording_case(
+            "recording topic of the wrong type",
+            D::None,
+            &["--imu-topic", "/rssi"],
+            &[
+                "--imu-topic names a topic of another type",
+                "/rssi is std_msgs/msg/String, expected sensor_msgs/msg/Imu",
+            ],
+        ),
+        recording_case(
+            "recording without a map",
+            D::None,
+            &["--map-topic", "none"],
+            &["rec.mcap", "has no map", "--map"],
+        ),
+    ]
+}
+
 fn run_case(base: &Base, k: usize, c: &Case) -> Result<(), String> {
     let dir = base.path(&format!("case-{k:02}"));
     std::fs::create_dir_all(&dir).unwrap();
@@ -1258,6 +1478,7 @@ fn every_bad_input_names_file_and_place_and_writes_nothing() {
     cases.extend(map_cases());
     cases.extend(vision_cases());
     cases.extend(scenario_cases());
+    cases.extend(recording_cases());
     cases.extend(combine_cases());
     let failures: Vec<String> = cases
         .iter()

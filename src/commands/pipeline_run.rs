@@ -388,7 +388,6 @@ pub struct RecordingArgs {
         long,
         value_name = "X,Y",
         value_delimiter = ',',
-        num_args = 2,
         allow_hyphen_values = true
     )]
     pub robot_start: Option<Vec<f64>>,
@@ -618,6 +617,7 @@ fn load_vision(args: &Args, multi_stage: bool, manifest: &mut Manifest) -> Resul
 fn load_recordings(
     root: &Path,
     flags: &RecordingArgs,
+    preprocessing: &Preprocessing,
     manifest: &mut Manifest,
 ) -> Result<Vec<Scenario>> {
     let topics = flags.topics();
@@ -637,6 +637,9 @@ fn load_recordings(
         fallbacks.map = Some(loaded.grid);
     }
     if let Some(xy) = &flags.robot_start {
+        if xy.len() != 2 || !xy.iter().all(|v| v.is_finite()) {
+            bail!("--robot-start needs X,Y (two numbers, metres in the map frame)");
+        }
         fallbacks.robot = Some(crate::pipeline::Robot {
             start: (xy[0], xy[1]),
             speed_m_s: flags.robot_speed_m_s,
@@ -668,6 +671,17 @@ fn load_recordings(
         let trial = read_recording(&path, &topics)
             .map_err(name_flag)
             .with_context(|| format!("cannot read the recording {}", path.display()))?;
+        // Checked before the other models load, as a scenario folder's problems are.
+        let window_s = preprocessing.window as f64 / preprocessing.rate_hz;
+        if trial.stream.duration_s() < window_s {
+            bail!(
+                "{}: topic {}: the IMU stream ({:.2} s) is shorter than one detector window \
+                 ({window_s} s)",
+                path.display(),
+                flags.imu_topic,
+                trial.stream.duration_s()
+            );
+        }
         scenarios.push(Scenario::from_recording(&path, trial, &fallbacks)?);
         let files: Vec<PathBuf> = if path.is_dir() {
             let mut f: Vec<PathBuf> = std::fs::read_dir(&path)
@@ -772,7 +786,7 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
             out.manifest().inputs.extend(inputs);
             scenarios
         }
-        (None, Some(bag)) => load_recordings(bag, &args.topics, out.manifest())?,
+        (None, Some(bag)) => load_recordings(bag, &args.topics, &preprocessing, out.manifest())?,
         (None, None) => bail!("give --scenario or --bag"),
     };
     let Some(names) = unique_names(&scenarios) else {
