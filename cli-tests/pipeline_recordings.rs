@@ -44,6 +44,22 @@ fn localizer(t: &CliTest) -> PathBuf {
     t.path("L")
 }
 
+/// The `field` stamps of every message on `topic`, read with falltool's own bag reader.
+fn stamps(bag: &Path, topic: &str, field: &str) -> Vec<i64> {
+    use falltool::bag::cdr::{FieldPath, stamp_ns};
+    let bag = falltool::bag::Bag::open(bag).unwrap();
+    let (decoder, _) = bag.decoder(topic).unwrap();
+    let path = FieldPath::compile(&decoder, field).unwrap();
+    let mut out = Vec::new();
+    bag.for_each_message(&[topic], |m| -> Result<(), falltool::bag::BagError> {
+        let v = decoder.decode(m.data)?;
+        out.push(path.get_one(&v).and_then(stamp_ns).unwrap());
+        Ok(())
+    })
+    .unwrap();
+    out
+}
+
 fn close(a: &Value, b: &Value, tol: f64, what: &str) {
     match (a.as_f64(), b.as_f64()) {
         (Some(x), Some(y)) => assert!((x - y).abs() <= tol, "{what}: {x} vs {y}"),
@@ -160,9 +176,51 @@ fn recordings_of_the_sample_scenarios_replay_as_their_folders() {
     // One alert, confirmed, with the scenario's emergency contact: the recording carries it.
     let events = std::fs::read_to_string(t.path("B-mcap/events.jsonl")).unwrap();
     assert!(events.contains("\"phone\":\"+1-555-0100\""), "{events}");
+    // The run as a recording: every judged frame's detections carry the frame's own stamp
+    // (so a viewer overlays them on it), for the folder's run and the recording's.
+    for run in ["F", "B-mcap"] {
+        let bag = t.path(run).join("run/fall-living-room");
+        let detections = stamps(&bag, "/falltool/detections", "header.stamp");
+        let frames = stamps(&bag, "/camera/image_raw/compressed", "header.stamp");
+        assert!(!detections.is_empty(), "{run}");
+        assert!(
+            detections.iter().all(|s| frames.contains(s)),
+            "{run}: {detections:?} {frames:?}"
+        );
+        let events = std::fs::read_to_string(t.path(run).join("events.jsonl")).unwrap();
+        let logged = stamps(&bag, "/falltool/events", "stamp").len();
+        let lines = events
+            .lines()
+            .filter(|l| l.contains("\"fall-living-room\""))
+            .count();
+        assert_eq!(logged, lines, "{run}: one log line per stage event");
+        assert_eq!(stamps(&bag, "/falltool/estimate", "header.stamp").len(), 1);
+        assert_eq!(stamps(&bag, "/falltool/plan", "header.stamp").len(), 1);
+    }
 
     let Some(py) = bench_python() else { return };
     let script = repo().join("scripts/read_bag_independently.py");
+    let runs = [
+        t.path("F/run/fall-living-room"),
+        t.path("B-mcap/run/fall-living-room"),
+    ];
+    for bag in &runs {
+        let out = std::process::Command::new(&py)
+            .arg(&script)
+            .arg(bag)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let seen: Value = serde_json::from_slice(&out.stdout).unwrap();
+        // The seven input topics passed through and falltool's six.
+        assert_eq!(seen["rosbags"].as_object().unwrap().len(), 13, "{seen}");
+        assert_eq!(seen["mcap"], seen["rosbags"]);
+        assert_eq!(seen["rosbags"]["/imu"], 9000);
+    }
     for storage in ["mcap", "sqlite3"] {
         let bag = t
             .path("F/recordings")

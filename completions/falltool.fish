@@ -331,6 +331,8 @@ complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l robot
 complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l packet-s -d 'Seconds of IMU samples per wearable packet, for recordings without the scenario record' -r
 complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l record -d 'Also write each scenario\'s trial recording (its inputs and the robot\'s trips) to OUT/recordings/STORAGE/NAME/, in these storages (mcap, sqlite3; comma-separated)' -r -f -a "mcap\t''
 sqlite3\t''"
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l run-storage -d 'Storage of the run\'s own recording, OUT/run/NAME/ (mcap or sqlite3)' -r -f -a "mcap\t''
+sqlite3\t''"
 complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l rssi-layout -d 'How the recordings publish RSSI: ble-scan (ble_survey_msgs/msg/BleScan, as sample-data/ble-bag) or json-string (std_msgs/msg/String with a JSON object)' -r -f -a "ble-scan\t''
 json-string\t''"
 complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l out -d 'Output folder' -r -F
@@ -365,6 +367,7 @@ complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l match
 complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l match-after-s -d '…to this long after it' -r
 complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l min-recall -d 'Exit 1 unless the recall over fall scenarios is at least this' -r
 complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l max-false-alarms-per-hour -d 'Exit 1 if false alarms per hour of non-fall recording exceed this' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l no-passthrough -d 'Leave the input topics out of OUT/run/NAME/ (only falltool\'s own topics)'
 complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l force -d 'Replace an existing --out folder'
 complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l allow-unknown -d 'Let the planner cross unknown cells'
 complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l json -d 'Print a machine-readable JSON summary on stdout instead of a table'

@@ -8,6 +8,8 @@
 #   pipeline/scenarios + pipeline/detector + localizer/ + the YOLOv8 fall model
 #       ──pipeline-run──▶ pipeline/ (events.jsonl, summary.json, stages.json, figures)
 #       ──combine-reliability --input pipeline/stages.json──▶ pipeline-reliability/
+#   pipeline/recordings/mcap (each scenario as a trial recording, pipeline-run --record)
+#       ──pipeline-run --bag──▶ pipeline-bag/ (the same outcomes; run/NAME/ the run as a bag)
 #
 # The pipeline scenarios read SisFall trials and two camera images from the reference data
 # (SHARED, default ../shared beside the repository; neither may be copied here), and the vision
@@ -28,7 +30,7 @@ SHARED ?= ../shared
 .PHONY: demo build clean pipeline-detector
 demo: build $(OUT)/bag-localizer/manifest.json $(OUT)/heatmap/manifest.json \
       $(OUT)/localizer/manifest.json $(OUT)/reliability/report.json \
-      $(OUT)/pipeline-reliability/report.json
+      $(OUT)/pipeline-reliability/report.json $(OUT)/pipeline-bag/manifest.json
 	@echo "demo outputs in sample-data/$(OUT)/"
 
 build:
@@ -61,7 +63,13 @@ $(OUT)/pipeline/manifest.json: $(OUT)/localizer/manifest.json pipeline/detector/
       pipeline/scenarios/*/scenario.json pipeline/scenarios/*/rssi.csv
 	cd .. && $(FALLTOOL) pipeline-run --scenario $(S)/pipeline/scenarios --shared $(SHARED) \
 	    --detector $(S)/pipeline/detector --localizer $(S)/$(OUT)/localizer \
-	    --vision-model "$$($(SHARED)/scripts/get-fall-model.sh)" --out $(S)/$(OUT)/pipeline --force
+	    --vision-model "$$($(SHARED)/scripts/get-fall-model.sh)" --out $(S)/$(OUT)/pipeline --force \
+	    --record mcap
+
+$(OUT)/pipeline-bag/manifest.json: $(OUT)/pipeline/manifest.json
+	cd .. && $(FALLTOOL) pipeline-run --bag $(S)/$(OUT)/pipeline/recordings/mcap \
+	    --detector $(S)/pipeline/detector --localizer $(S)/$(OUT)/localizer \
+	    --vision-model "$$($(SHARED)/scripts/get-fall-model.sh)" --out $(S)/$(OUT)/pipeline-bag --force
 
 $(OUT)/pipeline-reliability/report.json: $(OUT)/pipeline/manifest.json
 	cd .. && $(FALLTOOL) combine-reliability --input $(S)/$(OUT)/pipeline/stages.json \

@@ -17,8 +17,9 @@ use crate::io::{Manifest, RunOutput};
 use crate::localize::Localizer;
 use crate::map::planner::PlannerConfig;
 use crate::pipeline::recording::{
-    RecordingError, RecordingOptions, RecordingTopics, RssiLayout, RssiSource, TrialToRecord,
-    TrialTopics, read_recording, recording_paths, write_recording,
+    Passthrough, RecordingError, RecordingOptions, RecordingTopics, RssiLayout, RssiSource,
+    RunToRecord, TrialToRecord, TrialTopics, read_recording, recording_paths, write_recording,
+    write_run,
 };
 use crate::pipeline::report::{RunReport, latency_stats, table};
 use crate::pipeline::scenario::{
@@ -47,6 +48,45 @@ pub const FILES: &[FileDoc] = &[
                truth {fall, fall_time_s, position [x, y]}. Paths are relative to the scenario \
                folder; a path starting with shared: is relative to --shared. Unknown keys are \
                errors.",
+    },
+    FileDoc {
+        path: "BAG (--bag)",
+        what: "A trial recording: a rosbag2 folder, an .mcap or .db3 file, or a folder of them \
+               (one scenario each, in name order). Read: --imu-topic (sensor_msgs/msg/Imu, m/s² \
+               and rad/s, resampled from header.stamp onto its median rate; scenario time 0 is \
+               the first IMU stamp), --rssi-topic (field paths --rssi-id-field and \
+               --rssi-value-field, or a std_msgs/msg/String of JSON {anchor id: dBm}), \
+               --odom-topic (nav_msgs/msg/Odometry: the robot's recorded poses; without it the \
+               robot is simulated from --robot-start), --map-topic or --map, --camera-topic \
+               (sensor_msgs/msg/CompressedImage, jpeg or png) and --scenario-topic (falltool's \
+               JSON record of the name, packet size, robot, emergency contact and ground truth; \
+               without it the trial is scored as one without a fall). Definitions come from the \
+               bag, else built-in ones.",
+    },
+    FileDoc {
+        path: "OUT/recordings/STORAGE/NAME/ (--record)",
+        what: "Each scenario folder as a trial recording (rosbag2, mcap with zstd chunks or \
+               sqlite3): /imu (sensor_msgs/msg/Imu at the stream's rate, m/s², rad/s, no \
+               orientation), /ble_scan (ble_survey_msgs/msg/BleScan, or std_msgs/msg/String \
+               JSON with --rssi-layout json-string), /odom and /tf (the robot at its station and \
+               on each trip the replay drove, 10 Hz and at every vertex and stop; map→odom \
+               identity at 1 Hz), /map (latched, with the scenario's obstacles), \
+               /camera/image_raw/compressed (JPEG frames the camera shows on each trip), \
+               /falltool/scenario (latched). Scenario time 0 is 2026-01-01T00:00:00Z. \
+               pipeline-run --bag on it gives the folder's outcome.",
+    },
+    FileDoc {
+        path: "OUT/run/NAME/",
+        what: "The run as a recording (--run-storage): the input topics (a folder's trial \
+               recording, or every message of the input recording; none with \
+               --no-passthrough) and falltool's own: /falltool/fall_probability \
+               (std_msgs/msg/Float32 per window, at its last sample), /falltool/events \
+               (rcl_interfaces/msg/Log per stage event; WARN for alert, failed, dropped), \
+               /falltool/estimate (geometry_msgs/msg/PoseWithCovarianceStamped, map), \
+               /falltool/plan (nav_msgs/msg/Path), /falltool/markers \
+               (visualization_msgs/msg/MarkerArray: estimate red, truth green), \
+               /falltool/detections (vision_msgs/msg/Detection2DArray stamped with the judged \
+               frame's own header.stamp).",
     },
     FileDoc {
         path: "IMU CSV",
@@ -199,9 +239,17 @@ pub struct Args {
     )]
     pub record: Vec<StorageArg>,
 
+    /// Storage of the run's own recording, OUT/run/NAME/ (mcap or sqlite3).
+    #[arg(long, value_enum, default_value_t = StorageArg::Mcap, value_name = "STORAGE")]
+    pub run_storage: StorageArg,
+
+    /// Leave the input topics out of OUT/run/NAME/ (only falltool's own topics).
+    #[arg(long)]
+    pub no_passthrough: bool,
+
     /// How the recordings publish RSSI: ble-scan (ble_survey_msgs/msg/BleScan, as
     /// sample-data/ble-bag) or json-string (std_msgs/msg/String with a JSON object).
-    #[arg(long, value_enum, default_value_t = RssiLayoutArg::BleScan, requires = "record")]
+    #[arg(long, value_enum, default_value_t = RssiLayoutArg::BleScan)]
     pub rssi_layout: RssiLayoutArg,
 
     /// Output folder.
@@ -702,6 +750,79 @@ fn load_recordings(
     Ok(scenarios)
 }
 
+fn recording_options(args: &Args, storage: StorageArg) -> RecordingOptions {
+    RecordingOptions {
+        storage: storage.storage(),
+        compression: ChunkCompression::Zstd,
+        rssi_layout: match args.rssi_layout {
+            RssiLayoutArg::BleScan => RssiLayout::BleScan,
+            RssiLayoutArg::JsonString => RssiLayout::JsonString,
+        },
+        topics: TrialTopics::default(),
+    }
+}
+
+fn trial_to_record<'a>(
+    sc: &'a Scenario,
+    replay: &'a Replay,
+    params: &'a ReplayParams,
+) -> TrialToRecord<'a> {
+    TrialToRecord {
+        name: &sc.name,
+        stream: &sc.stream,
+        packet_s: sc.packet_s,
+        rssi: &sc.rssi,
+        grid: &sc.grid,
+        robot: sc.robot,
+        camera: &sc.camera,
+        truth: sc.truth,
+        contact: sc.contact.as_ref(),
+        replay,
+        params,
+    }
+}
+
+/// Writes every scenario's run as a recording, OUT/run/NAME/: its input topics (the folder's
+/// trial recording, or the input recording's every message) and falltool's own.
+fn record_runs(
+    scenarios: &[Scenario],
+    replays: &[Replay],
+    params: &ReplayParams,
+    args: &Args,
+    out: &RunOutput,
+) -> Result<()> {
+    out.dir().subdir("run")?;
+    let options = recording_options(args, args.run_storage);
+    for (sc, replay) in scenarios.iter().zip(replays) {
+        let trial = trial_to_record(sc, replay, params);
+        let passthrough = match (args.no_passthrough, &args.bag) {
+            (true, _) => Passthrough::None,
+            (false, Some(_)) => Passthrough::Bag(&sc.file),
+            (false, None) => Passthrough::Trial(&trial, &options),
+        };
+        let run = RunToRecord {
+            replay,
+            truth: sc.truth,
+            origin_ns: sc.origin_ns,
+        };
+        let folder = out.dir().path(format!("run/{}", sc.name));
+        write_run(
+            &folder,
+            &run,
+            passthrough,
+            options.storage,
+            options.compression,
+        )
+        .with_context(|| {
+            format!(
+                "cannot write the run of scenario {} as a recording",
+                sc.name
+            )
+        })?;
+    }
+    Ok(())
+}
+
 /// Writes every scenario's trial recording in `storage` to OUT/recordings/STORAGE/NAME/.
 fn record_all(
     scenarios: &[Scenario],
@@ -711,31 +832,11 @@ fn record_all(
     storage: StorageArg,
     out: &RunOutput,
 ) -> Result<()> {
-    let options = RecordingOptions {
-        storage: storage.storage(),
-        compression: ChunkCompression::Zstd,
-        rssi_layout: match args.rssi_layout {
-            RssiLayoutArg::BleScan => RssiLayout::BleScan,
-            RssiLayoutArg::JsonString => RssiLayout::JsonString,
-        },
-        topics: TrialTopics::default(),
-    };
+    let options = recording_options(args, storage);
     let dir = format!("recordings/{}", storage.storage().identifier());
     out.dir().subdir(&dir)?;
     for (sc, replay) in scenarios.iter().zip(replays) {
-        let trial = TrialToRecord {
-            name: &sc.name,
-            stream: &sc.stream,
-            packet_s: sc.packet_s,
-            rssi: &sc.rssi,
-            grid: &sc.grid,
-            robot: sc.robot,
-            camera: &sc.camera,
-            truth: sc.truth,
-            contact: sc.contact.as_ref(),
-            replay,
-            params,
-        };
+        let trial = trial_to_record(sc, replay, params);
         let folder = out.dir().path(format!("{dir}/{}", sc.name));
         write_recording(&folder, &trial, &options)
             .with_context(|| format!("cannot record scenario {}", sc.name))?;
@@ -842,6 +943,7 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
             &out,
         )?;
     }
+    record_runs(&scenarios, &replays, &settings.params, &args, &out)?;
 
     let report = RunReport::new(&replays, args.match_before_s);
     out.write("events.jsonl", events.as_bytes())?;

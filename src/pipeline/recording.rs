@@ -412,12 +412,78 @@ fn recording_registry() -> Registry {
     reg
 }
 
+/// A bag's topics and messages, gathered before it is written in time order (so that a
+/// player streams it in order, whichever part of falltool made each message).
+struct PendingBag {
+    enc: Encoders,
+    topics: Vec<TopicSpec>,
+    /// (log time, topic slot, CDR bytes).
+    messages: Vec<(i64, usize, Vec<u8>)>,
+}
+
+impl PendingBag {
+    fn new(reg: Registry) -> Self {
+        Self {
+            enc: Encoders::new(reg),
+            topics: Vec::new(),
+            messages: Vec::new(),
+        }
+    }
+
+    fn topic(&mut self, name: &str, type_name: &str, latched: bool) -> usize {
+        self.topics.push(TopicSpec {
+            name: name.to_string(),
+            type_name: type_name.to_string(),
+            latched,
+        });
+        self.topics.len() - 1
+    }
+
+    fn push(
+        &mut self,
+        ns: i64,
+        slot: usize,
+        type_name: &'static str,
+        json: &serde_json::Value,
+    ) -> Result<(), BagError> {
+        let bytes = self.enc.encode(type_name, json)?;
+        self.messages.push((ns, slot, bytes));
+        Ok(())
+    }
+
+    fn write(
+        mut self,
+        folder: &Path,
+        storage: Storage,
+        compression: ChunkCompression,
+    ) -> Result<PathBuf, BagError> {
+        self.messages.sort_by_key(|(ns, slot, _)| (*ns, *slot));
+        let mut writer = BagWriter::create(folder, storage, compression, self.enc.reg.clone())?;
+        let mut ids = Vec::with_capacity(self.topics.len());
+        for spec in self.topics {
+            ids.push(writer.add_topic(spec)?);
+        }
+        for (ns, slot, bytes) in &self.messages {
+            writer.write(ids[*slot], *ns, bytes)?;
+        }
+        writer.finish()
+    }
+}
+
 /// Writes the trial's recording as the bag folder `folder` (which must not exist).
 pub fn write_recording(
     folder: &Path,
     trial: &TrialToRecord,
     options: &RecordingOptions,
 ) -> Result<PathBuf, RecordingError> {
+    let bag = trial_messages(trial, options)?;
+    Ok(bag.write(folder, options.storage, options.compression)?)
+}
+
+fn trial_messages(
+    trial: &TrialToRecord,
+    options: &RecordingOptions,
+) -> Result<PendingBag, RecordingError> {
     let topics = &options.topics;
     let mut enc = Encoders::new(recording_registry());
     let drives = drives(trial.replay, &trial.robot);
@@ -472,7 +538,7 @@ pub fn write_recording(
         },
     };
     let info_text = serde_json::to_string(&info).map_err(|e| RecordingError::Recording {
-        bag: folder.to_path_buf(),
+        bag: PathBuf::from(trial.name),
         why: e.to_string(),
     })?;
     let t0 = ns_of(0.0);
@@ -612,25 +678,215 @@ pub fn write_recording(
         messages.push((ns, CAMERA, image_enc.encode(&v)?));
     }
 
-    messages.sort_by_key(|(ns, slot, _)| (*ns, *slot));
-    let mut writer = BagWriter::create(
-        folder,
-        options.storage,
-        options.compression,
-        enc.reg.clone(),
-    )?;
-    let mut ids = Vec::with_capacity(specs.len());
+    let mut bag = PendingBag {
+        enc,
+        topics: Vec::new(),
+        messages,
+    };
     for (name, type_name, latched) in specs {
-        ids.push(writer.add_topic(TopicSpec {
-            name: name.to_string(),
-            type_name: type_name.to_string(),
-            latched,
-        })?);
+        bag.topic(name, type_name, latched);
     }
-    for (ns, slot, bytes) in &messages {
-        writer.write(ids[*slot], *ns, bytes)?;
+    Ok(bag)
+}
+
+/// What the run adds to its recording.
+pub struct RunToRecord<'a> {
+    pub replay: &'a Replay,
+    pub truth: Truth,
+    /// Scenario time 0, ns since the epoch (the input recording's, or [`RECORDING_EPOCH_NS`]).
+    pub origin_ns: i64,
+}
+
+/// Where the run recording's input topics come from.
+pub enum Passthrough<'a> {
+    /// A scenario folder: its trial recording, as [`write_recording`] makes it.
+    Trial(&'a TrialToRecord<'a>, &'a RecordingOptions),
+    /// A recording: every topic of it, message for message.
+    Bag(&'a Path),
+    /// Falltool's own topics only.
+    None,
+}
+
+/// The topics falltool adds to a run's recording.
+pub const RUN_TOPICS: [(&str, &str); 6] = [
+    ("/falltool/fall_probability", "std_msgs/msg/Float32"),
+    ("/falltool/events", "rcl_interfaces/msg/Log"),
+    (
+        "/falltool/estimate",
+        "geometry_msgs/msg/PoseWithCovarianceStamped",
+    ),
+    ("/falltool/plan", "nav_msgs/msg/Path"),
+    ("/falltool/markers", "visualization_msgs/msg/MarkerArray"),
+    ("/falltool/detections", "vision_msgs/msg/Detection2DArray"),
+];
+
+/// The topics of `path` copied into `bag`, with their definitions.
+fn pass_bag_through(bag: &mut PendingBag, path: &Path) -> Result<(), BagError> {
+    let source = Bag::open(path)?;
+    let mut slots = HashMap::new();
+    for t in &source.topics {
+        let (reg, _) = crate::bag::msgdef::resolve(&t.type_name, t.definition.as_deref())?;
+        for (name, def) in reg.types {
+            bag.enc.reg.types.entry(name).or_insert(def);
+        }
+        let latched = matches!(
+            t.name.as_str(),
+            "/map" | "/tf_static" | "/falltool/scenario"
+        );
+        slots.insert(t.name.clone(), bag.topic(&t.name, &t.type_name, latched));
     }
-    Ok(writer.finish()?)
+    let names: Vec<&str> = source.topics.iter().map(|t| t.name.as_str()).collect();
+    source.for_each_message(&names, |m| -> Result<(), BagError> {
+        bag.messages
+            .push((m.log_time_ns, slots[m.topic], m.data.to_vec()));
+        Ok(())
+    })
+}
+
+fn pose_json(x: f64, y: f64) -> serde_json::Value {
+    json!({"position": {"x": x, "y": y}, "orientation": {"w": 1.0}})
+}
+
+fn sphere(
+    ns_name: &str,
+    id: i64,
+    stamp: i64,
+    (x, y): (f64, f64),
+    rgb: [f64; 3],
+) -> serde_json::Value {
+    json!({
+        "header": header(stamp, "map"),
+        "ns": ns_name,
+        "id": id,
+        "type": 2,
+        "action": 0,
+        "pose": pose_json(x, y),
+        "scale": {"x": 0.3, "y": 0.3, "z": 0.3},
+        "color": {"r": rgb[0], "g": rgb[1], "b": rgb[2], "a": 1.0},
+    })
+}
+
+/// Writes a run as a recording: the input topics (unless [`Passthrough::None`]) and
+/// [`RUN_TOPICS`]: each window's fall probability at its last sample, every stage event as a
+/// log line, the estimate, the planned path, the true and estimated positions as markers, and
+/// each judged frame's detections stamped with the frame's own time.
+pub fn write_run(
+    folder: &Path,
+    run: &RunToRecord,
+    passthrough: Passthrough,
+    storage: Storage,
+    compression: ChunkCompression,
+) -> Result<PathBuf, RecordingError> {
+    let mut bag = match passthrough {
+        Passthrough::Trial(trial, options) => trial_messages(trial, options)?,
+        Passthrough::Bag(path) => {
+            let mut bag = PendingBag::new(recording_registry());
+            pass_bag_through(&mut bag, path)?;
+            bag
+        }
+        Passthrough::None => PendingBag::new(recording_registry()),
+    };
+    let at = |t_s: f64| run.origin_ns + (t_s * 1e9).round() as i64;
+    let slots: Vec<usize> = RUN_TOPICS
+        .iter()
+        .map(|(name, type_name)| bag.topic(name, type_name, false))
+        .collect();
+    let [probability, events, estimate, plan, markers, detections] = slots[..] else {
+        unreachable!("six run topics")
+    };
+    for w in &run.replay.scores {
+        bag.push(
+            at(w.end_s),
+            probability,
+            "std_msgs/msg/Float32",
+            &json!({"data": w.fall_probability}),
+        )?;
+    }
+    for e in &run.replay.events {
+        let ns = at(e.time_s);
+        // rcl_interfaces/Log levels: INFO 20, WARN 30.
+        let level = if matches!(e.event.as_str(), "alert" | "failed" | "dropped") {
+            30
+        } else {
+            20
+        };
+        bag.push(
+            ns,
+            events,
+            "rcl_interfaces/msg/Log",
+            &json!({
+                "stamp": time_json(ns),
+                "level": level,
+                "name": format!("falltool.{}", e.stage),
+                "msg": format!("{} {}", e.event, e.details),
+            }),
+        )?;
+        if e.stage == "localizer" && e.event == "position" {
+            let p = &e.details["estimate"];
+            let (x, y) = (p[0].as_f64().unwrap_or(0.0), p[1].as_f64().unwrap_or(0.0));
+            bag.push(
+                ns,
+                estimate,
+                "geometry_msgs/msg/PoseWithCovarianceStamped",
+                &json!({"header": header(ns, "map"), "pose": {"pose": pose_json(x, y)}}),
+            )?;
+            let mut list = vec![sphere("estimate", 0, ns, (x, y), [1.0, 0.2, 0.2])];
+            if let Some(truth) = run.truth.position {
+                list.push(sphere("truth", 1, ns, truth, [0.2, 0.8, 0.2]));
+            }
+            bag.push(
+                ns,
+                markers,
+                "visualization_msgs/msg/MarkerArray",
+                &json!({"markers": list}),
+            )?;
+        }
+    }
+    for trip in &run.replay.trips {
+        let Some(p) = &trip.plan else { continue };
+        let dispatched = run.replay.events.iter().find(|e| {
+            e.stage == "navigation" && e.details["trigger"].as_u64() == Some(trip.trigger as u64)
+        });
+        let ns = at(dispatched.map_or(0.0, |e| e.time_s));
+        let poses: Vec<_> = p
+            .waypoints
+            .iter()
+            .map(|&(x, y)| json!({"header": header(ns, "map"), "pose": pose_json(x, y)}))
+            .collect();
+        bag.push(
+            ns,
+            plan,
+            "nav_msgs/msg/Path",
+            &json!({"header": header(ns, "map"), "poses": poses}),
+        )?;
+    }
+    for f in &run.replay.frames {
+        let ns = at(f.time_s);
+        let list: Vec<_> = f
+            .judgement
+            .detections
+            .iter()
+            .map(|d| {
+                let [x0, y0, x1, y1] = d.xyxy.map(f64::from);
+                json!({
+                    "header": header(ns, "camera"),
+                    "results": [{"hypothesis": {"class_id": d.class_name, "score": f64::from(d.score)}}],
+                    "bbox": {
+                        "center": {"position": {"x": (x0 + x1) / 2.0, "y": (y0 + y1) / 2.0}},
+                        "size_x": x1 - x0,
+                        "size_y": y1 - y0,
+                    },
+                })
+            })
+            .collect();
+        bag.push(
+            ns,
+            detections,
+            "vision_msgs/msg/Detection2DArray",
+            &json!({"header": header(ns, "camera"), "detections": list}),
+        )?;
+    }
+    Ok(bag.write(folder, storage, compression)?)
 }
 
 /// The recordings under `root`: `root` itself when it is a bag (a folder with

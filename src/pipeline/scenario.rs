@@ -37,6 +37,9 @@ pub struct Scenario {
     pub images: HashMap<String, Rc<[u8]>>,
     /// The robot's recorded poses, when a recording holds them.
     pub track: Option<Vec<TrackPose>>,
+    /// Scenario time 0 on the recording clock, ns since the epoch (for folders, the epoch of
+    /// the recordings falltool writes).
+    pub origin_ns: i64,
     pub truth: Truth,
     pub contact: Option<Contact>,
 }
@@ -147,6 +150,7 @@ impl Scenario {
             camera,
             images: HashMap::new(),
             track: None,
+            origin_ns: super::recording::RECORDING_EPOCH_NS,
             truth: Truth {
                 fall: spec.truth.fall,
                 fall_time_s: spec.truth.fall_time_s,
@@ -239,6 +243,7 @@ impl Scenario {
             camera: Camera::Recorded(trial.frames),
             images: trial.images,
             track: trial.track,
+            origin_ns: trial.origin_ns,
             truth,
             contact: info.and_then(|i| i.emergency_contact),
         })
