@@ -53,7 +53,8 @@ fn stamps(bag: &Path, topic: &str, field: &str) -> Vec<i64> {
     let mut out = Vec::new();
     bag.for_each_message(&[topic], |m| -> Result<(), falltool::bag::BagError> {
         let v = decoder.decode(m.data)?;
-        out.push(path.get_one(&v).and_then(stamp_ns).unwrap());
+        // A message whose path leads nowhere (an empty array) has no stamp.
+        out.extend(path.get_one(&v).and_then(stamp_ns));
         Ok(())
     })
     .unwrap();
@@ -183,6 +184,22 @@ fn recordings_of_the_sample_scenarios_replay_as_their_folders() {
         let detections = stamps(&bag, "/falltool/detections", "header.stamp");
         let frames = stamps(&bag, "/camera/image_raw/compressed", "header.stamp");
         assert!(!detections.is_empty(), "{run}");
+        // One ImageAnnotations per judged frame, its boxes stamped with the frame's stamp.
+        let boxes = stamps(&bag, "/falltool/annotations", "points[0].timestamp");
+        assert!(!boxes.is_empty(), "{run}");
+        assert!(boxes.iter().all(|s| frames.contains(s)), "{run}: {boxes:?}");
+        let mut count = 0;
+        falltool::bag::Bag::open(&bag)
+            .unwrap()
+            .for_each_message(
+                &["/falltool/annotations"],
+                |_| -> Result<(), falltool::bag::BagError> {
+                    count += 1;
+                    Ok(())
+                },
+            )
+            .unwrap();
+        assert_eq!(count, detections.len(), "{run}");
         assert!(
             detections.iter().all(|s| frames.contains(s)),
             "{run}: {detections:?} {frames:?}"
@@ -216,8 +233,8 @@ fn recordings_of_the_sample_scenarios_replay_as_their_folders() {
             String::from_utf8_lossy(&out.stderr)
         );
         let seen: Value = serde_json::from_slice(&out.stdout).unwrap();
-        // The seven input topics passed through and falltool's six.
-        assert_eq!(seen["rosbags"].as_object().unwrap().len(), 13, "{seen}");
+        // The seven input topics passed through and falltool's seven.
+        assert_eq!(seen["rosbags"].as_object().unwrap().len(), 14, "{seen}");
         assert_eq!(seen["mcap"], seen["rosbags"]);
         assert_eq!(seen["rosbags"]["/imu"], 9000);
     }

@@ -882,7 +882,7 @@ _falltool() {
             return 0
             ;;
         falltool__subcmd__pipeline__subcmd__run)
-            opts="-q -h -V --scenario --bag --imu-topic --rssi-topic --rssi-id-field --rssi-value-field --rssi-stamp-field --odom-topic --map-topic --map --camera-topic --scenario-topic --robot-start --robot-speed-m-s --robot-timeout-s --packet-s --record --run-storage --no-passthrough --rssi-layout --out --force --detector --localizer --vision-model --backend --shared --stage2-features --stage2-model --stage2-classifier --seed --conf --fallen-classes --person-classes --k --n --threshold --refractory-s --rssi-window-s --inflation-radius-m --allow-unknown --vision-fps --arrival-watch-s --confirm-frames --policy --match-before-s --match-after-s --min-recall --max-false-alarms-per-hour --json --quiet --help --version"
+            opts="-q -h -V --scenario --bag --imu-topic --rssi-topic --rssi-id-field --rssi-value-field --rssi-stamp-field --odom-topic --tf-topic --map-frame --odom-frame --map-topic --map --camera-topic --scenario-topic --robot-start --robot-speed-m-s --robot-timeout-s --packet-s --record --run-storage --no-passthrough --rssi-layout --out --force --detector --localizer --vision-model --backend --shared --stage2-features --stage2-model --stage2-classifier --seed --conf --fallen-classes --person-classes --k --n --threshold --refractory-s --rssi-window-s --inflation-radius-m --allow-unknown --vision-fps --arrival-watch-s --confirm-frames --policy --match-before-s --match-after-s --min-recall --max-false-alarms-per-hour --json --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -917,6 +917,18 @@ _falltool() {
                     return 0
                     ;;
                 --odom-topic)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --tf-topic)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --map-frame)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --odom-frame)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;

@@ -320,7 +320,10 @@ complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l rssi-
 complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l rssi-id-field -d 'Field path of the anchor id (MAC) in the RSSI message; `[]` reads every element of an array, for messages with several anchors (readings[].mac)' -r
 complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l rssi-value-field -d 'Field path of the RSSI value in dBm (`rssi` for one anchor per message)' -r
 complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l rssi-stamp-field -d 'Field path of the RSSI message\'s stamp (used with --time header)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l odom-topic -d 'The robot\'s odometry (nav_msgs/msg/Odometry, read as map-frame poses); "none", or a recording without the topic: the robot is simulated on the map' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l odom-topic -d 'The robot\'s odometry (nav_msgs/msg/Odometry, odom → base_link); "none", or a recording without the topic: the robot is simulated on the map' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l tf-topic -d 'TF topic carrying map→odom (the SLAM drift), composed with the odometry; "none", or a recording without the topic: map = odom' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l map-frame -d 'Map frame id of the drift transform' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l odom-frame -d 'Odometry frame id of the drift transform' -r
 complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l map-topic -d 'Map topic (nav_msgs/msg/OccupancyGrid); "none": --map only' -r
 complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l map -d 'A nav2 map.yaml, used instead of the recording\'s map' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l camera-topic -d 'Camera topic (sensor_msgs/msg/CompressedImage, jpeg or png)' -r

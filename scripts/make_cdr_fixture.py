@@ -37,6 +37,9 @@ TYPES = [
     "vision_msgs/msg/Point2D", "vision_msgs/msg/Pose2D", "vision_msgs/msg/BoundingBox2D",
     "vision_msgs/msg/ObjectHypothesis", "vision_msgs/msg/ObjectHypothesisWithPose",
     "vision_msgs/msg/Detection2D", "vision_msgs/msg/Detection2DArray",
+    "foxglove_msgs/msg/Point2", "foxglove_msgs/msg/Color", "foxglove_msgs/msg/CircleAnnotation",
+    "foxglove_msgs/msg/PointsAnnotation", "foxglove_msgs/msg/TextAnnotation",
+    "foxglove_msgs/msg/ImageAnnotations",
 ]
 # vision_msgs is not in rosbags' Humble store: its 4.x definitions (ROS 2 Humble to Jazzy),
 # registered from their .msg text.
@@ -51,6 +54,26 @@ VISION_MSGS = {
                                    "vision_msgs/BoundingBox2D bbox\nstring id\n",
     "vision_msgs/msg/Detection2DArray": "std_msgs/Header header\nvision_msgs/Detection2D[] detections\n",
 }
+# foxglove_msgs is in neither rosbags' store nor Debian: the definitions of Foxglove's ROS 2
+# package (foxglove/schemas, ros_foxglove_msgs; the same field set in its 2.x and 3.x releases).
+FOXGLOVE_MSGS = {
+    "foxglove_msgs/msg/Point2": "float64 x\nfloat64 y\n",
+    "foxglove_msgs/msg/Color": "float64 r\nfloat64 g\nfloat64 b\nfloat64 a\n",
+    "foxglove_msgs/msg/CircleAnnotation":
+        "builtin_interfaces/Time timestamp\nfoxglove_msgs/Point2 position\nfloat64 diameter\n"
+        "float64 thickness\nfoxglove_msgs/Color fill_color\nfoxglove_msgs/Color outline_color\n",
+    "foxglove_msgs/msg/PointsAnnotation":
+        "uint8 UNKNOWN=0\nuint8 POINTS=1\nuint8 LINE_LOOP=2\nuint8 LINE_STRIP=3\nuint8 LINE_LIST=4\n"
+        "builtin_interfaces/Time timestamp\nuint8 type\nfoxglove_msgs/Point2[] points\n"
+        "foxglove_msgs/Color outline_color\nfoxglove_msgs/Color[] outline_colors\n"
+        "foxglove_msgs/Color fill_color\nfloat64 thickness\n",
+    "foxglove_msgs/msg/TextAnnotation":
+        "builtin_interfaces/Time timestamp\nfoxglove_msgs/Point2 position\nstring text\n"
+        "float64 font_size\nfoxglove_msgs/Color text_color\nfoxglove_msgs/Color background_color\n",
+    "foxglove_msgs/msg/ImageAnnotations":
+        "foxglove_msgs/CircleAnnotation[] circles\nfoxglove_msgs/PointsAnnotation[] points\n"
+        "foxglove_msgs/TextAnnotation[] texts\n",
+}
 INTS = {"int8": (-128, 127), "int16": (-32768, 32767), "int32": (-2**31, 2**31 - 1),
         "int64": (-2**63, 2**63 - 1), "uint8": (0, 255), "byte": (0, 255), "char": (0, 255),
         "uint16": (0, 65535), "uint32": (0, 2**32 - 1), "uint64": (0, 2**64 - 1)}
@@ -63,7 +86,7 @@ NUMPY = {"int8": np.int8, "int16": np.int16, "int32": np.int32, "int64": np.int6
 def main():
     store = get_typestore(Stores.ROS2_HUMBLE)
     vision = {}
-    for name, text in VISION_MSGS.items():
+    for name, text in {**VISION_MSGS, **FOXGLOVE_MSGS}.items():
         vision.update(get_types_from_msg(text, name))
     store.register(vision)
     tick = count(1)

@@ -602,6 +602,35 @@ const BUILTIN: &[(&str, &str)] = &[
         "vision_msgs/msg/Detection2DArray",
         "std_msgs/Header header\nvision_msgs/Detection2D[] detections\n",
     ),
+    // foxglove_msgs (Foxglove's ROS 2 package; Debian ships none): what Foxglove and
+    // Lichtblick draw over an image whose header.stamp equals the annotations' timestamps.
+    ("foxglove_msgs/msg/Point2", "float64 x\nfloat64 y\n"),
+    (
+        "foxglove_msgs/msg/Color",
+        "float64 r\nfloat64 g\nfloat64 b\nfloat64 a\n",
+    ),
+    (
+        "foxglove_msgs/msg/CircleAnnotation",
+        "builtin_interfaces/Time timestamp\nfoxglove_msgs/Point2 position\nfloat64 diameter\n\
+         float64 thickness\nfoxglove_msgs/Color fill_color\nfoxglove_msgs/Color outline_color\n",
+    ),
+    (
+        "foxglove_msgs/msg/PointsAnnotation",
+        "uint8 UNKNOWN=0\nuint8 POINTS=1\nuint8 LINE_LOOP=2\nuint8 LINE_STRIP=3\nuint8 LINE_LIST=4\n\
+         builtin_interfaces/Time timestamp\nuint8 type\nfoxglove_msgs/Point2[] points\n\
+         foxglove_msgs/Color outline_color\nfoxglove_msgs/Color[] outline_colors\n\
+         foxglove_msgs/Color fill_color\nfloat64 thickness\n",
+    ),
+    (
+        "foxglove_msgs/msg/TextAnnotation",
+        "builtin_interfaces/Time timestamp\nfoxglove_msgs/Point2 position\nstring text\n\
+         float64 font_size\nfoxglove_msgs/Color text_color\nfoxglove_msgs/Color background_color\n",
+    ),
+    (
+        "foxglove_msgs/msg/ImageAnnotations",
+        "foxglove_msgs/CircleAnnotation[] circles\nfoxglove_msgs/PointsAnnotation[] points\n\
+         foxglove_msgs/TextAnnotation[] texts\n",
+    ),
     (
         "rcl_interfaces/msg/Log",
         "builtin_interfaces/Time stamp\nuint8 level\nstring name\nstring msg\nstring file\n\

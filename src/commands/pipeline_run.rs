@@ -85,8 +85,9 @@ pub const FILES: &[FileDoc] = &[
                /falltool/estimate (geometry_msgs/msg/PoseWithCovarianceStamped, map), \
                /falltool/plan (nav_msgs/msg/Path), /falltool/markers \
                (visualization_msgs/msg/MarkerArray: estimate red, truth green), \
-               /falltool/detections (vision_msgs/msg/Detection2DArray stamped with the judged \
-               frame's own header.stamp).",
+               /falltool/detections (vision_msgs/msg/Detection2DArray) and /falltool/annotations \
+               (foxglove_msgs/msg/ImageAnnotations: the boxes, red on a frame judged fallen), \
+               stamped with the judged frame's own header.stamp.",
     },
     FileDoc {
         path: "IMU CSV",
@@ -406,10 +407,23 @@ pub struct RecordingArgs {
     #[serde(flatten)]
     pub rssi: RssiArgs,
 
-    /// The robot's odometry (nav_msgs/msg/Odometry, read as map-frame poses); "none", or a
+    /// The robot's odometry (nav_msgs/msg/Odometry, odom → base_link); "none", or a
     /// recording without the topic: the robot is simulated on the map.
     #[arg(long, default_value = "/odom", value_name = "TOPIC")]
     pub odom_topic: String,
+
+    /// TF topic carrying map→odom (the SLAM drift), composed with the odometry; "none", or
+    /// a recording without the topic: map = odom.
+    #[arg(long, default_value = "/tf", value_name = "TOPIC")]
+    pub tf_topic: String,
+
+    /// Map frame id of the drift transform.
+    #[arg(long, default_value = "map", value_name = "FRAME")]
+    pub map_frame: String,
+
+    /// Odometry frame id of the drift transform.
+    #[arg(long, default_value = "odom", value_name = "FRAME")]
+    pub odom_frame: String,
 
     /// Map topic (nav_msgs/msg/OccupancyGrid); "none": --map only.
     #[arg(long, default_value = "/map", value_name = "TOPIC")]
@@ -465,7 +479,9 @@ impl RecordingArgs {
                 stamp_field: self.rssi.rssi_stamp_field.clone(),
             },
             odom: some(&self.odom_topic),
-            tf: None,
+            tf: some(&self.tf_topic),
+            map_frame: self.map_frame.clone(),
+            odom_frame: self.odom_frame.clone(),
             map: some(&self.map_topic),
             camera: self.camera_topic.clone(),
             scenario: some(&self.scenario_topic),
@@ -477,6 +493,7 @@ impl RecordingArgs {
         [
             (&self.imu_topic, "--imu-topic"),
             (&self.odom_topic, "--odom-topic"),
+            (&self.tf_topic, "--tf-topic"),
             (&self.map_topic, "--map-topic"),
             (&self.camera_topic, "--camera-topic"),
             (&self.scenario_topic, "--scenario-topic"),

@@ -708,7 +708,7 @@ pub enum Passthrough<'a> {
 }
 
 /// The topics falltool adds to a run's recording.
-pub const RUN_TOPICS: [(&str, &str); 6] = [
+pub const RUN_TOPICS: [(&str, &str); 7] = [
     ("/falltool/fall_probability", "std_msgs/msg/Float32"),
     ("/falltool/events", "rcl_interfaces/msg/Log"),
     (
@@ -718,6 +718,10 @@ pub const RUN_TOPICS: [(&str, &str); 6] = [
     ("/falltool/plan", "nav_msgs/msg/Path"),
     ("/falltool/markers", "visualization_msgs/msg/MarkerArray"),
     ("/falltool/detections", "vision_msgs/msg/Detection2DArray"),
+    (
+        "/falltool/annotations",
+        "foxglove_msgs/msg/ImageAnnotations",
+    ),
 ];
 
 /// The topics of `path` copied into `bag`, with their definitions.
@@ -791,8 +795,17 @@ pub fn write_run(
         .iter()
         .map(|(name, type_name)| bag.topic(name, type_name, false))
         .collect();
-    let [probability, events, estimate, plan, markers, detections] = slots[..] else {
-        unreachable!("six run topics")
+    let [
+        probability,
+        events,
+        estimate,
+        plan,
+        markers,
+        detections,
+        annotations,
+    ] = slots[..]
+    else {
+        unreachable!("seven run topics")
     };
     for w in &run.replay.scores {
         bag.push(
@@ -885,6 +898,40 @@ pub fn write_run(
             "vision_msgs/msg/Detection2DArray",
             &json!({"header": header(ns, "camera"), "detections": list}),
         )?;
+        // The boxes as Foxglove draws them over the frame with the same stamp: red on a frame
+        // judged fallen, green otherwise, each labelled with its class and score.
+        let rgb = if f.judgement.verdict == super::FrameVerdict::Fallen {
+            [1.0, 0.1, 0.1]
+        } else {
+            [0.1, 0.9, 0.1]
+        };
+        let color = json!({"r": rgb[0], "g": rgb[1], "b": rgb[2], "a": 1.0});
+        let (mut boxes, mut labels) = (Vec::new(), Vec::new());
+        for d in &f.judgement.detections {
+            let [x0, y0, x1, y1] = d.xyxy.map(f64::from);
+            let corner = |x: f64, y: f64| json!({"x": x, "y": y});
+            boxes.push(json!({
+                "timestamp": time_json(ns),
+                "type": 2,
+                "points": [corner(x0, y0), corner(x1, y0), corner(x1, y1), corner(x0, y1)],
+                "outline_color": color,
+                "thickness": 2.0,
+            }));
+            labels.push(json!({
+                "timestamp": time_json(ns),
+                "position": corner(x0, y0),
+                "text": format!("{} {:.2}", d.class_name, d.score),
+                "font_size": 14.0,
+                "text_color": {"r": 1.0, "g": 1.0, "b": 1.0, "a": 1.0},
+                "background_color": color,
+            }));
+        }
+        bag.push(
+            ns,
+            annotations,
+            "foxglove_msgs/msg/ImageAnnotations",
+            &json!({"points": boxes, "texts": labels}),
+        )?;
     }
     Ok(bag.write(folder, storage, compression)?)
 }
@@ -941,7 +988,10 @@ pub struct RecordingTopics {
     pub rssi: RssiSource,
     /// `None`: the recording holds no robot (it is simulated).
     pub odom: Option<String>,
+    /// Where map → odom is (the SLAM drift); `None`: map = odom.
     pub tf: Option<String>,
+    pub map_frame: String,
+    pub odom_frame: String,
     /// `None`: the map comes from elsewhere.
     pub map: Option<String>,
     pub camera: String,
@@ -1045,9 +1095,14 @@ pub fn read_recording(
         }
         Some((id, value, field(&rssi, &topics.rssi.stamp_field)?))
     };
-    let odom = has(&topics.odom)
-        .map(|t| open_topic(&bag, path, &t, &["nav_msgs/msg/Odometry"]))
-        .transpose()?;
+    let odom = has(&topics.odom);
+    if let Some(t) = &odom {
+        open_topic(&bag, path, t, &["nav_msgs/msg/Odometry"])?;
+    }
+    let tf = has(&topics.tf);
+    if let Some(t) = &tf {
+        open_topic(&bag, path, t, &["tf2_msgs/msg/TFMessage"])?;
+    }
     let map = has(&topics.map)
         .map(|t| open_topic(&bag, path, &t, &["nav_msgs/msg/OccupancyGrid"]))
         .transpose()?;
@@ -1060,13 +1115,12 @@ pub fn read_recording(
 
     let mut imu_rows: Vec<(i64, [f64; 6])> = Vec::new();
     let mut rssi_rows: Vec<(i64, BTreeMap<String, f64>)> = Vec::new();
-    let mut poses: Vec<(i64, TrackPose)> = Vec::new();
     let mut grid = None;
     let mut frames: Vec<(i64, Vec<u8>)> = Vec::new();
     let mut info = None;
     let mut counts: BTreeMap<String, usize> = BTreeMap::new();
     let mut names: Vec<&str> = vec![&imu.name, &rssi.name];
-    for t in [&odom, &map, &camera, &scenario].into_iter().flatten() {
+    for t in [&map, &camera, &scenario].into_iter().flatten() {
         names.push(&t.name);
     }
     bag.for_each_message(&names, |m| -> Result<(), RecordingError> {
@@ -1156,37 +1210,6 @@ pub fn read_recording(
                 }
             };
             rssi_rows.push((stamp, readings));
-        } else if let Some(r) = odom.as_ref().filter(|r| r.name == m.topic) {
-            let v = decode(r)?;
-            let get = |p: &str| {
-                FieldPath::compile(&r.decoder, p)
-                    .ok()
-                    .and_then(|f| f.get_one(&v).and_then(Value::as_f64))
-            };
-            let stamp = FieldPath::compile(&r.decoder, "header.stamp")
-                .ok()
-                .and_then(|f| f.get_one(&v).and_then(stamp_ns))
-                .unwrap_or(m.log_time_ns);
-            let q = [
-                get("pose.pose.orientation.x"),
-                get("pose.pose.orientation.y"),
-                get("pose.pose.orientation.z"),
-                get("pose.pose.orientation.w"),
-            ];
-            if let (Some(x), Some(y), [Some(qx), Some(qy), Some(qz), Some(qw)]) =
-                (get("pose.pose.position.x"), get("pose.pose.position.y"), q)
-            {
-                let yaw = crate::align::Transform::new([x, y, 0.0], [qx, qy, qz, qw]).yaw();
-                poses.push((
-                    stamp,
-                    TrackPose {
-                        t_s: 0.0,
-                        x,
-                        y,
-                        yaw,
-                    },
-                ));
-            }
         } else if let Some(r) = map.as_ref().filter(|r| r.name == m.topic) {
             let v = decode(r)?;
             let num = |p: &str| {
@@ -1309,13 +1332,18 @@ pub fn read_recording(
             rssi,
         })
         .collect();
-    poses.sort_by_key(|p| p.0);
-    let track = (!poses.is_empty()).then(|| {
-        poses
-            .into_iter()
-            .map(|(ns, p)| TrackPose { t_s: secs(ns), ..p })
-            .collect()
-    });
+    let track = match &odom {
+        Some(odom) => {
+            let poses = robot_poses(&bag, odom, tf.as_deref(), topics)?;
+            (!poses.is_empty()).then(|| {
+                poses
+                    .into_iter()
+                    .map(|(ns, p)| TrackPose { t_s: secs(ns), ..p })
+                    .collect()
+            })
+        }
+        None => None,
+    };
     frames.sort_by_key(|f| f.0);
     let mut images = HashMap::new();
     let mut frame_list = Vec::with_capacity(frames.len());
@@ -1335,6 +1363,51 @@ pub fn read_recording(
         info,
         messages: counts,
     })
+}
+
+/// The robot's map-frame poses, by `header.stamp`: (map → odom) ∘ (odom → base_link), with
+/// the newest map → odom transform on the TF topic at or before each odometry stamp (none yet:
+/// identity), read by the survey's own extractor.
+fn robot_poses(
+    bag: &Bag,
+    odom: &str,
+    tf: Option<&str>,
+    topics: &RecordingTopics,
+) -> Result<Vec<(i64, TrackPose)>, BagError> {
+    let ex = crate::bag::extract::extract(
+        bag,
+        &crate::bag::extract::ExtractSpec {
+            odom_topic: odom.to_string(),
+            tf_topic: tf.map(str::to_string),
+            map_frame: topics.map_frame.clone(),
+            odom_frame: topics.odom_frame.clone(),
+            rssi: None,
+        },
+    )?;
+    let mut drift = ex.drift;
+    drift.sort_by_key(|d| d.stamp_ns);
+    let mut poses: Vec<(i64, TrackPose)> = ex
+        .odom
+        .iter()
+        .map(|o| {
+            let k = drift.partition_point(|d| d.stamp_ns <= o.stamp_ns);
+            let pose = match k.checked_sub(1) {
+                Some(k) => drift[k].transform.compose(&o.transform),
+                None => o.transform,
+            };
+            (
+                o.stamp_ns,
+                TrackPose {
+                    t_s: 0.0,
+                    x: pose.translation[0],
+                    y: pose.translation[1],
+                    yaw: pose.yaw(),
+                },
+            )
+        })
+        .collect();
+    poses.sort_by_key(|p| p.0);
+    Ok(poses)
 }
 
 /// The IMU messages as a uniform stream in SisFall's units (g, °/s), at the rate their median
@@ -1417,6 +1490,90 @@ mod tests {
             "{}",
             s.channels[0][2]
         );
+    }
+
+    /// A minimal recording: IMU, JSON RSSI, odometry at x = 1 m and a map → odom drift of
+    /// +2 m in x from 1 s on.
+    fn drifting_bag(folder: &Path) {
+        let reg = builtin_registry();
+        let mut w =
+            BagWriter::create(folder, Storage::Mcap, ChunkCompression::Lz4, reg.clone()).unwrap();
+        let mut topic = |name: &str, t: &str| {
+            w.add_topic(TopicSpec {
+                name: name.into(),
+                type_name: t.into(),
+                latched: false,
+            })
+            .unwrap()
+        };
+        let (imu, rssi, odom, tf) = (
+            topic("/imu", "sensor_msgs/msg/Imu"),
+            topic("/rssi", "std_msgs/msg/String"),
+            topic("/odom", "nav_msgs/msg/Odometry"),
+            topic("/tf", "tf2_msgs/msg/TFMessage"),
+        );
+        let mut enc = Encoders::new(reg);
+        let t0 = RECORDING_EPOCH_NS;
+        for i in 0..3 {
+            let ns = t0 + i * 1_000_000_000;
+            let m = enc
+                .encode("sensor_msgs/msg/Imu", &json!({"header": header(ns, "imu")}))
+                .unwrap();
+            w.write(imu, ns, &m).unwrap();
+            let m = enc
+                .encode("std_msgs/msg/String", &json!({"data": "{\"a\": -60}"}))
+                .unwrap();
+            w.write(rssi, ns, &m).unwrap();
+            let m = enc
+                .encode(
+                    "nav_msgs/msg/Odometry",
+                    &json!({"header": header(ns, "odom"), "child_frame_id": "base_link",
+                            "pose": {"pose": pose_json(1.0, 0.0)}}),
+                )
+                .unwrap();
+            w.write(odom, ns, &m).unwrap();
+        }
+        let drift = json!({"transforms": [{"header": header(t0 + 1_000_000_000, "map"),
+            "child_frame_id": "odom",
+            "transform": {"translation": {"x": 2.0}, "rotation": {"w": 1.0}}}]});
+        let m = enc.encode("tf2_msgs/msg/TFMessage", &drift).unwrap();
+        w.write(tf, t0 + 1_000_000_000, &m).unwrap();
+        w.finish().unwrap();
+    }
+
+    #[test]
+    fn recorded_poses_are_odometry_composed_with_the_drift() {
+        let dir = tempfile::tempdir().unwrap();
+        let bag = dir.path().join("b");
+        drifting_bag(&bag);
+        let topics = RecordingTopics {
+            imu: "/imu".into(),
+            rssi: RssiSource {
+                topic: "/rssi".into(),
+                id_field: String::new(),
+                value_field: String::new(),
+                stamp_field: String::new(),
+            },
+            odom: Some("/odom".into()),
+            tf: Some("/tf".into()),
+            map_frame: "map".into(),
+            odom_frame: "odom".into(),
+            map: None,
+            camera: "/camera".into(),
+            scenario: None,
+        };
+        let trial = read_recording(&bag, &topics).unwrap();
+        let xs: Vec<(f64, f64)> = trial.track.unwrap().iter().map(|p| (p.t_s, p.x)).collect();
+        // Before the first drift transform, map = odom; from it on, shifted by 2 m.
+        assert_eq!(xs, [(0.0, 1.0), (1.0, 3.0), (2.0, 3.0)]);
+        assert_eq!(trial.rssi.len(), 3);
+        assert_eq!(trial.rssi[0].rssi["a"], -60.0);
+        // 1 Hz IMU: a stream of three samples at 1 Hz.
+        assert_eq!((trial.stream.rate_hz, trial.stream.len()), (1.0, 3));
+        // Without the TF topic: odometry as it is.
+        let plain = RecordingTopics { tf: None, ..topics };
+        let trial = read_recording(&bag, &plain).unwrap();
+        assert!(trial.track.unwrap().iter().all(|p| p.x == 1.0));
     }
 
     #[test]
