@@ -54,6 +54,7 @@ run "bag/run.sh" bash "$here/bag/run.sh"
 run "heatmap/run.sh" bash "$here/heatmap/run.sh"
 run "localizer/run.sh" bash "$here/localizer/run.sh"
 run "vision/bench.sh" bash "$here/vision/bench.sh"
+run "pipeline/run.sh" bash "$here/pipeline/run.sh"
 skipped=$(grep -v '^keras$' "$BENCH_SKIPS" || true)
 if [ -s "$BENCH_SKIPS" ]; then
   echo "skipped reference sides: $(paste -sd, "$BENCH_SKIPS")"
