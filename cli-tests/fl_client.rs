@@ -636,8 +636,9 @@ fn over_tls_a_node_stays_online_by_its_heartbeat_and_leaves_cleanly_on_sigterm()
     assert_eq!(summary["stopped"], "interrupted");
     let node_id = summary["node_id"].as_u64().unwrap();
     assert_eq!(online_after_25_s, [(node_id, "online".to_string())]);
-    // Leaving deactivated the node and removed the registration it made.
-    assert_eq!(superlink.nodes(), [(node_id, "unregistered".to_string())]);
+    // Leaving deactivated the node; its persistent key stays registered (as flwr's SuperNode
+    // leaves one), so that it can come back.
+    assert_eq!(superlink.nodes(), [(node_id, "offline".to_string())]);
     // Every request went over TLS: a plain-HTTP node is not answered by this SuperLink.
     let o = fl_client(&t, &prep, &superlink.address(), &[])
         .output()
@@ -653,9 +654,22 @@ fn active_node(
     address: &str,
     extra: &[&str],
 ) -> (Child, std::thread::JoinHandle<String>) {
-    let mut node = Command::new(crate::flower::falltool_bin())
-        .args(["fl-client", "--superlink", address, "--key"])
-        .arg(key)
+    active_node_with(prep, Some(key), address, extra)
+}
+
+/// [`active_node`], with or without a persistent key.
+fn active_node_with(
+    prep: &Path,
+    key: Option<&Path>,
+    address: &str,
+    extra: &[&str],
+) -> (Child, std::thread::JoinHandle<String>) {
+    let mut cmd = Command::new(crate::flower::falltool_bin());
+    cmd.args(["fl-client", "--superlink", address]);
+    if let Some(key) = key {
+        cmd.arg("--key").arg(key);
+    }
+    let mut node = cmd
         .arg("--data")
         .arg(prep)
         .args(["--subject", "SA01"])
@@ -717,4 +731,56 @@ fn a_superlink_that_vanishes_under_a_waiting_node_is_retried_then_reported() {
         "{err}"
     );
     assert!((2.0..30.0).contains(&took), "{took} s: {err}");
+}
+
+/// SIGTERMs the node and waits for it; returns its stderr and summary.
+fn leave(node: Child, reader: std::thread::JoinHandle<String>) -> (String, Value) {
+    // SAFETY: kill(2) of the node this test started.
+    unsafe { libc::kill(node.id() as i32, libc::SIGTERM) };
+    let out = node.wait_with_output().unwrap();
+    let err = reader.join().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    (err, serde_json::from_slice(&out.stdout).unwrap())
+}
+
+#[test]
+fn a_node_comes_back_with_its_key_after_leaving_and_after_a_crash() {
+    let Some(venv) = flwr_venv() else { return };
+    let t = CliTest::new();
+    let prep = prep(&t);
+    let superlink = Superlink::start(&t, &venv);
+    let address = superlink.address();
+    let key = t.path("node.pem");
+    let extra = ["--insecure", "--json", "--heartbeat-interval", "10"];
+    // Start, leave, start again with the same key: the same node, online again.
+    let (node, reader) = active_node(&prep, &key, &address, &extra);
+    let (_, first) = leave(node, reader);
+    let id = first["node_id"].as_u64().unwrap();
+    assert_eq!(superlink.nodes(), [(id, "offline".to_string())]);
+    let (node, reader) = active_node(&prep, &key, &address, &extra);
+    assert_eq!(superlink.nodes(), [(id, "online".to_string())]);
+    // A crash leaves the node online; a restart waits until the SuperLink marks it offline
+    // (two heartbeat intervals after its last beat), then activates it.
+    let mut node = node;
+    node.kill().unwrap();
+    node.wait().unwrap();
+    drop(reader);
+    let crashed = Instant::now();
+    let (node, reader) = active_node(&prep, &key, &address, &extra);
+    let waited = crashed.elapsed().as_secs_f64();
+    assert_eq!(superlink.nodes(), [(id, "online".to_string())]);
+    let (err, _) = leave(node, reader);
+    assert!(err.contains("still has this key's node online"), "{err}");
+    assert!((5.0..40.0).contains(&waited), "{waited} s");
+    // Without --key: a fresh key per start, unregistered on leaving, as flwr does.
+    let (node, reader) = active_node_with(&prep, None, &address, &extra);
+    let (_, fresh) = leave(node, reader);
+    let fresh_id = fresh["node_id"].as_u64().unwrap();
+    assert_ne!(fresh_id, id);
+    let nodes = superlink.nodes();
+    assert!(
+        nodes.contains(&(fresh_id, "unregistered".to_string())),
+        "{nodes:?}"
+    );
+    assert!(nodes.contains(&(id, "offline".to_string())), "{nodes:?}");
 }

@@ -147,7 +147,7 @@ complete -c falltool -n "__fish_falltool_using_subcommand fl-train-local" -s h -
 complete -c falltool -n "__fish_falltool_using_subcommand fl-train-local" -s V -l version -d 'Print version'
 complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l superlink -d 'The SuperLink, HOST:PORT: its one HTTP port (flower-superlink --host/--port), the address a Python SuperNode\'s --superlink takes' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l root-certificates -d 'TLS, trusting the CA certificates in this PEM file (cargo feature flower-tls)' -r -F
-complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l key -d 'The node\'s private key (created when missing)' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l key -d 'The node\'s private key, kept across starts (created when missing); the node comes back with it and never unregisters it. Without --key: a fresh key for this start, registered and unregistered again on leaving, as flwr\'s SuperNode does without keys' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l data -d 'sisfall-prep output folder' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l subject -d 'The client: a D_train subject with training windows' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l max-rounds -d 'Leave after answering this many train messages' -r

@@ -33,7 +33,10 @@ pub const FILES: &[FileDoc] = &[
     FileDoc {
         path: "NODE.pem (--key)",
         what: "The node's P-384 private key (PKCS#8 or SEC1 PEM); the SuperLink knows the node by \
-               its public key. Created (mode 0600) when the file does not exist.",
+               its public key. Created (mode 0600) when the file does not exist. The node never \
+               unregisters it, so it can come back with it (after a crash, once the SuperLink has \
+               marked the old node offline, two heartbeat intervals after its last beat). Without \
+               --key the node makes a fresh key for each start and unregisters it on leaving.",
     },
     FileDoc {
         path: "OUT/messages.json (--out)",
@@ -76,9 +79,11 @@ pub struct Args {
     #[arg(long, value_name = "PEM", conflicts_with = "insecure")]
     pub root_certificates: Option<PathBuf>,
 
-    /// The node's private key (created when missing).
+    /// The node's private key, kept across starts (created when missing); the node comes back
+    /// with it and never unregisters it. Without --key: a fresh key for this start, registered
+    /// and unregistered again on leaving, as flwr's SuperNode does without keys.
     #[arg(long, value_name = "NODE.pem")]
-    pub key: PathBuf,
+    pub key: Option<PathBuf>,
 
     /// sisfall-prep output folder.
     #[arg(long, value_name = "DIR")]
@@ -187,6 +192,7 @@ impl Args {
                 max_train_messages: self.max_rounds,
                 when_run_finished: self.exit_when_run_finished,
             },
+            persistent_key: self.key.is_some(),
         })
     }
 
@@ -257,7 +263,10 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
             None
         }
     };
-    let key = node_key(&args.key, ctx)?;
+    let key = match &args.key {
+        Some(path) => node_key(path, ctx)?,
+        None => NodeKey::generate()?,
+    };
     let fleet = Fleet::new(connection, key)?;
     // The SuperLink's flwr release, when it says (recorded as null otherwise).
     let theirs = fleet.check_version()?;
@@ -273,7 +282,13 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
             "flwr release unknown".into()
         }
     };
-    let mut node = SuperNode::connect(fleet, settings)?;
+    let mut node = SuperNode::connect(fleet, settings, &mut |patience| {
+        ctx.info(format!(
+            "the SuperLink still has this key's node online (a restart after a crash?): \
+             waiting up to {:.0} s for it to go offline",
+            patience.as_secs_f64()
+        ))
+    })?;
     ctx.info(format!(
         "fl-client: node {} on the SuperLink at {} ({release}), client {}",
         node.node_id(),

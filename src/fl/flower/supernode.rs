@@ -1,8 +1,9 @@
 //! A Flower SuperNode's life, as flwr 1.42's `start_client_internal` over the HTTP Fleet API
 //! lives it: register the node's key (unless the SuperLink only takes pre-registered nodes), activate,
 //! heartbeat from its own thread, pull one message at a time with its object tree, answer it
-//! through a [`ClientApp`], push the reply and the objects the SuperLink lacks; deactivate (and
-//! unregister what it registered) on the way out.
+//! through a [`ClientApp`], push the reply and the objects the SuperLink lacks; deactivate on the
+//! way out, and unregister a key made for this start alone (a persistent key stays registered,
+//! so that the node can come back with it).
 
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -40,10 +41,37 @@ pub enum NodeError {
         object: String,
         tries: usize,
     },
+    #[error(
+        "the SuperLink at {address} knows this node's key {fingerprint} but did not activate it for {waited:.0} s: another node with this key is online (a second fl-client with the same --key), or the key was unregistered earlier (flwr keeps a removed node's key, which can then never register again): start with another --key, or without --key for a fresh key per start"
+    )]
+    KeyNotActivated {
+        address: String,
+        fingerprint: String,
+        waited: f64,
+    },
     #[error("run {run}: {source}")]
     RunConfig { run: u64, source: RunConfigError },
     #[error("the SuperLink stopped accepting this node's heartbeat: {0}")]
     Heartbeat(String),
+}
+
+impl NodeError {
+    /// Errors that end only the message in hand (flwr's SuperNode logs them and serves on): the
+    /// SuperLink forbids the request (HTTP 403: the run finished or was stopped while the node
+    /// trained, or a run or FAB it will not give this node), an object that never became
+    /// available, or one that does not decode.
+    pub fn ends_only_the_message(&self) -> bool {
+        self.is_forbidden()
+            || matches!(
+                self,
+                NodeError::Object { .. } | NodeError::ObjectUnavailable { .. }
+            )
+    }
+
+    /// HTTP 403: the SuperLink takes nothing more for this message, not even an error reply.
+    fn is_forbidden(&self) -> bool {
+        matches!(self, NodeError::Fleet(FleetError::Api { status: 403, .. }))
+    }
 }
 
 /// What the node needs of the app that answers its messages.
@@ -77,6 +105,10 @@ pub struct NodeSettings {
     /// Pause between pulls that find no message.
     pub poll_interval: Duration,
     pub leave: Leave,
+    /// The node's key is kept across starts (`--key`): as flwr's SuperNode with a persistent
+    /// key, the node never unregisters it. A key made for this start alone is registered and
+    /// unregistered again on the way out, as flwr does without one.
+    pub persistent_key: bool,
 }
 
 /// One answered message.
@@ -131,33 +163,62 @@ pub struct SuperNode {
 
 impl SuperNode {
     /// Registers (where the SuperLink lets nodes register themselves) and activates the node,
-    /// then starts its heartbeat.
-    pub fn connect(fleet: Fleet, settings: NodeSettings) -> Result<Self, NodeError> {
+    /// then starts its heartbeat. A known key whose last node is still online (a restart right
+    /// after a crash) is activated once the SuperLink has marked that node offline, two
+    /// heartbeat intervals after its last beat; `on_wait` hears when that wait begins.
+    pub fn connect(
+        fleet: Fleet,
+        settings: NodeSettings,
+        on_wait: &mut dyn FnMut(Duration),
+    ) -> Result<Self, NodeError> {
         let public_key = fleet.key().public_pem().to_vec();
         let register = proto::RegisterNodeFleetRequest {
             public_key: public_key.clone(),
         };
-        let self_registered =
+        let (self_registered, known_key) =
             match fleet.call::<proto::RegisterNodeFleetResponse>("register-node", &register) {
-                Ok(_) => true,
-                // Registered earlier (this key's last run, or `flwr supernode register`).
-                Err(e) if e.code() == Some(code::PUBLIC_KEY_ALREADY_IN_USE) => false,
-                Err(e) if e.code() == Some(code::SUPERNODE_REGISTRATION_DISABLED) => false,
+                Ok(_) => (true, false),
+                // Registered earlier (this key's last start, or `flwr supernode register`).
+                Err(e) if e.code() == Some(code::PUBLIC_KEY_ALREADY_IN_USE) => (false, true),
+                Err(e) if e.code() == Some(code::SUPERNODE_REGISTRATION_DISABLED) => (false, false),
                 Err(e) => return Err(e.into()),
             };
         let activate = proto::ActivateNodeRequest {
             public_key,
             heartbeat_interval: settings.heartbeat_interval,
         };
-        let node_id = match fleet.call::<proto::ActivateNodeResponse>("activate-node", &activate) {
-            Ok(r) => r.node_id,
-            Err(e) if e.code() == Some(code::NODE_ACTIVATION_FAILED) && !self_registered => {
-                return Err(NodeError::NotRegistered {
-                    address: fleet.address().to_string(),
-                    fingerprint: fleet.key().fingerprint(),
-                });
+        // flwr refuses to activate a node that is still online (code 2004): after a crash the
+        // old registration stays online until two heartbeat intervals after its last beat.
+        let patience = Duration::from_secs_f64(2.0 * settings.heartbeat_interval + 5.0);
+        let retry_every =
+            Duration::from_secs_f64((settings.heartbeat_interval / 4.0).clamp(1.0, 5.0));
+        let started = Instant::now();
+        let mut told = false;
+        let node_id = loop {
+            match fleet.call::<proto::ActivateNodeResponse>("activate-node", &activate) {
+                Ok(r) => break r.node_id,
+                Err(e) if e.code() == Some(code::NODE_ACTIVATION_FAILED) && known_key => {
+                    if started.elapsed() >= patience {
+                        return Err(NodeError::KeyNotActivated {
+                            address: fleet.address().to_string(),
+                            fingerprint: fleet.key().fingerprint(),
+                            waited: started.elapsed().as_secs_f64(),
+                        });
+                    }
+                    if !told {
+                        on_wait(patience);
+                        told = true;
+                    }
+                    std::thread::sleep(retry_every);
+                }
+                Err(e) if e.code() == Some(code::NODE_ACTIVATION_FAILED) && !self_registered => {
+                    return Err(NodeError::NotRegistered {
+                        address: fleet.address().to_string(),
+                        fingerprint: fleet.key().fingerprint(),
+                    });
+                }
+                Err(e) => return Err(e.into()),
             }
-            Err(e) => return Err(e.into()),
         };
         let fleet = Arc::new(fleet);
         let heartbeat = Heartbeat::start(fleet.clone(), node_id, settings.heartbeat_interval);
@@ -241,42 +302,26 @@ impl SuperNode {
             let start = Instant::now();
             let metadata = message.metadata.unwrap_or_default();
             let run = metadata.run_id;
-            // A run whose config cannot be read gets error replies, as an app failure would.
-            let config = match self.run_config(run) {
-                Ok(Some(config)) => Ok(config),
-                Ok(None) => continue,
-                Err(e @ NodeError::RunConfig { .. }) => Err(e.to_string()),
-                Err(e) => return Err(e),
-            };
-            let Some(Received {
-                content,
-                bytes: bytes_pulled,
-            }) = self.receive(&metadata, &tree)?
-            else {
-                continue;
-            };
-            let app_start = Instant::now();
-            let result = match (content, config) {
-                (Ok(content), Ok(config)) => {
-                    app.handle(run, &config, &metadata.message_type, &content)
-                }
-                (Err(error), _) => Err(format!("the message carries an error: {}", error.reason)),
-                (_, Err(why)) => Err(why),
-            };
-            let app_seconds = app_start.elapsed().as_secs_f64();
-            let (reply, report, error) = match result {
-                Ok((content, report)) => (Ok(content), Some(report), None),
-                Err(why) => (
-                    Err(proto::Error {
-                        code: CLIENT_APP_RAISED_EXCEPTION,
-                        reason: why.clone(),
-                    }),
-                    None,
-                    Some(why),
-                ),
-            };
-            let bytes_pushed =
-                self.reply(&metadata, reply.as_ref().map_err(Clone::clone), app_seconds)?;
+            let (report, error, app_seconds, bytes_pulled, bytes_pushed) =
+                match self.answer(app, &metadata, &tree) {
+                    Ok(Some(a)) => a,
+                    // The run is no longer running: its message is dropped.
+                    Ok(None) => continue,
+                    // flwr's SuperNode drops a message it cannot serve and serves on; so does
+                    // this node, replying with the error where the run still takes a reply.
+                    Err(e) if e.ends_only_the_message() => {
+                        let why = e.to_string();
+                        if !e.is_forbidden() {
+                            let reply = proto::Error {
+                                code: CLIENT_APP_RAISED_EXCEPTION,
+                                reason: why.clone(),
+                            };
+                            let _ = self.reply(&metadata, Err(reply), 0.0);
+                        }
+                        (None, Some(format!("dropped: {why}")), 0.0, 0, 0)
+                    }
+                    Err(e) => return Err(e),
+                };
             let entry = Answered {
                 run_id: run,
                 group_id: metadata.group_id.clone(),
@@ -307,6 +352,59 @@ impl SuperNode {
                 }
             }
         }
+    }
+
+    /// Serves one message: its run's config, its objects, the app, the reply. `None` when the
+    /// run is no longer running.
+    #[allow(clippy::type_complexity)]
+    fn answer<A: ClientApp>(
+        &mut self,
+        app: &mut A,
+        metadata: &proto::Metadata,
+        tree: &proto::ObjectTree,
+    ) -> Result<Option<(Option<A::Report>, Option<String>, f64, usize, usize)>, NodeError> {
+        let run = metadata.run_id;
+        // A run whose config cannot be read gets error replies, as an app failure would.
+        let config = match self.run_config(run) {
+            Ok(Some(config)) => Ok(config),
+            Ok(None) => return Ok(None),
+            Err(e @ NodeError::RunConfig { .. }) => Err(e.to_string()),
+            Err(e) => return Err(e),
+        };
+        let Some(Received {
+            content,
+            bytes: bytes_pulled,
+        }) = self.receive(metadata, tree)?
+        else {
+            return Ok(None);
+        };
+        let app_start = Instant::now();
+        let result = match (content, config) {
+            (Ok(content), Ok(config)) => app.handle(run, &config, &metadata.message_type, &content),
+            (Err(error), _) => Err(format!("the message carries an error: {}", error.reason)),
+            (_, Err(why)) => Err(why),
+        };
+        let app_seconds = app_start.elapsed().as_secs_f64();
+        let (reply, report, error) = match result {
+            Ok((content, report)) => (Ok(content), Some(report), None),
+            Err(why) => (
+                Err(proto::Error {
+                    code: CLIENT_APP_RAISED_EXCEPTION,
+                    reason: why.clone(),
+                }),
+                None,
+                Some(why),
+            ),
+        };
+        let bytes_pushed =
+            self.reply(metadata, reply.as_ref().map_err(Clone::clone), app_seconds)?;
+        Ok(Some((
+            report,
+            error,
+            app_seconds,
+            bytes_pulled,
+            bytes_pushed,
+        )))
     }
 
     /// The run's fused config, fetched once per run; None when the run is no longer running
@@ -500,7 +598,7 @@ impl Drop for SuperNode {
             "deactivate-node",
             &proto::DeactivateNodeRequest { node_id },
         );
-        if self.self_registered {
+        if self.self_registered && !self.settings.persistent_key {
             let _ = (self.fleet).call_once::<proto::UnregisterNodeFleetResponse>(
                 "unregister-node",
                 &proto::UnregisterNodeFleetRequest { node_id },
@@ -576,5 +674,55 @@ impl Heartbeat {
         *lock.lock().unwrap_or_else(|e| e.into_inner()) = true;
         cvar.notify_all();
         let _ = self.handle.join();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn api(status: u16, code: Option<i64>) -> NodeError {
+        NodeError::Fleet(FleetError::Api {
+            rpc: "push-messages".into(),
+            status,
+            code,
+            detail: String::new(),
+        })
+    }
+
+    /// What flwr's SuperNode rides out ends only the message in hand; what means the node
+    /// cannot go on (the SuperLink gone, the node's signature refused) ends the node.
+    #[test]
+    fn faults_of_one_message_do_not_end_the_node() {
+        // The run finished or was stopped while the node trained (push-messages, push-object).
+        assert!(api(403, Some(code::RUN_STATUS_NOT_ALLOWED)).ends_only_the_message());
+        // Any other refusal of a run or FAB to this node.
+        assert!(api(403, None).ends_only_the_message());
+        let unavailable = NodeError::ObjectUnavailable {
+            message: "m".into(),
+            object: "o".into(),
+            tries: 600,
+        };
+        assert!(unavailable.ends_only_the_message());
+        let malformed = NodeError::Object {
+            message: "m".into(),
+            source: ObjectError::Malformed {
+                id: "o".into(),
+                why: "not an ArrayRecord".into(),
+            },
+        };
+        assert!(malformed.ends_only_the_message());
+        // Forbidden: no error reply is attempted; an object that never came: one is.
+        assert!(api(403, None).is_forbidden() && !unavailable.is_forbidden());
+        assert!(!api(500, None).ends_only_the_message());
+        assert!(!api(412, Some(code::NODE_ACTIVATION_FAILED)).ends_only_the_message());
+        let gone = NodeError::Fleet(FleetError::Unreachable {
+            address: "a".into(),
+            waited: 1.0,
+            attempts: 2,
+            last: "refused".into(),
+        });
+        assert!(!gone.ends_only_the_message());
+        assert!(!NodeError::Heartbeat("unknown node".into()).ends_only_the_message());
     }
 }
