@@ -305,6 +305,10 @@ fn main() {
     windows_seeds(&mut seeds);
     model_seeds(&mut seeds, &sample.join("pipeline/detector/config.json"));
     scene_classifier_seeds(&mut seeds);
+    flower_seeds(
+        &mut seeds,
+        &sample.parent().unwrap_or(Path::new(".")).join("flower"),
+    );
 
     for (target, n) in &seeds.counts {
         println!("{target}: {n} seeds");
@@ -387,5 +391,64 @@ fn scene_classifier_seeds(seeds: &mut Seeds) {
                 &json.as_bytes()[..json.len().min(64 << 10)],
             );
         }
+    }
+}
+
+/// Flower's inputs to fl-client: a reply's objects (falltool's own deflation of a message with
+/// arrays, metrics and configs), the FAB of falltool's Flower App (its pyproject.toml zipped),
+/// and a PullMessages answer holding a message and its object tree.
+fn flower_seeds(seeds: &mut Seeds, app: &Path) {
+    use falltool::fl::flower::objects::{ArrayData, Record, RecordDict, Value, deflate_message};
+    use falltool::fl::flower::proto;
+    use falltool::fuzzing::encode_flower_objects;
+    use prost::Message as _;
+    let content = RecordDict(vec![
+        (
+            "arrays".into(),
+            Record::Arrays(vec![(
+                "lstm0.w_ih".into(),
+                ArrayData::numpy_f32(&[2], vec![0, 0, 128, 63, 0, 0, 0, 64]),
+            )]),
+        ),
+        (
+            "metrics".into(),
+            Record::Metrics(vec![("num-examples".into(), Value::Sint(7))]),
+        ),
+        (
+            "config".into(),
+            Record::Configs(vec![
+                ("lr".into(), Value::Double(0.01)),
+                ("subject".into(), Value::Str("SA01".into())),
+            ]),
+        ),
+    ]);
+    seeds.add(
+        "flower_objects",
+        "train-reply",
+        &encode_flower_objects(&content),
+    );
+    if let Ok(pyproject) = std::fs::read(app.join("pyproject.toml")) {
+        let mut zip = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+        let opts = zip::write::SimpleFileOptions::default()
+            .compression_method(zip::CompressionMethod::Deflated);
+        if zip.start_file("pyproject.toml", opts).is_ok() {
+            use std::io::Write as _;
+            let _ = zip.write_all(&pyproject);
+            if let Ok(cursor) = zip.finish() {
+                seeds.add("flower_fab", "falltool-flower", &cursor.into_inner());
+            }
+        }
+    }
+    if let Ok((metadata, deflated)) = deflate_message(proto::Metadata::default(), Ok(&content)) {
+        let pulled = proto::PullMessagesResponse {
+            messages_list: vec![proto::Message {
+                metadata: Some(metadata),
+                content: None,
+                error: None,
+            }],
+            message_object_trees: vec![deflated.tree],
+            ..Default::default()
+        };
+        seeds.add("flower_pull", "train-message", &pulled.encode_to_vec());
     }
 }

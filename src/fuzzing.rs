@@ -44,6 +44,9 @@ pub const TARGETS: &[(&str, Entry)] = &[
     ("windows_parquet", windows_parquet),
     ("detector_model", detector_model),
     ("scene_classifier", scene_classifier),
+    ("flower_objects", flower_objects),
+    ("flower_fab", flower_fab),
+    ("flower_pull", flower_pull),
 ];
 
 /// The entry point of target `name`.
@@ -553,6 +556,57 @@ pub fn scene_classifier(data: &[u8]) {
     };
     if classifier.features() == FEATURE_NAMES.len() {
         let _ = classifier.is_fallen(&[0.5; FEATURE_NAMES.len()]);
+    }
+}
+
+/// A message's objects as fl-client receives them (one object's content per part, the
+/// message itself last), packed with [`join`]; what [`encode_flower_objects`] writes.
+pub fn flower_objects(data: &[u8]) {
+    use crate::fl::flower::objects;
+    let contents: Vec<&[u8]> = parts(data, 4096)
+        .into_iter()
+        .filter(|p| !p.is_empty())
+        .collect();
+    let store: objects::Store = contents
+        .iter()
+        .map(|c| (objects::object_id(c), c.to_vec()))
+        .collect();
+    if let Some(last) = contents.last() {
+        let _ = objects::inflate_message(&store, &objects::object_id(last));
+    }
+}
+
+/// The objects of a message with `content`, packed for [`flower_objects`].
+pub fn encode_flower_objects(content: &crate::fl::flower::objects::RecordDict) -> Vec<u8> {
+    use crate::fl::flower::{objects, proto};
+    let Ok((_, deflated)) = objects::deflate_message(proto::Metadata::default(), Ok(content))
+    else {
+        return Vec::new();
+    };
+    // Children come before parents: the message object is the last.
+    let files: Vec<&[u8]> = deflated
+        .objects
+        .iter()
+        .map(|o| o.content.as_slice())
+        .collect();
+    join(&files)
+}
+
+/// A run's FAB (a zip holding the Flower App's pyproject.toml), fused into the run config as
+/// fl-client fuses it, with no overrides.
+pub fn flower_fab(data: &[u8]) {
+    let _ = crate::fl::flower::run_config::RunConfig::fuse(data, &Default::default());
+}
+
+/// A PullMessages answer as the SuperLink sends it (protobuf), and the object ids of its
+/// trees, which the node then pulls.
+pub fn flower_pull(data: &[u8]) {
+    use crate::fl::flower::{objects, proto};
+    use prost::Message as _;
+    if let Ok(pulled) = proto::PullMessagesResponse::decode(data) {
+        for tree in &pulled.message_object_trees {
+            let _ = objects::tree_ids(tree);
+        }
     }
 }
 

@@ -568,6 +568,28 @@ fn named_children(id: &str, d: &Decoded) -> Result<Vec<(String, String)>, Object
     Ok(out)
 }
 
+/// Room for an `np.save` header beyond the data (version 1 headers are at most 65,545 bytes).
+const NPY_HEADER_ROOM: usize = 65_546;
+
+/// The most bytes an Array of `dtype` and `shape` can hold: its elements (numpy's sizes; 16 per
+/// element for a dtype this node does not know) and an `np.save` header. `None` for a shape
+/// that is not a size (a negative dimension, or more bytes than the address space).
+pub fn array_byte_cap(dtype: &str, shape: &[i64]) -> Option<usize> {
+    let element = match dtype.trim_start_matches(['<', '>', '=', '|']) {
+        "bool" | "int8" | "uint8" | "i1" | "u1" | "b1" => 1,
+        "float16" | "int16" | "uint16" | "f2" | "i2" | "u2" => 2,
+        "float32" | "int32" | "uint32" | "f4" | "i4" | "u4" => 4,
+        "float64" | "int64" | "uint64" | "complex64" | "f8" | "i8" | "u8" | "c8" => 8,
+        _ => 16,
+    };
+    shape
+        .iter()
+        .try_fold(element, |acc: usize, &d| {
+            acc.checked_mul(usize::try_from(d).ok()?)
+        })?
+        .checked_add(NPY_HEADER_ROOM)
+}
+
 fn inflate_array(store: &Store, id: &str, parent: &str) -> Result<ArrayData, ObjectError> {
     let d = fetch(store, id, parent, "Array")?;
     #[derive(serde::Deserialize)]
@@ -579,7 +601,30 @@ fn inflate_array(store: &Store, id: &str, parent: &str) -> Result<ArrayData, Obj
     }
     let meta: Meta = serde_json::from_slice(d.body)
         .map_err(|e| malformed(id, format!("Array metadata: {e}")))?;
-    let mut data = Vec::new();
+    // The chunk list may name one chunk any number of times: 1 MB of JSON could demand
+    // terabytes. Nothing beyond what the shape and dtype imply is assembled.
+    let cap = array_byte_cap(&meta.dtype, &meta.shape).ok_or_else(|| {
+        malformed(
+            id,
+            format!("shape {:?} of {} is not a size", meta.shape, meta.dtype),
+        )
+    })?;
+    let mut listed = 0usize;
+    for &index in &meta.arraychunk_ids {
+        let chunk_id = (d.children.get(index))
+            .ok_or_else(|| malformed(id, format!("chunk index {index} beyond its children")))?;
+        listed = listed.saturating_add(store.get(*chunk_id).map_or(0, Vec::len));
+        if listed > cap {
+            return Err(malformed(
+                id,
+                format!(
+                    "its chunks hold more than the {cap} bytes a {} array of shape {:?} can take",
+                    meta.dtype, meta.shape
+                ),
+            ));
+        }
+    }
+    let mut data = Vec::with_capacity(listed);
     for &index in &meta.arraychunk_ids {
         let chunk_id = (d.children.get(index))
             .ok_or_else(|| malformed(id, format!("chunk index {index} beyond its children")))?;
@@ -769,6 +814,52 @@ mod tests {
         assert_eq!(deflated.objects.len(), 7);
         assert_eq!(tree_ids(&deflated.tree).len(), 7);
         assert_eq!(tree_ids(&deflated.tree).last(), Some(&deflated.message_id));
+    }
+
+    #[test]
+    fn an_array_listing_one_chunk_over_and_over_is_refused_before_it_is_assembled() {
+        assert_eq!(
+            array_byte_cap("float32", &[2, 3]),
+            Some(24 + NPY_HEADER_ROOM)
+        );
+        assert_eq!(array_byte_cap("<f8", &[10]), Some(80 + NPY_HEADER_ROOM));
+        assert_eq!(array_byte_cap("float32", &[-1, 3]), None);
+        assert_eq!(array_byte_cap("float64", &[i64::MAX, 4]), None);
+        // A 1 MiB chunk listed 2^20 times: 1 TiB, for an array of 4 floats.
+        let chunk = encode("ArrayChunk", &[], &vec![0u8; 1 << 20]);
+        let indices = vec!["0"; 1 << 20].join(", ");
+        let body = format!(
+            "{{\"dtype\": \"float32\", \"shape\": [4], \"stype\": \"numpy.ndarray\", \"arraychunk_ids\": [{indices}]}}"
+        );
+        let array = encode("Array", std::slice::from_ref(&chunk.id), body.as_bytes());
+        let store: Store = [
+            (chunk.id.clone(), chunk.content.clone()),
+            (array.id.clone(), array.content.clone()),
+        ]
+        .into_iter()
+        .collect();
+        let err = inflate_array(&store, &array.id, "record")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("more than the 65562 bytes a float32 array of shape [4]"),
+            "{err}"
+        );
+        // The same chunk listed once fits an array of its size.
+        let body = format!(
+            "{{\"dtype\": \"uint8\", \"shape\": [{}], \"stype\": \"numpy.ndarray\", \"arraychunk_ids\": [0]}}",
+            1 << 20
+        );
+        let array = encode("Array", std::slice::from_ref(&chunk.id), body.as_bytes());
+        let mut store = store;
+        store.insert(array.id.clone(), array.content.clone());
+        assert_eq!(
+            inflate_array(&store, &array.id, "record")
+                .unwrap()
+                .data
+                .len(),
+            1 << 20
+        );
     }
 
     #[test]

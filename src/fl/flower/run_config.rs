@@ -14,6 +14,10 @@ pub enum RunConfigError {
     Zip(String),
     #[error("the run's FAB has no pyproject.toml")]
     NoPyproject,
+    #[error("the FAB's pyproject.toml is larger than {MAX_PYPROJECT_BYTES} bytes")]
+    PyprojectTooLarge,
+    #[error("the FAB the SuperLink sent hashes to {actual}, not to the run's FAB hash {expected}")]
+    FabHash { expected: String, actual: String },
     #[error("the FAB's pyproject.toml: {0}")]
     Toml(String),
     #[error("run config key {key}: {why}")]
@@ -93,14 +97,41 @@ fn scalar_value(s: &proto::Scalar) -> Option<Value> {
     })
 }
 
+/// A Flower App's pyproject.toml is a few KB; reading stops past this, whatever the zip says
+/// (a zip bomb inflates one small entry to gigabytes).
+pub const MAX_PYPROJECT_BYTES: u64 = 1 << 20;
+
+/// Checks that `fab` is the FAB the run names: flwr's FAB hash is the SHA-256 of its bytes.
+pub fn check_fab_hash(fab: &[u8], expected: &str) -> Result<(), RunConfigError> {
+    use sha2::Digest;
+    let actual: String = sha2::Sha256::digest(fab)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
+    if actual.eq_ignore_ascii_case(expected) {
+        Ok(())
+    } else {
+        Err(RunConfigError::FabHash {
+            expected: expected.to_string(),
+            actual,
+        })
+    }
+}
+
 fn defaults(fab: &[u8]) -> Result<BTreeMap<String, Value>, RunConfigError> {
     let mut zip = zip::ZipArchive::new(std::io::Cursor::new(fab))
         .map_err(|e| RunConfigError::Zip(e.to_string()))?;
     let mut text = String::new();
-    (zip.by_name("pyproject.toml"))
-        .map_err(|_| RunConfigError::NoPyproject)?
+    let entry = zip
+        .by_name("pyproject.toml")
+        .map_err(|_| RunConfigError::NoPyproject)?;
+    entry
+        .take(MAX_PYPROJECT_BYTES + 1)
         .read_to_string(&mut text)
         .map_err(|e| RunConfigError::Zip(e.to_string()))?;
+    if text.len() as u64 > MAX_PYPROJECT_BYTES {
+        return Err(RunConfigError::PyprojectTooLarge);
+    }
     let doc: toml::Table = text
         .parse()
         .map_err(|e: toml::de::Error| RunConfigError::Toml(e.to_string()))?;
@@ -162,6 +193,28 @@ mod tests {
         w.write_all(pyproject.as_bytes()).unwrap();
         w.finish().unwrap();
         buf.into_inner()
+    }
+
+    #[test]
+    fn a_zip_bomb_pyproject_is_refused_and_the_fab_hash_is_checked() {
+        // 64 MiB of blanks deflate to about 64 KiB; reading stops past 1 MiB.
+        let huge = format!("{}[tool.flwr.app.config]\nx = 1\n", " ".repeat(64 << 20));
+        let bomb = fab(&huge);
+        assert!(bomb.len() < 1 << 20, "{}", bomb.len());
+        let err = RunConfig::fuse(&bomb, &BTreeMap::new()).unwrap_err();
+        assert!(matches!(err, RunConfigError::PyprojectTooLarge), "{err}");
+        let good = fab("[tool.flwr.app.config]\nx = 1\n");
+        use sha2::Digest;
+        let hash: String = sha2::Sha256::digest(&good)
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect();
+        assert!(check_fab_hash(&good, &hash).is_ok());
+        let err = check_fab_hash(&bomb, &hash).unwrap_err().to_string();
+        assert!(
+            err.contains(&format!("not to the run's FAB hash {hash}")),
+            "{err}"
+        );
     }
 
     #[test]

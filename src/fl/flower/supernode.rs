@@ -16,6 +16,10 @@ use super::objects::{self, ObjectError, RecordDict, Store};
 use super::proto;
 use super::run_config::{RunConfig, RunConfigError};
 
+/// The most bytes of objects one message may bring (the paper's autoencoder is well under
+/// 1 MiB; a home device has a few GiB of memory).
+pub const MAX_MESSAGE_BYTES: usize = 256 << 20;
+
 /// flwr's `ErrorCode.CLIENT_APP_RAISED_EXCEPTION`, sent when the app fails on a message.
 const CLIENT_APP_RAISED_EXCEPTION: i64 = 2;
 
@@ -51,6 +55,10 @@ pub enum NodeError {
     },
     #[error("run {run}: {source}")]
     RunConfig { run: u64, source: RunConfigError },
+    #[error("message {message}: the SuperLink did not store the reply's object {object}")]
+    NotStored { message: String, object: String },
+    #[error("message {message}: its objects exceed {MAX_MESSAGE_BYTES} bytes")]
+    TooLarge { message: String },
     #[error("the SuperLink stopped accepting this node's heartbeat: {0}")]
     Heartbeat(String),
 }
@@ -64,7 +72,10 @@ impl NodeError {
         self.is_forbidden()
             || matches!(
                 self,
-                NodeError::Object { .. } | NodeError::ObjectUnavailable { .. }
+                NodeError::Object { .. }
+                    | NodeError::ObjectUnavailable { .. }
+                    | NodeError::NotStored { .. }
+                    | NodeError::TooLarge { .. }
             )
     }
 
@@ -435,6 +446,8 @@ impl SuperNode {
         )?;
         let overrides = info.override_config.into_iter().collect();
         let content = fab.fab.unwrap_or_default().content;
+        super::run_config::check_fab_hash(&content, &info.fab_hash)
+            .map_err(|source| NodeError::RunConfig { run, source })?;
         let config = RunConfig::fuse(&content, &overrides)
             .map_err(|source| NodeError::RunConfig { run, source })?;
         self.runs.insert(run, config.clone());
@@ -490,6 +503,9 @@ impl SuperNode {
                 tries += 1;
                 if got.object_found && got.object_available {
                     bytes += got.object_content.len();
+                    if bytes > MAX_MESSAGE_BYTES {
+                        return Err(NodeError::TooLarge { message });
+                    }
                     store.insert(id.clone(), got.object_content);
                     break;
                 }
@@ -573,7 +589,7 @@ impl SuperNode {
                 continue;
             }
             bytes += object.content.len();
-            self.fleet.call::<proto::PushObjectResponse>(
+            let pushed_object = self.fleet.call::<proto::PushObjectResponse>(
                 "push-object",
                 &proto::PushObjectRequest {
                     node: self.node(),
@@ -583,6 +599,12 @@ impl SuperNode {
                     session_id: pushed.session_id.clone(),
                 },
             )?;
+            if !pushed_object.stored {
+                return Err(NodeError::NotStored {
+                    message: to.message_id.clone(),
+                    object: object.id.clone(),
+                });
+            }
         }
         Ok(bytes)
     }
