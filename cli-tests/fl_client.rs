@@ -784,3 +784,117 @@ fn a_node_comes_back_with_its_key_after_leaving_and_after_a_crash() {
     );
     assert!(nodes.contains(&(id, "offline".to_string())), "{nodes:?}");
 }
+
+/// A stock FedAvg ServerApp (`cli-tests/fixtures/stock_fedavg_app`: Flower's own strategy,
+/// none of falltool's run-config keys, `lr` in its train config) drives a native fl-client
+/// (SA01) and a Python SuperNode with falltool's ClientApp (SE06): both train with the
+/// paper's settings and the stock `lr`, and the global weights are FedAvg of the updates
+/// fl-train-local computes for them.
+#[test]
+fn a_stock_fedavg_serverapp_drives_native_and_python_nodes() {
+    let Some(venv) = flwr_venv() else { return };
+    let t = CliTest::new();
+    let prep = prep(&t);
+    // The app: the stock ServerApp, and falltool's ClientApp for the Python node.
+    let app = t.path("stock-app");
+    std::fs::create_dir_all(app.join("falltool_flower")).unwrap();
+    let fixture = repo().join("cli-tests/fixtures/stock_fedavg_app");
+    for f in ["pyproject.toml", "stock_server.py"] {
+        std::fs::copy(fixture.join(f), app.join(f)).unwrap();
+    }
+    for f in ["__init__.py", "client_app.py", "falltool.py"] {
+        std::fs::copy(
+            repo().join("flower/falltool_flower").join(f),
+            app.join("falltool_flower").join(f),
+        )
+        .unwrap();
+    }
+    let o = t
+        .cmd()
+        .args(["fl-train-local", "--quiet", "--init", "--npy", "--data"])
+        .arg(&prep)
+        .args(["--out", "init"])
+        .output()
+        .unwrap();
+    crate::common::assert_success(&o);
+    let superlink = Superlink::start(&t, &venv);
+    let address = superlink.address();
+    let (native, reader) = active_node(
+        &prep,
+        &t.path("node.pem"),
+        &address,
+        &["--insecure", "--exit-when-run-finished", "--json"],
+    );
+    let python_port = TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let log = std::fs::File::create(t.path("supernode-SE06.log")).unwrap();
+    let node_config = format!(
+        "data=\"{}\" subject=\"SE06\" falltool=\"{}\"",
+        prep.display(),
+        crate::flower::falltool_bin().display()
+    );
+    let mut python = Command::new("timeout")
+        .arg("300")
+        .arg(venv.join("bin/flower-supernode"))
+        .args(["--insecure", "--superlink", &address, "--host", "127.0.0.1"])
+        .args([
+            "--port",
+            &python_port.to_string(),
+            "--node-config",
+            &node_config,
+        ])
+        .env("FLWR_HOME", t.path("flwr-home"))
+        .env(
+            "PATH",
+            format!("{}:/usr/bin:/bin", venv.join("bin").display()),
+        )
+        .stdout(Stdio::from(log.try_clone().unwrap()))
+        .stderr(Stdio::from(log))
+        .spawn()
+        .unwrap();
+    let out = t.path("stock-out");
+    let run_config = format!(
+        "init=\"{}\" out=\"{}\"",
+        t.path("init/arrays").display(),
+        out.display()
+    );
+    let submitted = Command::new(venv.join("bin/flwr"))
+        .arg("run")
+        .arg(&app)
+        .args(["test", "--format", "json", "--run-config", &run_config])
+        .env("FLWR_HOME", t.path("flwr-home"))
+        .env(
+            "PATH",
+            format!("{}:/usr/bin:/bin", venv.join("bin").display()),
+        )
+        .output()
+        .unwrap();
+    assert!(
+        submitted.status.success(),
+        "flwr run: {}",
+        stderr(&submitted)
+    );
+    let deadline = Instant::now() + Duration::from_secs(240);
+    while !out.join("rounds/001").is_dir() {
+        assert!(
+            Instant::now() < deadline,
+            "no round after 240 s; SE06: {}",
+            std::fs::read_to_string(t.path("supernode-SE06.log")).unwrap_or_default()
+        );
+        std::thread::sleep(Duration::from_millis(500));
+    }
+    // The native node leaves with the finished run and answered cleanly.
+    let summary = native.wait_with_output().unwrap();
+    let err = reader.join().unwrap();
+    assert_eq!(summary.status.code(), Some(0), "{err}");
+    let _ = python.kill();
+    let _ = python.wait();
+    let (arch, updates) =
+        crate::flower::recomputed_updates(&t, &prep, &out, 1, &["--learning-rate", "0.0005"]);
+    let global =
+        falltool::fl::model::autoencoder_from_npy_dir(&arch, &out.join("rounds/001")).unwrap();
+    crate::flower::assert_flower_fedavg(&global, &updates);
+}

@@ -26,8 +26,16 @@ TRAINING_FLAGS = (
 )
 
 
-def node_args(context: Context) -> list[str]:
-    """--data and --subject from the SuperNode's node-config, and the run's training flags."""
+# Keys of a message's config record that Flower's own strategies send (a stock FedAvg's
+# train_config), with the fl-train-local flag each sets; they win over the run config.
+MESSAGE_FLAGS = {"lr": "learning-rate", "local-epochs": "local-epochs"}
+
+
+def node_args(context: Context, config: ConfigRecord | None = None) -> list[str]:
+    """--data and --subject from the SuperNode's node-config, and the training flags: the
+    message's strategy keys, else the run config's, else fl-train-local's own defaults (the
+    paper's, as flower/pyproject.toml), so that any ServerApp sending the autoencoder's arrays
+    can drive the node."""
     missing = [k for k in ("data", "subject") if k not in context.node_config]
     if missing:
         raise falltool.FalltoolError(
@@ -37,8 +45,12 @@ def node_args(context: Context) -> list[str]:
         )
     args = ["--data", str(context.node_config["data"])]
     args += ["--subject", str(context.node_config["subject"])]
-    for key in TRAINING_FLAGS:
-        args += [f"--{key}", str(context.run_config[key])]
+    flags = {key: context.run_config[key] for key in TRAINING_FLAGS if key in context.run_config}
+    for key, flag in MESSAGE_FLAGS.items():
+        if config is not None and key in config:
+            flags[flag] = config[key]
+    for flag, value in flags.items():
+        args += [f"--{flag}", str(value)]
     return args
 
 
@@ -51,9 +63,9 @@ def local_step(msg: Message, context: Context, scratch: Path, extra: list[str]) 
     """Runs fl-train-local on the message's arrays inside `scratch`; returns its --out."""
     falltool.write_arrays(msg.content["arrays"], scratch / "global")
     config = msg.content["config"]
-    server_round = int(config["server-round"]) + int(context.run_config["round-offset"])
+    server_round = int(config["server-round"]) + int(context.run_config.get("round-offset", 0))
     out = scratch / "out"
-    args = ["fl-train-local", *node_args(context), "--global", str(scratch / "global")]
+    args = ["fl-train-local", *node_args(context, config), "--global", str(scratch / "global")]
     args += ["--round", str(server_round), "--out", str(out), *extra]
     falltool.run(falltool.binary(context), args)
     return out

@@ -1,7 +1,7 @@
 //! falltool's ClientApp, natively: what `flower/falltool_flower/client_app.py` does with a
 //! message, without Python. A `train` message's `arrays` are the global weights and its
 //! `config` the round (`server-round`, plus the run config's `round-offset`) and FedProx's
-//! `proximal-mu`; the reply carries the updated `arrays`, `metrics` (`num-examples`,
+//! `proximal-mu` (and a stock strategy's `lr` and `local-epochs`); the reply carries the updated `arrays`, `metrics` (`num-examples`,
 //! `train-loss`) and `client` (`subject`, `client-index`). An `evaluate` message replies with
 //! `metrics` (`num-examples`, `reconstruction-mse`) and `client`.
 
@@ -34,8 +34,59 @@ pub enum AppError {
     MessageType(String),
 }
 
-/// The run config's client-side keys, as the Flower App's pyproject.toml names them.
+/// The client-side keys of falltool's Flower App with their defaults (the paper's, as in
+/// `flower/pyproject.toml` and fl-train-local's flags): what a node uses when the run's
+/// ServerApp is not falltool's and its run config lacks them.
+pub fn client_defaults() -> Vec<(&'static str, Value)> {
+    vec![
+        ("local-epochs", Value::Sint(1)),
+        ("batch-size", Value::Sint(256)),
+        ("learning-rate", Value::Double(1e-4)),
+        ("seed", Value::Sint(42)),
+        ("l2", Value::Double(0.0)),
+        ("lstm-units", Value::Sint(64)),
+        ("latent-units", Value::Sint(32)),
+        ("autoencoder-windows", Value::Str("adl".into())),
+        ("round-offset", Value::Sint(0)),
+    ]
+}
+
+/// A message's `config` record keys that Flower's own strategies send (`train_config` of a
+/// stock FedAvg), which win over the run config for that message: `lr` and `local-epochs`
+/// (`proximal-mu`, FedProx's, is read where the step is taken).
+pub fn message_settings(
+    run: &LocalSettings,
+    config: &[(String, Value)],
+) -> Result<LocalSettings, AppError> {
+    let mut settings = run.clone();
+    for (key, value) in config {
+        match key.as_str() {
+            "lr" => {
+                settings.learning_rate = value.as_f64().ok_or_else(|| AppError::ConfigKey {
+                    key: "lr",
+                    why: format!("{value:?} is not a number"),
+                })?
+            }
+            "local-epochs" => {
+                settings.local_epochs = value
+                    .as_i64()
+                    .and_then(|v| usize::try_from(v).ok())
+                    .ok_or_else(|| AppError::ConfigKey {
+                        key: "local-epochs",
+                        why: format!("{value:?} is not an integer ≥ 0"),
+                    })?
+            }
+            _ => {}
+        }
+    }
+    settings.validate().map_err(AppError::Settings)?;
+    Ok(settings)
+}
+
+/// The run config's client-side keys, as the Flower App's pyproject.toml names them (the
+/// defaults of [`client_defaults`] for those it lacks).
 pub fn settings(config: &RunConfig) -> Result<LocalSettings, AppError> {
+    let config = &config.with_defaults(&client_defaults());
     let windows = match config.str("autoencoder-windows")? {
         "adl" => AutoencoderWindows::Adl,
         "all" => AutoencoderWindows::All,
@@ -84,7 +135,9 @@ pub struct FalltoolApp {
 impl FalltoolApp {
     pub fn new(config: &RunConfig, data: &Path, subject: &str) -> Result<Self, AppError> {
         let settings = settings(config)?;
-        let round_offset = config.usize("round-offset")?;
+        let round_offset = config
+            .with_defaults(&client_defaults())
+            .usize("round-offset")?;
         let client = LocalClient::open(data, subject, &settings)?;
         Ok(Self {
             settings,
@@ -125,7 +178,8 @@ impl FalltoolApp {
                     })?,
                     None => 0.0,
                 };
-                let update = client.train(&self.settings, &global, round, mu)?;
+                let settings = message_settings(&self.settings, config)?;
+                let update = client.train(&settings, &global, round, mu)?;
                 report.num_examples = update.num_examples;
                 report.loss = update.train_loss;
                 let arrays = reply_arrays(&update.weights, &names)?;
@@ -209,4 +263,57 @@ fn reply_arrays(weights: &Params, names: &[&str]) -> Result<Record, AppError> {
         out.push((name.to_string(), ArrayData::numpy_f32(shape, npy)));
     }
     Ok(Record::Arrays(out))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The defaults are the Flower App's own (no drift between the two).
+    #[test]
+    fn client_defaults_are_the_flower_apps() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/flower/pyproject.toml");
+        let doc: toml::Table = std::fs::read_to_string(path).unwrap().parse().unwrap();
+        let config = &doc["tool"]["flwr"]["app"]["config"];
+        for (key, value) in client_defaults() {
+            let theirs = &config[key];
+            let same = match (&value, theirs) {
+                (Value::Sint(a), toml::Value::Integer(b)) => a == b,
+                (Value::Double(a), toml::Value::Float(b)) => a == b,
+                (Value::Str(a), toml::Value::String(b)) => a == b,
+                _ => false,
+            };
+            assert!(
+                same,
+                "{key}: {value:?} here, {theirs:?} in flower/pyproject.toml"
+            );
+        }
+    }
+
+    /// A stock ServerApp's run config has none of falltool's keys; its train config `lr` and
+    /// `local-epochs` set that message's step.
+    #[test]
+    fn a_stock_serverapps_run_and_message_config_give_the_settings() {
+        let run = settings(&RunConfig::default()).unwrap();
+        assert_eq!(
+            (
+                run.local_epochs,
+                run.batch_size,
+                run.learning_rate,
+                run.seed
+            ),
+            (1, 256, 1e-4, 42)
+        );
+        assert_eq!(run.network.lstm_units, 64);
+        let config = vec![
+            ("lr".to_string(), Value::Double(0.01)),
+            ("local-epochs".to_string(), Value::Sint(3)),
+            ("server-round".to_string(), Value::Sint(1)),
+        ];
+        let step = message_settings(&run, &config).unwrap();
+        assert_eq!((step.learning_rate, step.local_epochs), (0.01, 3));
+        let bad = vec![("lr".to_string(), Value::Str("fast".into()))];
+        let err = message_settings(&run, &bad).unwrap_err().to_string();
+        assert!(err.contains("config record key lr"), "{err}");
+    }
 }

@@ -44,6 +44,16 @@ impl RunConfig {
         Ok(Self(config))
     }
 
+    /// This config with `defaults` for the keys it lacks (a ServerApp other than falltool's
+    /// sends none of falltool's keys).
+    pub fn with_defaults(&self, defaults: &[(&str, Value)]) -> RunConfig {
+        let mut out = self.0.clone();
+        for (key, value) in defaults {
+            out.entry(key.to_string()).or_insert_with(|| value.clone());
+        }
+        RunConfig(out)
+    }
+
     fn value(&self, key: &str) -> Result<&Value, RunConfigError> {
         self.0.get(key).ok_or_else(|| RunConfigError::Key {
             key: key.into(),
