@@ -295,9 +295,26 @@ fn json_string_rssi_recordings_give_the_same_estimate() {
         .args(["--rssi-topic", "/ble_scan"])
         .assert()
         .success();
+    let folder = read_json(&t.path("F/summary.json"));
     assert_same_outcomes(
-        &read_json(&t.path("F/summary.json")),
+        &folder,
         &read_json(&t.path("B/summary.json")),
         "json-string",
     );
+    // Without the robot's poses (--odom-topic none) the robot is simulated on the recorded
+    // map from the scenario record's station, as for the folder: the very same trip.
+    base(&t, &localizer, &model, "S")
+        .arg("--bag")
+        .arg(t.path("F/recordings/mcap/sit-down-false-alarm"))
+        .args(["--rssi-topic", "/ble_scan", "--odom-topic", "none"])
+        .assert()
+        .success();
+    let simulated = read_json(&t.path("S/summary.json"));
+    assert_same_outcomes(&folder, &simulated, "simulated robot");
+    let (f, s) = (
+        &folder["scenarios"][0]["triggers"][0]["navigation"],
+        &simulated["scenarios"][0]["triggers"][0]["navigation"],
+    );
+    assert_eq!(f["path_m"], s["path_m"], "the planned path itself");
+    assert_eq!(f["travel_s"], s["travel_s"]);
 }
