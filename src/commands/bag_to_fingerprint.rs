@@ -230,14 +230,10 @@ fn name_topic_flag(args: &Args, e: BagError) -> anyhow::Error {
         .into_iter()
         .find(|(value, _)| *value == topic)
         .map(|(_, flag)| format!("{flag} names a topic the bag does not have")),
-        BagError::NoSuchField { path, .. } | BagError::BadPath { path, .. } => [
-            (&args.rssi.rssi_id_field, "--rssi-id-field"),
-            (&args.rssi.rssi_value_field, "--rssi-value-field"),
-            (&args.rssi.rssi_stamp_field, "--rssi-stamp-field"),
-        ]
-        .into_iter()
-        .find(|(value, _)| *value == path)
-        .map(|(_, flag)| format!("{flag} names a field the messages do not have")),
+        BagError::NoSuchField { path, .. } | BagError::BadPath { path, .. } => args
+            .rssi
+            .flag_naming(path)
+            .map(|flag| format!("{flag} names a field the messages do not have")),
         _ => None,
     };
     match flag {
