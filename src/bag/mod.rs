@@ -15,6 +15,7 @@ mod mcap_storage;
 pub mod metadata;
 pub mod msgdef;
 mod sqlite_storage;
+pub mod typed;
 pub mod writer;
 
 use std::collections::BTreeMap;

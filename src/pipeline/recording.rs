@@ -572,22 +572,33 @@ fn trial_messages(
     messages.push((t0, MAP, map_enc.encode(&map_value)?));
 
     let s = trial.stream;
+    let mut no_covariance = [0.0; 9];
+    // REP 145: no orientation estimate.
+    no_covariance[0] = -1.0;
     for i in 0..s.len() {
         let ns = ns_of(i as f64 / s.rate_hz);
         let c = |k: usize| s.channels[k][i];
-        let msg = json!({
-            "header": header(ns, "imu_link"),
-            "orientation_covariance": [-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            "angular_velocity": {
-                "x": c(3).to_radians(), "y": c(4).to_radians(), "z": c(5).to_radians(),
-            },
-            "linear_acceleration": {
-                "x": c(0) * STANDARD_GRAVITY,
-                "y": c(1) * STANDARD_GRAVITY,
-                "z": c(2) * STANDARD_GRAVITY,
-            },
-        });
-        messages.push((ns, IMU, enc.encode("sensor_msgs/msg/Imu", &msg)?));
+        let imu = crate::bag::typed::Imu {
+            stamp_ns: ns,
+            frame_id: "imu_link",
+            orientation: [0.0; 4],
+            orientation_covariance: no_covariance,
+            angular_velocity: [c(3).to_radians(), c(4).to_radians(), c(5).to_radians()],
+            angular_velocity_covariance: [0.0; 9],
+            linear_acceleration: [
+                c(0) * STANDARD_GRAVITY,
+                c(1) * STANDARD_GRAVITY,
+                c(2) * STANDARD_GRAVITY,
+            ],
+            linear_acceleration_covariance: [0.0; 9],
+        };
+        let mut bytes = Vec::with_capacity(336);
+        imu.encode_into(&mut bytes)
+            .ok_or_else(|| RecordingError::Recording {
+                bag: PathBuf::from(trial.name),
+                why: format!("IMU sample {i} at {ns} ns cannot be stamped"),
+            })?;
+        messages.push((ns, IMU, bytes));
     }
 
     for r in trial.rssi {

@@ -64,7 +64,6 @@ fn main() -> anyhow::Result<()> {
             );
         }
         Some("write") => {
-            use bag::Value::{Array, Float, Int, Str, Struct, UInt};
             let n: usize = args[2].parse()?;
             let (storage, compression) = match args[3].as_str() {
                 "mcap" => (bag::Storage::Mcap, bag::ChunkCompression::Zstd),
@@ -76,6 +75,7 @@ fn main() -> anyhow::Result<()> {
             let out = std::path::Path::new(&args[4]);
             let registry = bag::msgdef::builtin_registry();
             let encoder = bag::Encoder::new(registry.clone(), "sensor_msgs/msg/Imu")?;
+            let decoder = bag::Decoder::new(registry.clone(), "sensor_msgs/msg/Imu")?;
             let start = Instant::now();
             let mut w = bag::BagWriter::create(out, storage, compression, registry)?;
             let topic = w.add_topic(bag::TopicSpec {
@@ -83,28 +83,28 @@ fn main() -> anyhow::Result<()> {
                 type_name: "sensor_msgs/msg/Imu".into(),
                 latched: false,
             })?;
-            let vector = |k: f64| Struct(vec![Float(k), Float(-k), Float(9.81 + k)]);
-            let covariance = || Array(vec![Float(0.0); 9]);
+            // The typed encoder falltool's recordings use for the IMU (bag::typed), checked
+            // against the generic one (`Encoder`) on the first message.
             let mut buf = Vec::new();
             for i in 0..n {
                 let t_ns = 1_700_000_000_000_000_000 + i as i64 * 5_000_000;
                 let k = (i % 100) as f64 * 0.01;
-                let msg = Struct(vec![
-                    Struct(vec![
-                        Struct(vec![
-                            Int(t_ns / 1_000_000_000),
-                            UInt((t_ns % 1_000_000_000) as u64),
-                        ]),
-                        Str("imu_link".into()),
-                    ]),
-                    Struct(vec![Float(0.0), Float(0.0), Float(0.0), Float(1.0)]),
-                    covariance(),
-                    vector(k),
-                    covariance(),
-                    vector(-k),
-                    covariance(),
-                ]);
-                encoder.encode_into(&msg, &mut buf)?;
+                let imu = bag::typed::Imu {
+                    stamp_ns: t_ns,
+                    frame_id: "imu_link",
+                    orientation: [0.0, 0.0, 0.0, 1.0],
+                    orientation_covariance: [0.0; 9],
+                    angular_velocity: [k, -k, 9.81 + k],
+                    angular_velocity_covariance: [0.0; 9],
+                    linear_acceleration: [-k, k, 9.81 - k],
+                    linear_acceleration_covariance: [0.0; 9],
+                };
+                imu.encode_into(&mut buf)
+                    .ok_or_else(|| anyhow::anyhow!("message {i} cannot be encoded"))?;
+                if i == 0 {
+                    let generic = encoder.encode(&decoder.decode(&buf)?)?;
+                    anyhow::ensure!(generic == buf, "the typed IMU encoder differs");
+                }
                 w.write(topic, t_ns, &buf)?;
             }
             w.finish()?;
