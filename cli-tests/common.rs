@@ -195,3 +195,16 @@ pub fn bench_python() -> Option<PathBuf> {
         &format!("{} (run .ci/setup: rosbags, mcap)", py.display()),
     )
 }
+
+/// Foxglove's and Lichtblick's own MCAP and ROS 2 libraries (npm), which `.ci/setup` installs,
+/// as `(node, NODE_PATH)`.
+pub fn foxglove_readers() -> Option<(PathBuf, PathBuf)> {
+    let dir = std::env::var_os("FALLTOOL_FOXGLOVE_READERS")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("/var/tmp/foxglove-readers"));
+    let modules = dir.join("node_modules");
+    let node = PathBuf::from("/usr/bin/node");
+    let missing = format!("node and {} (run .ci/setup)", modules.display());
+    let found = node.is_file() && modules.join("@foxglove/rosmsg2-serialization").is_dir();
+    require(found.then_some((node, modules)), &missing)
+}

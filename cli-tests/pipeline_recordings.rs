@@ -9,7 +9,8 @@ use std::path::{Path, PathBuf};
 use serde_json::Value;
 
 use crate::common::{
-    CliTest, bench_python, fall_model, onnxruntime_library, read_json, repo, shared,
+    CliTest, bench_python, fall_model, foxglove_readers, onnxruntime_library, read_json, repo,
+    shared,
 };
 
 fn sample(rel: &str) -> PathBuf {
@@ -213,6 +214,45 @@ fn recordings_of_the_sample_scenarios_replay_as_their_folders() {
         assert_eq!(logged, lines, "{run}: one log line per stage event");
         assert_eq!(stamps(&bag, "/falltool/estimate", "header.stamp").len(), 1);
         assert_eq!(stamps(&bag, "/falltool/plan", "header.stamp").len(), 1);
+    }
+
+    // The run recordings as Foxglove and Lichtblick load them: their own MCAP reader and ROS 2
+    // message libraries decode every message of every topic, and the Image panel finds each
+    // box annotation's frame by its stamp.
+    if let Some((node, modules)) = foxglove_readers() {
+        let script = repo().join("scripts/read_bag_foxglove.mjs");
+        for run in ["F", "B-mcap"] {
+            let file = t
+                .path(run)
+                .join("run/fall-living-room/fall-living-room_0.mcap");
+            let out = std::process::Command::new(&node)
+                .arg(&script)
+                .arg(&file)
+                .env("NODE_PATH", &modules)
+                .output()
+                .unwrap();
+            assert!(
+                out.status.success(),
+                "{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+            let seen: Value = serde_json::from_slice(&out.stdout).unwrap();
+            let counts = seen["messages"].as_object().unwrap();
+            assert_eq!(counts.len(), 14, "{run}: {seen}");
+            let total: u64 = counts.values().map(|v| v.as_u64().unwrap()).sum();
+            assert_eq!(seen["statistics_messages"], total, "{run}");
+            assert_eq!(seen["encodings"], serde_json::json!(["cdr/ros2msg"]));
+            let frames = seen["frames"].as_array().unwrap();
+            let boxes = seen["annotations"].as_array().unwrap();
+            assert!(!boxes.is_empty(), "{run}: {seen}");
+            for b in boxes {
+                assert!(frames.contains(&b["stamp"]), "{run}: {b} on no frame");
+                assert_eq!(
+                    (b["points"].as_u64(), b["type"].as_u64()),
+                    (Some(4), Some(2))
+                );
+            }
+        }
     }
 
     let Some(py) = bench_python() else { return };
