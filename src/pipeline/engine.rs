@@ -4,8 +4,10 @@
 //! Scenario times are computed, not measured, so a replay is reproducible: the wearable's
 //! packets arrive every `packet_s`, the RSSI scan takes `rssi_window_s`, the robot drives the
 //! planned path at its speed, and the vision stage takes one frame every `1 / vision_fps`
-//! seconds (the paper's 2 FPS) and answers before the next. The wall-clock time each stage
-//! needed is measured too and logged beside, as `latency_ms`.
+//! seconds (the paper's 2 FPS) and answers before the next. A trial recording that holds the
+//! robot's poses replaces the simulated trip: where the robot was, when it stopped at the goal
+//! and which recorded frames it saw there are read from the recording. The wall-clock time
+//! each stage needed is measured too and logged beside, as `latency_ms`.
 
 use std::collections::BTreeMap;
 use std::time::Instant;
