@@ -21,6 +21,9 @@ pub mod code {
     pub const RUN_STATUS_NOT_ALLOWED: i64 = 2007;
 }
 
+/// How long one heartbeat may take (flwr's `HEARTBEAT_CALL_TIMEOUT`).
+pub const HEARTBEAT_CALL_TIMEOUT: Duration = Duration::from_secs(5);
+
 /// The SuperLink accepts a timestamp from `AHEAD` s ahead of its clock to `BEHIND` s behind.
 const AHEAD: f64 = 5.0;
 const BEHIND: f64 = 305.0;
@@ -224,14 +227,33 @@ impl Fleet {
         self.retrying(|| self.attempt(rpc, &body))
     }
 
-    /// One Fleet RPC, tried once (the heartbeat: the next beat is the retry).
+    /// One Fleet RPC, tried once (leaving: the node does not wait for an absent SuperLink).
     pub fn call_once<Resp: prost::Message + Default>(
         &self,
         rpc: &str,
         request: &impl prost::Message,
     ) -> Result<Resp, FleetError> {
         let body = request.encode_to_vec();
-        self.attempt(rpc, &body).map_err(|a| match a {
+        self.once(None, rpc, &body)
+    }
+
+    /// One heartbeat, tried once with its own time limit (5 s, flwr's), so a hung beat is
+    /// retried in time; the caller retries.
+    pub fn heartbeat<Resp: prost::Message + Default>(
+        &self,
+        request: &impl prost::Message,
+    ) -> Result<Resp, FleetError> {
+        let body = request.encode_to_vec();
+        self.once(Some(HEARTBEAT_CALL_TIMEOUT), "send-node-heartbeat", &body)
+    }
+
+    fn once<Resp: prost::Message + Default>(
+        &self,
+        limit: Option<Duration>,
+        rpc: &str,
+        body: &[u8],
+    ) -> Result<Resp, FleetError> {
+        self.attempt_with(limit, rpc, body).map_err(|a| match a {
             Attempt::Fatal(e) => e,
             Attempt::Transient(last) => FleetError::Unreachable {
                 address: self.connection.address.clone(),
@@ -276,10 +298,24 @@ impl Fleet {
         rpc: &str,
         body: &[u8],
     ) -> Result<Resp, Attempt> {
+        self.attempt_with(None, rpc, body)
+    }
+
+    /// One signed request; `limit` replaces the agent's overall time limit for it.
+    fn attempt_with<Resp: prost::Message + Default>(
+        &self,
+        limit: Option<Duration>,
+        rpc: &str,
+        body: &[u8],
+    ) -> Result<Resp, Attempt> {
         let signed_at = chrono::Utc::now() + self.connection.clock_offset;
         let timestamp = auth::timestamp(signed_at);
         let url = format!("{}/v1/fleet/{rpc}", self.base);
-        let mut response = (self.agent.post(&url))
+        let mut request = self.agent.post(&url);
+        if let Some(limit) = limit {
+            request = request.config().timeout_global(Some(limit)).build();
+        }
+        let mut response = request
             .header("content-type", PROTOBUF)
             .header("accept", PROTOBUF)
             .header("flwr-package-name", "flwr")

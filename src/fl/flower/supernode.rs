@@ -636,9 +636,24 @@ fn sleep_unless(stop: &AtomicBool, pause: Duration) {
     }
 }
 
-/// The heartbeat thread: a beat every 0.8 interval (flwr's multiplier), so training never
-/// delays one; a refused beat (the SuperLink no longer knows the node) is kept for the main
-/// loop, an unreachable SuperLink is the main loop's to notice.
+/// When the next beat is due after a good one: (interval − 5 s) · U(0.7, 0.9), as flwr's
+/// HeartbeatSender, so that a beat and its retries land well inside the interval the SuperLink
+/// was told; `u` is uniform in [0, 1).
+pub fn next_beat(interval: f64, u: f64) -> Duration {
+    let base = (interval - super::fleet::HEARTBEAT_CALL_TIMEOUT.as_secs_f64()).max(1.0);
+    Duration::from_secs_f64(base * (0.7 + 0.2 * u))
+}
+
+/// The pause before retry `k` (0, 1, …) of a failed beat: 1, 2, 4 … s, at most 20 s (flwr's
+/// exponential backoff with `max_delay=20`).
+pub fn beat_retry_pause(k: u32) -> Duration {
+    Duration::from_secs(1u64 << k.min(5)).min(Duration::from_secs(20))
+}
+
+/// The heartbeat thread, on its own agent (5 s per beat): a beat when due (see [`next_beat`]),
+/// a failed one retried after 1, 2, 4 … s until one gets through, so that training never
+/// delays a beat and one slow request cannot take the node offline; a refused beat (the
+/// SuperLink no longer knows the node) is kept for the main loop.
 struct Heartbeat {
     stop: Arc<(Mutex<bool>, Condvar)>,
     refused: Arc<Mutex<Option<String>>>,
@@ -647,32 +662,43 @@ struct Heartbeat {
 
 impl Heartbeat {
     fn start(fleet: Arc<Fleet>, node_id: u64, interval: f64) -> Self {
+        use rand::{Rng, SeedableRng};
         let stop = Arc::new((Mutex::new(false), Condvar::new()));
         let refused = Arc::new(Mutex::new(None));
         let (stop2, refused2) = (stop.clone(), refused.clone());
-        let every = Duration::from_secs_f64(interval * 0.8);
+        // The jitter only spreads beats out; seeded by the node, it is the same every start.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(node_id);
         let handle = std::thread::spawn(move || {
             let (lock, cvar) = &*stop2;
             let mut stopped = lock.lock().unwrap_or_else(|e| e.into_inner());
+            let mut wait = next_beat(interval, rng.random::<f64>());
+            let mut failures = 0u32;
             loop {
                 let (guard, _) =
-                    (cvar.wait_timeout(stopped, every)).unwrap_or_else(|e| e.into_inner());
+                    (cvar.wait_timeout(stopped, wait)).unwrap_or_else(|e| e.into_inner());
                 stopped = guard;
                 if *stopped {
                     return;
                 }
-                let beat = fleet.call_once::<proto::SendNodeHeartbeatResponse>(
-                    "send-node-heartbeat",
+                let beat = fleet.heartbeat::<proto::SendNodeHeartbeatResponse>(
                     &proto::SendNodeHeartbeatRequest {
                         node: Some(proto::Node { node_id }),
                         heartbeat_interval: interval,
                     },
                 );
                 let why = match beat {
-                    Ok(r) if r.success => continue,
+                    Ok(r) if r.success => {
+                        failures = 0;
+                        wait = next_beat(interval, rng.random::<f64>());
+                        continue;
+                    }
                     Ok(_) => "the SuperLink does not recognise this node".to_string(),
                     Err(e @ FleetError::Refused { .. }) => e.to_string(),
-                    Err(_) => continue,
+                    Err(_) => {
+                        wait = beat_retry_pause(failures);
+                        failures = failures.saturating_add(1);
+                        continue;
+                    }
                 };
                 *refused2.lock().unwrap_or_else(|e| e.into_inner()) = Some(why);
             }
@@ -714,6 +740,17 @@ mod tests {
 
     /// What flwr's SuperNode rides out ends only the message in hand; what means the node
     /// cannot go on (the SuperLink gone, the node's signature refused) ends the node.
+    #[test]
+    fn heartbeats_follow_flwrs_schedule_and_backoff() {
+        // 30 s interval: the next beat 17.5–22.5 s after a good one.
+        assert_eq!(next_beat(30.0, 0.0), Duration::from_secs_f64(17.5));
+        assert!((next_beat(30.0, 0.999).as_secs_f64() - 22.5).abs() < 0.01);
+        // The shortest interval flwr accepts (10 s) still leaves room for a 5 s beat.
+        assert_eq!(next_beat(10.0, 0.5), Duration::from_secs_f64(4.0));
+        let pauses: Vec<u64> = (0..8).map(|k| beat_retry_pause(k).as_secs()).collect();
+        assert_eq!(pauses, [1, 2, 4, 8, 16, 20, 20, 20]);
+    }
+
     #[test]
     fn faults_of_one_message_do_not_end_the_node() {
         // The run finished or was stopped while the node trained (push-messages, push-object).
