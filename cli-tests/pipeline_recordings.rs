@@ -4,7 +4,7 @@
 
 #![cfg_attr(not(feature = "tract"), allow(dead_code, unused_imports))]
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde_json::Value;
 
@@ -12,10 +12,7 @@ use crate::common::{
     CliTest, bench_python, fall_model, foxglove_readers, onnxruntime_library, read_json, repo,
     shared,
 };
-
-fn sample(rel: &str) -> PathBuf {
-    repo().join("sample-data").join(rel)
-}
+use crate::pipeline_run::{sample, train_localizer};
 
 fn base(t: &CliTest, localizer: &Path, model: &Path, out: &str) -> assert_cmd::Command {
     let mut cmd = t.cmd();
@@ -31,18 +28,6 @@ fn base(t: &CliTest, localizer: &Path, model: &Path, out: &str) -> assert_cmd::C
         .arg(model)
         .args(["--out", out, "-q"]);
     cmd
-}
-
-fn localizer(t: &CliTest) -> PathBuf {
-    t.cmd()
-        .arg("train-localizer")
-        .arg("--fingerprint")
-        .arg(sample("calib2021/calibration_df.csv"))
-        .args(["--x-col", "x", "--y-col", "y", "--rssi-cols", "rssi_*"])
-        .args(["--models", "random-forest", "--out", "L", "-q"])
-        .assert()
-        .success();
-    t.path("L")
 }
 
 /// The `field` stamps of every message on `topic`, read with falltool's own bag reader.
@@ -133,7 +118,7 @@ fn assert_same_outcomes(folder: &Value, bag: &Value, storage: &str) {
 fn recordings_of_the_sample_scenarios_replay_as_their_folders() {
     let Some(model) = fall_model() else { return };
     let t = CliTest::new();
-    let localizer = localizer(&t);
+    let localizer = train_localizer(&t);
     base(&t, &localizer, &model, "F")
         .arg("--scenario")
         .arg(sample("pipeline/scenarios"))
@@ -319,7 +304,7 @@ fn recordings_of_the_sample_scenarios_replay_as_their_folders() {
 fn json_string_rssi_recordings_give_the_same_estimate() {
     let Some(model) = fall_model() else { return };
     let t = CliTest::new();
-    let localizer = localizer(&t);
+    let localizer = train_localizer(&t);
     let scenario = sample("pipeline/scenarios/sit-down-false-alarm");
     base(&t, &localizer, &model, "F")
         .arg("--scenario")

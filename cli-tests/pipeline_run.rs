@@ -13,12 +13,12 @@ use crate::common::{
     CliTest, fall_model, onnxruntime_library, read_json, repo, shared, stdout_json,
 };
 
-fn sample(rel: &str) -> PathBuf {
+pub(crate) fn sample(rel: &str) -> PathBuf {
     repo().join("sample-data").join(rel)
 }
 
 /// The demo's localizer: a random forest on calib2021's merged fingerprint table.
-fn train_localizer(t: &CliTest) -> PathBuf {
+pub(crate) fn train_localizer(t: &CliTest) -> PathBuf {
     t.cmd()
         .arg("train-localizer")
         .arg("--fingerprint")
