@@ -213,6 +213,26 @@ impl Superlink {
     fn address(&self) -> String {
         format!("127.0.0.1:{}", self.port)
     }
+
+    /// A Flower program of the venv (`flwr`, `flower-supernode`) set up for this SuperLink:
+    /// its FLWR_HOME (the `test` federation) and the venv first on PATH; a server under
+    /// `timeout` (`limit_s`).
+    fn flower(&self, program: &str, limit_s: Option<u32>) -> Command {
+        let bin = self.venv.join("bin").join(program);
+        let mut cmd = match limit_s {
+            Some(s) => {
+                let mut c = Command::new("timeout");
+                c.arg(s.to_string()).arg(bin);
+                c
+            }
+            None => Command::new(bin),
+        };
+        cmd.env("FLWR_HOME", &self.home).env(
+            "PATH",
+            format!("{}:/usr/bin:/bin", self.venv.join("bin").display()),
+        );
+        cmd
+    }
 }
 
 impl Drop for Superlink {
@@ -836,9 +856,8 @@ fn a_stock_fedavg_serverapp_drives_native_and_python_nodes() {
         prep.display(),
         crate::flower::falltool_bin().display()
     );
-    let mut python = Command::new("timeout")
-        .arg("300")
-        .arg(venv.join("bin/flower-supernode"))
+    let mut python = superlink.flower("flower-supernode", Some(300));
+    let mut python = python
         .args(["--insecure", "--superlink", &address, "--host", "127.0.0.1"])
         .args([
             "--port",
@@ -846,11 +865,6 @@ fn a_stock_fedavg_serverapp_drives_native_and_python_nodes() {
             "--node-config",
             &node_config,
         ])
-        .env("FLWR_HOME", t.path("flwr-home"))
-        .env(
-            "PATH",
-            format!("{}:/usr/bin:/bin", venv.join("bin").display()),
-        )
         .stdout(Stdio::from(log.try_clone().unwrap()))
         .stderr(Stdio::from(log))
         .spawn()
@@ -861,15 +875,11 @@ fn a_stock_fedavg_serverapp_drives_native_and_python_nodes() {
         t.path("init/arrays").display(),
         out.display()
     );
-    let submitted = Command::new(venv.join("bin/flwr"))
+    let submitted = superlink
+        .flower("flwr", None)
         .arg("run")
         .arg(&app)
         .args(["test", "--format", "json", "--run-config", &run_config])
-        .env("FLWR_HOME", t.path("flwr-home"))
-        .env(
-            "PATH",
-            format!("{}:/usr/bin:/bin", venv.join("bin").display()),
-        )
         .output()
         .unwrap();
     assert!(
