@@ -146,8 +146,8 @@ complete -c falltool -n "__fish_falltool_using_subcommand fl-train-local" -s q -
 complete -c falltool -n "__fish_falltool_using_subcommand fl-train-local" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c falltool -n "__fish_falltool_using_subcommand fl-train-local" -s V -l version -d 'Print version'
 complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l superlink -d 'The SuperLink, HOST:PORT: its one HTTP port (flower-superlink --host/--port), the address a Python SuperNode\'s --superlink takes' -r
-complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l root-certificates -d 'TLS, trusting the CA certificates in this PEM file (cargo feature flower-tls)' -r -F
-complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l key -d 'The node\'s private key, kept across starts (created when missing); the node comes back with it and never unregisters it. Without --key: a fresh key for this start, registered and unregistered again on leaving, as flwr\'s SuperNode does without keys' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l root-certificates -d 'TLS, trusting the CA certificates in this PEM file instead of the system\'s store' -r -F
+complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l key -d 'The node\'s private key, kept across starts (created when missing); the node comes back with it and never unregisters it. Needs TLS, as flwr\'s --auth-supernode-private-key does. Without --key: a fresh key for this start, registered and unregistered again on leaving, as flwr\'s SuperNode does without keys' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l data -d 'sisfall-prep output folder' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l subject -d 'The client: a D_train subject with training windows' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l max-rounds -d 'Leave after answering this many train messages' -r
@@ -155,7 +155,7 @@ complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l heartbea
 complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l max-wait -d 'Give up on an unreachable SuperLink after this long, with its unit (60s, 10min; a bare number is seconds). Without it (and without --max-retries) the node retries forever, backing off from 0.25 s to 8 s between tries, as flwr\'s SuperNode does' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l max-retries -d 'Give up on an unreachable SuperLink after this many retries of one request' -r
 complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l out -d 'Write messages.json and a manifest here when the node leaves' -r -F
-complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l insecure -d 'Plain HTTP (a trusted network or loopback)'
+complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l insecure -d 'Plain HTTP (a trusted network or loopback). Without it the node speaks TLS (cargo feature flower-tls), trusting --root-certificates or else the system\'s CA store'
 complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l exit-when-run-finished -d 'Leave when the run last answered has finished'
 complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l force -d 'Replace an existing --out folder'
 complete -c falltool -n "__fish_falltool_using_subcommand fl-client" -l json -d 'Print a machine-readable JSON summary on stdout instead of a table'

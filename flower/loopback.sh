@@ -176,10 +176,11 @@ start_superlink
 for i in "${!clients[@]}"; do
     subject=${clients[$i]}
     if is_native "$subject"; then
-        # The native node keeps its key with the logs, and leaves when the run has finished.
+        # Plain HTTP on loopback, so a fresh key per start (a persistent --key needs TLS, as for
+        # flwr's SuperNode); the node leaves when the run has finished.
         mkdir -p "$out/native"
         timeout "$limit" "$falltool" fl-client --superlink "127.0.0.1:$superlink_port" --insecure \
-            --key "$out/logs/node-$subject.pem" --data "$prep" --subject "$subject" \
+            --data "$prep" --subject "$subject" \
             --heartbeat-interval 10 --exit-when-run-finished --out "$out/native/$subject" \
             >"$out/logs/supernode-$subject.log" 2>&1 &
     else

@@ -14,10 +14,12 @@ use crate::fl::PrepFolder;
 use crate::fl::flower::FLWR_VERSION;
 use crate::fl::flower::app::{FalltoolApp, StepReport};
 use crate::fl::flower::auth::NodeKey;
-use crate::fl::flower::fleet::{Connection, Fleet, RetryLimit};
+use crate::fl::flower::fleet::{Connection, Fleet, RetryLimit, Security, TrustedRoots};
 use crate::fl::flower::objects::RecordDict;
 use crate::fl::flower::run_config::RunConfig;
-use crate::fl::flower::supernode::{Answered, ClientApp, Leave, NodeSettings, Stopped, SuperNode};
+use crate::fl::flower::supernode::{
+    Answered, ClientApp, Leave, NodeEvent, NodeSettings, Rejoined, Stopped, SuperNode,
+};
 use crate::io::RunOutput;
 
 /// Set by SIGINT/SIGTERM (installed in main): the node finishes the message in hand, then
@@ -32,8 +34,9 @@ pub const FILES: &[FileDoc] = &[
     },
     FileDoc {
         path: "NODE.pem (--key)",
-        what: "The node's P-384 private key (PKCS#8 or SEC1 PEM); the SuperLink knows the node by \
-               its public key. Created (mode 0600) when the file does not exist. The node never \
+        what: "The node's P-384 private key: OpenSSH (`ssh-keygen -t ecdsa -b 384 -N \"\"`, the \
+               format flwr's --auth-supernode-private-key reads), PKCS#8 or SEC1 PEM; the \
+               SuperLink knows the node by its public key. Created (mode 0600) when the file does not exist. The node never \
                unregisters it, so it can come back with it (after a crash, once the SuperLink has \
                marked the old node offline, two heartbeat intervals after its last beat). Without \
                --key the node makes a fresh key for each start and unregisters it on leaving.",
@@ -56,9 +59,15 @@ and `flwr run --run-config`), as for the Python SuperNode. The Fleet API spoken 
 1.42's; a SuperLink of another minor release is refused by name.
 
 Examples:
-  flower-superlink --insecure --host 0.0.0.0 --port 9091   # the server (flwr 1.42)
-  falltool fl-client --superlink server:9091 --insecure --key sa01.pem \\
-      --data prep/ --subject SA01 --exit-when-run-finished";
+  # the server (flwr 1.42), TLS:
+  flower-superlink --ssl-ca-certfile ca.pem --ssl-certfile server.pem --ssl-keyfile server.key \\
+      --host 0.0.0.0 --port 9091
+  # a node in a home, with its persistent key (created on first start):
+  falltool fl-client --superlink server:9091 --root-certificates ca.pem --key sa01.pem \\
+      --data prep/ --subject SA01
+  # on a trusted network, plain HTTP and a fresh key per start:
+  falltool fl-client --superlink server:9091 --insecure --data prep/ --subject SA01 \\
+      --exit-when-run-finished";
 
 /// Join a Flower SuperLink as a SuperNode and train the paper's autoencoder on one subject's
 /// windows: register and activate the node's key, heartbeat, answer each train message with a
@@ -71,17 +80,19 @@ pub struct Args {
     #[arg(long, value_name = "HOST:PORT")]
     pub superlink: String,
 
-    /// Plain HTTP (a trusted network or loopback).
-    #[arg(long, required_unless_present = "root_certificates")]
+    /// Plain HTTP (a trusted network or loopback). Without it the node speaks TLS (cargo
+    /// feature flower-tls), trusting --root-certificates or else the system's CA store.
+    #[arg(long)]
     pub insecure: bool,
 
-    /// TLS, trusting the CA certificates in this PEM file (cargo feature flower-tls).
+    /// TLS, trusting the CA certificates in this PEM file instead of the system's store.
     #[arg(long, value_name = "PEM", conflicts_with = "insecure")]
     pub root_certificates: Option<PathBuf>,
 
     /// The node's private key, kept across starts (created when missing); the node comes back
-    /// with it and never unregisters it. Without --key: a fresh key for this start, registered
-    /// and unregistered again on leaving, as flwr's SuperNode does without keys.
+    /// with it and never unregisters it. Needs TLS, as flwr's --auth-supernode-private-key
+    /// does. Without --key: a fresh key for this start, registered and unregistered again on
+    /// leaving, as flwr's SuperNode does without keys.
     #[arg(long, value_name = "NODE.pem")]
     pub key: Option<PathBuf>,
 
@@ -165,6 +176,8 @@ struct Summary<'a> {
     subject: &'a str,
     stopped: Stopped,
     messages: &'a [Answered<StepReport>],
+    /// Each time the SuperLink had forgotten the node (a restart without its state).
+    rejoined: &'a [Rejoined],
     bytes_sent: u64,
     bytes_received: u64,
 }
@@ -197,13 +210,24 @@ impl Args {
     }
 
     fn connection(&self) -> Result<Connection> {
-        let root_certificates =
-            match &self.root_certificates {
-                Some(path) => Some(std::fs::read(path).with_context(|| {
-                    format!("cannot read --root-certificates {}", path.display())
-                })?),
-                None => None,
-            };
+        if self.insecure && self.key.is_some() {
+            // flwr's SuperNode exits the same way: a persistent key authenticates the node, and
+            // over plain HTTP anyone on the path could take its identity.
+            bail!(
+                "--insecure with --key: a node's persistent key needs TLS, as flwr's SuperNode \
+                 requires for --auth-supernode-private-key; give --root-certificates (or trust the \
+                 system's CA store), or leave out --key for a fresh key per start"
+            );
+        }
+        let security = match (&self.root_certificates, self.insecure) {
+            (_, true) => Security::Insecure,
+            (Some(path), false) => {
+                Security::Tls(TrustedRoots::Pem(std::fs::read(path).with_context(
+                    || format!("cannot read --root-certificates {}", path.display()),
+                )?))
+            }
+            (None, false) => Security::Tls(TrustedRoots::System),
+        };
         // Only the tests set it: it shows what a node with a skewed clock is told.
         let offset = std::env::var("FALLTOOL_FLOWER_CLOCK_OFFSET_S")
             .ok()
@@ -211,7 +235,8 @@ impl Args {
             .unwrap_or(0);
         Ok(Connection {
             address: self.superlink.clone(),
-            root_certificates,
+            security,
+            io_timeout: Duration::from_secs(30),
             retry: RetryLimit {
                 max_wait: self.max_wait.map(Duration::from_secs_f64),
                 max_retries: self.max_retries,
@@ -282,11 +307,16 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
             "flwr release unknown".into()
         }
     };
-    let mut node = SuperNode::connect(fleet, settings, &mut |patience| {
+    let mut node = SuperNode::connect(fleet, settings, &mut |wait| {
+        let why = if wait.maybe_unregistered {
+            "the SuperLink did not activate this key: it is not registered (flwr supernode \
+             register), or its node is still online (a restart after a crash?)"
+        } else {
+            "the SuperLink still has this key's node online (a restart after a crash?)"
+        };
         ctx.info(format!(
-            "the SuperLink still has this key's node online (a restart after a crash?): \
-             waiting up to {:.0} s for it to go offline",
-            patience.as_secs_f64()
+            "{why}: retrying for up to {:.0} s, until the old node goes offline",
+            wait.patience.as_secs_f64()
         ))
     })?;
     ctx.info(format!(
@@ -300,8 +330,14 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
         subject: &args.subject,
         current: None,
     };
-    let served = node.serve(&mut app, &INTERRUPTED, |m| ctx.info(describe(m)))?;
-    let (messages, stopped) = (served.answered, served.stopped);
+    let served = node.serve(&mut app, &INTERRUPTED, |event| match event {
+        NodeEvent::Answered(m) => ctx.info(describe(m)),
+        NodeEvent::Rejoined(r) => ctx.warn(format!(
+            "the SuperLink no longer knew node {} ({}): joined again as node {}",
+            r.old_node_id, r.why, r.node_id
+        )),
+    })?;
+    let (messages, rejoined, stopped) = (served.answered, served.rejoined, served.stopped);
     let node_id = node.node_id();
     let traffic = node.traffic();
     drop(node);
@@ -313,6 +349,7 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
         subject: &args.subject,
         stopped,
         messages: &messages,
+        rejoined: &rejoined,
         bytes_sent: traffic.0,
         bytes_received: traffic.1,
     };
@@ -322,8 +359,9 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
         let dir = run.commit()?;
         ctx.info(format!("wrote {}", dir.display()));
     }
-    let failed: Vec<&Answered<StepReport>> =
-        messages.iter().filter(|m| m.error.is_some()).collect();
+    let failed: Vec<&Answered<StepReport>> = (messages.iter())
+        .filter(|m| m.error.is_some() && !m.run_ended)
+        .collect();
     let table = format!(
         "fl-client: node {node_id} ({}) answered {} messages ({} with an error), {} B sent, {} B received; left: {}\n",
         args.subject,
@@ -370,9 +408,13 @@ fn describe(m: &Answered<StepReport>) -> String {
             },
             r.loss
         ),
-        (None, why) => format!(
-            "run {run} {kind}: replied with an error: {} ({io})",
-            why.as_deref().unwrap_or_default()
-        ),
+        (None, why) => {
+            let why = why.as_deref().unwrap_or_default();
+            if why.starts_with("dropped: ") {
+                format!("run {run} {kind}: {why} ({io})")
+            } else {
+                format!("run {run} {kind}: replied with an error: {why} ({io})")
+            }
+        }
     }
 }

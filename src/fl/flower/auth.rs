@@ -20,7 +20,7 @@ pub enum KeyError {
         source: std::io::Error,
     },
     #[error(
-        "{path} is not a P-384 private key in PEM (PKCS#8 `BEGIN PRIVATE KEY` or SEC1 `BEGIN EC PRIVATE KEY`): {why}"
+        "{path} is not a P-384 private key in PEM (OpenSSH `BEGIN OPENSSH PRIVATE KEY`, as `ssh-keygen -t ecdsa -b 384` writes for flwr; PKCS#8 `BEGIN PRIVATE KEY`; or SEC1 `BEGIN EC PRIVATE KEY`): {why}"
     )]
     Parse { path: String, why: String },
     #[error("cannot encode the node key: {0}")]
@@ -52,14 +52,17 @@ impl NodeKey {
         })
     }
 
-    /// A key from PEM text (PKCS#8, as `flwr` and `openssl genpkey` write it, or SEC1, as
-    /// `openssl ecparam -genkey` does).
+    /// A key from PEM text: OpenSSH, the format flwr's `--auth-supernode-private-key` reads
+    /// (`ssh-keygen -t ecdsa -b 384 -N ""`, unencrypted as flwr requires); PKCS#8, as
+    /// `openssl genpkey` and falltool write it; or SEC1, as `openssl ecparam -genkey` does.
     pub fn from_pem(pem: &str, path: &str) -> Result<Self, KeyError> {
         let parse = |why: String| KeyError::Parse {
             path: path.to_string(),
             why,
         };
-        let secret = if pem.contains("BEGIN EC PRIVATE KEY") {
+        let secret = if pem.contains("BEGIN OPENSSH PRIVATE KEY") {
+            openssh_secret(pem).map_err(parse)?
+        } else if pem.contains("BEGIN EC PRIVATE KEY") {
             p384::SecretKey::from_sec1_pem(pem).map_err(|e| parse(e.to_string()))?
         } else {
             p384::SecretKey::from_pkcs8_pem(pem).map_err(|e| parse(e.to_string()))?
@@ -102,6 +105,15 @@ impl NodeKey {
         &self.public_pem
     }
 
+    /// The public key as one OpenSSH line (`ecdsa-sha2-nistp384 AAAA…`): what `flwr supernode
+    /// register` takes, for a SuperLink that admits only registered nodes.
+    pub fn public_openssh(&self) -> Result<String, KeyError> {
+        let public = ssh_key::public::EcdsaPublicKey::from(self.signing.verifying_key());
+        (ssh_key::PublicKey::new(public.into(), "falltool fl-client"))
+            .to_openssh()
+            .map_err(|e| KeyError::Encode(e.to_string()))
+    }
+
     /// The `flwr-public-key` header.
     pub fn public_header(&self) -> String {
         BASE64.encode(&self.public_pem)
@@ -121,6 +133,29 @@ impl NodeKey {
             .expect("a 32-byte prehash is within P-384's accepted digest sizes");
         let der: DerSignature = signature.to_der();
         BASE64.encode(der.as_bytes())
+    }
+}
+
+/// The P-384 secret of an OpenSSH private key; other algorithms and encrypted keys are refused
+/// as flwr refuses them.
+fn openssh_secret(pem: &str) -> Result<p384::SecretKey, String> {
+    use ssh_key::private::{EcdsaKeypair, KeypairData};
+    let key = ssh_key::PrivateKey::from_openssh(pem).map_err(|e| e.to_string())?;
+    if key.is_encrypted() {
+        return Err(
+            "the key is encrypted with a passphrase; flwr and falltool read only \
+                    unencrypted keys (ssh-keygen -N \"\")"
+                .into(),
+        );
+    }
+    match key.key_data() {
+        KeypairData::Ecdsa(EcdsaKeypair::NistP384 { private, .. }) => {
+            p384::SecretKey::from_slice(private.as_slice()).map_err(|e| e.to_string())
+        }
+        _ => Err(format!(
+            "it is an OpenSSH {} key; a SuperNode's key is ECDSA on P-384 (ssh-keygen -t ecdsa -b 384)",
+            key.algorithm()
+        )),
     }
 }
 
@@ -162,6 +197,31 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("node.pem is not a P-384 private key"), "{err}");
+    }
+
+    /// The fixture's key pair was made by `ssh-keygen -t ecdsa -b 384 -N ""` (a test key, never
+    /// used anywhere); its PKCS#8 form by `ssh-keygen -p -m PKCS8` from the same file.
+    #[test]
+    fn an_openssh_key_is_the_same_key_as_its_pkcs8_form_and_prints_its_public_line() {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/cli-tests/fixtures/node-keys");
+        let read = |name: &str| std::fs::read_to_string(format!("{dir}/{name}")).unwrap();
+        let openssh = NodeKey::from_pem(&read("openssh_p384"), "openssh_p384").unwrap();
+        let pkcs8 = NodeKey::from_pem(&read("pkcs8_p384.pem"), "pkcs8_p384.pem").unwrap();
+        assert_eq!(openssh.public_pem(), pkcs8.public_pem());
+        let line = openssh.public_openssh().unwrap();
+        let theirs = read("openssh_p384.pub");
+        let field = |s: &str, i: usize| s.split_whitespace().nth(i).unwrap().to_string();
+        assert_eq!(field(&line, 0), "ecdsa-sha2-nistp384");
+        assert_eq!(field(&line, 1), field(&theirs, 1));
+        for (name, why) in [
+            ("openssh_ed25519", "OpenSSH ssh-ed25519 key"),
+            ("openssh_p384_encrypted", "encrypted with a passphrase"),
+        ] {
+            let err = NodeKey::from_pem(&read(name), name)
+                .unwrap_err()
+                .to_string();
+            assert!(err.contains(name) && err.contains(why), "{err}");
+        }
     }
 
     #[test]

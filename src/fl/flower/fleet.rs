@@ -3,6 +3,10 @@
 //! request signed by the node ([`super::auth`]) and carrying the runtime-version headers.
 //! Transport failures and 502/503/504 are retried with exponential backoff (0.25 s doubling,
 //! capped at 8 s), as flwr's SuperNode retries, forever unless [`RetryLimit`] bounds it.
+//! Time limits are httpx's, which flwr's SuperNode uses: each socket read and write, and the
+//! connect, may take [`Connection::io_timeout`] (30 s), however long the whole transfer takes,
+//! so a large object over a slow uplink goes through while a stalled one is retried; a
+//! heartbeat has its own 5 s for the whole request.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
@@ -69,7 +73,7 @@ pub enum FleetError {
         ours: &'static str,
         ours_minor: String,
     },
-    #[error("--root-certificates: {0}")]
+    #[error("TLS: {0}")]
     Tls(String),
 }
 
@@ -83,13 +87,33 @@ impl FleetError {
     }
 }
 
+/// How the node talks to the SuperLink: flwr's choices, TLS unless `--insecure`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Security {
+    /// Plain HTTP.
+    Insecure,
+    /// HTTPS, trusting these CA certificates.
+    Tls(TrustedRoots),
+}
+
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum TrustedRoots {
+    /// The operating system's store (on Linux the distribution's CA bundle, or the PEM files
+    /// that SSL_CERT_FILE / SSL_CERT_DIR name), as flwr uses "system certificates" when no
+    /// `--root-certificates` is given.
+    System,
+    /// The CA certificates of a PEM file (`--root-certificates`).
+    Pem(Vec<u8>),
+}
+
 /// How to reach the SuperLink.
 #[derive(Debug, Clone)]
 pub struct Connection {
     /// HOST:PORT of the SuperLink's Fleet API.
     pub address: String,
-    /// PEM of the CA that signed the SuperLink's certificate; None: plain HTTP (`--insecure`).
-    pub root_certificates: Option<Vec<u8>>,
+    pub security: Security,
+    /// How long one socket read, write or connect may wait (httpx's default, 30 s).
+    pub io_timeout: Duration,
     /// How long and how often an unreachable SuperLink is retried before giving up.
     pub retry: RetryLimit,
     /// Added to this machine's clock when signing (only the tests set it, to show what a
@@ -139,14 +163,15 @@ enum Attempt {
 
 impl Fleet {
     pub fn new(connection: Connection, key: NodeKey) -> Result<Self, FleetError> {
+        let io = Some(connection.io_timeout);
         let builder = ureq::Agent::config_builder()
             .http_status_as_error(false)
-            // flwr's SuperNode follows no redirect: a signed request must not be replayed to
-            // another host.
+            // A signed request must not be replayed to another host.
             .max_redirects(0)
-            .timeout_global(Some(Duration::from_secs(120)))
-            .timeout_connect(Some(Duration::from_secs(10)));
-        let tls = connection.root_certificates.is_some();
+            .timeout_connect(io)
+            .timeout_per_read(io)
+            .timeout_per_write(io);
+        let tls = connection.security != Security::Insecure;
         #[cfg(not(feature = "flower-tls"))]
         if tls {
             return Err(FleetError::Tls(
@@ -156,9 +181,9 @@ impl Fleet {
             ));
         }
         #[cfg(feature = "flower-tls")]
-        let builder = match &connection.root_certificates {
-            Some(pem) => builder.tls_config(tls_config(pem)?),
-            None => builder,
+        let builder = match &connection.security {
+            Security::Tls(roots) => builder.tls_config(tls_config(roots)?),
+            Security::Insecure => builder,
         };
         let scheme = if tls { "https" } else { "http" };
         let agent = builder.build().new_agent();
@@ -428,18 +453,43 @@ fn flower_error(payload: &[u8]) -> (Option<i64>, String) {
 }
 
 #[cfg(feature = "flower-tls")]
-fn tls_config(pem: &[u8]) -> Result<ureq::tls::TlsConfig, FleetError> {
-    use ureq::tls::{PemItem, RootCerts, TlsConfig};
+fn tls_config(roots: &TrustedRoots) -> Result<ureq::tls::TlsConfig, FleetError> {
+    use ureq::tls::{Certificate, PemItem, RootCerts, TlsConfig};
     let mut certs = Vec::new();
-    for item in ureq::tls::parse_pem(pem) {
-        match item {
-            Ok(PemItem::Certificate(c)) => certs.push(c),
-            Ok(_) => {}
-            Err(e) => return Err(FleetError::Tls(e.to_string())),
+    match roots {
+        TrustedRoots::Pem(pem) => {
+            for item in ureq::tls::parse_pem(pem) {
+                match item {
+                    Ok(PemItem::Certificate(c)) => certs.push(c),
+                    Ok(_) => {}
+                    Err(e) => return Err(FleetError::Tls(format!("--root-certificates: {e}"))),
+                }
+            }
+            if certs.is_empty() {
+                return Err(FleetError::Tls(
+                    "--root-certificates: no CERTIFICATE in the PEM file".into(),
+                ));
+            }
         }
-    }
-    if certs.is_empty() {
-        return Err(FleetError::Tls("no CERTIFICATE in the PEM file".into()));
+        TrustedRoots::System => {
+            let found = rustls_native_certs::load_native_certs();
+            certs.extend(
+                found
+                    .certs
+                    .iter()
+                    .map(|c| Certificate::from_der(c).to_owned()),
+            );
+            if certs.is_empty() {
+                let why = (found.errors.iter().map(ToString::to_string))
+                    .collect::<Vec<_>>()
+                    .join("; ");
+                return Err(FleetError::Tls(format!(
+                    "no CA certificates in the system store ({}); pass the SuperLink's CA with \
+                     --root-certificates, or --insecure on a trusted network",
+                    if why.is_empty() { "it is empty" } else { &why }
+                )));
+            }
+        }
     }
     // ring, deprecated by rustls for lacking post-quantum key exchange: the alternative
     // (aws-lc-rs) is a CMake build of minutes, and flwr's SuperLink (Python's ssl) offers the
@@ -500,6 +550,83 @@ mod tests {
         assert!(refusal(at(-400), Some(theirs), &key).contains("400 s behind"));
         assert!(refusal(at(1), Some(theirs), &key).contains(&key.fingerprint()));
         assert!(refusal(at(60), None, &key).contains("was not accepted"));
+    }
+
+    /// A loopback server that answers one request with a PullObjectResponse of `size` bytes
+    /// of content, written in `pieces` parts `gap` apart.
+    fn trickling_server(size: usize, pieces: usize, gap: Duration) -> String {
+        use prost::Message as _;
+        use std::io::{Read as _, Write as _};
+        let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+        let address = listener.local_addr().unwrap().to_string();
+        std::thread::spawn(move || {
+            let (mut stream, _) = listener.accept().unwrap();
+            let mut request = Vec::new();
+            let mut buf = [0u8; 4096];
+            while !request.windows(4).any(|w| w == b"\r\n\r\n") {
+                let n = stream.read(&mut buf).unwrap();
+                request.extend_from_slice(&buf[..n]);
+            }
+            let body = super::super::proto::PullObjectResponse {
+                object_found: true,
+                object_available: true,
+                object_content: vec![7u8; size],
+            }
+            .encode_to_vec();
+            let head = format!(
+                "HTTP/1.1 200 OK\r\ncontent-type: application/protobuf\r\ncontent-length: {}\r\n\r\n",
+                body.len()
+            );
+            let _ = stream.write_all(head.as_bytes());
+            for piece in body.chunks(body.len().div_ceil(pieces)) {
+                std::thread::sleep(gap);
+                if stream
+                    .write_all(piece)
+                    .and_then(|_| stream.flush())
+                    .is_err()
+                {
+                    return;
+                }
+            }
+        });
+        address
+    }
+
+    fn fleet_at(address: String, io_timeout: Duration) -> Fleet {
+        let connection = Connection {
+            address,
+            security: Security::Insecure,
+            io_timeout,
+            retry: RetryLimit::default(),
+            clock_offset: chrono::Duration::zero(),
+        };
+        Fleet::new(connection, NodeKey::generate().unwrap()).unwrap()
+    }
+
+    /// As httpx's (flwr's) limits: a transfer may take far longer than the per-read limit as
+    /// long as bytes keep coming, and a stall longer than it fails the attempt (retried).
+    #[test]
+    fn a_slow_transfer_goes_through_and_a_stalled_one_times_out() {
+        type Pull = super::super::proto::PullObjectResponse;
+        let limit = Duration::from_millis(600);
+        let slow = fleet_at(
+            trickling_server(1 << 20, 8, Duration::from_millis(250)),
+            limit,
+        );
+        let started = Instant::now();
+        let pulled = slow.attempt::<Pull>("pull-object", b"").ok().unwrap();
+        assert_eq!(pulled.object_content.len(), 1 << 20);
+        assert!(started.elapsed() > 3 * limit, "{:?}", started.elapsed());
+
+        let stalled = fleet_at(
+            trickling_server(1 << 20, 2, Duration::from_millis(1500)),
+            limit,
+        );
+        match stalled.attempt::<Pull>("pull-object", b"") {
+            Err(Attempt::Transient(why)) => assert!(why.contains("imeout"), "{why}"),
+            Err(Attempt::Fatal(e)) => panic!("fatal: {e}"),
+            Ok(_) => panic!("a 1.5 s stall passed a 0.6 s per-read limit"),
+        }
     }
 
     #[test]

@@ -28,11 +28,13 @@ pub enum NodeError {
     #[error(transparent)]
     Fleet(#[from] FleetError),
     #[error(
-        "the SuperLink at {address} accepts only SuperNodes registered beforehand (--enable-supernode-auth) and does not know this node's key {fingerprint}: register its public key first (`flwr supernode register PUBLIC_KEY.pem`), then start fl-client again"
+        "the SuperLink at {address} accepts only SuperNodes registered beforehand (--enable-supernode-auth) and did not activate this node's key {fingerprint} for {waited:.0} s: the key is not registered, or its node is still online (a second fl-client with the same --key). To register it, save this line as node.pub and run `flwr supernode register node.pub`: {openssh}; then start fl-client again with the same --key"
     )]
     NotRegistered {
         address: String,
         fingerprint: String,
+        waited: f64,
+        openssh: String,
     },
     #[error("message {message}: {source}")]
     Object {
@@ -77,6 +79,17 @@ impl NodeError {
                     | NodeError::NotStored { .. }
                     | NodeError::TooLarge { .. }
             )
+    }
+
+    /// The SuperLink no longer knows this node: it refuses the node's signed requests (HTTP
+    /// 401, which flwr's SuperLink answers for a node id its key does not own) or its
+    /// heartbeat. A skewed clock or a wrong key is refused the same way; joining again tells
+    /// them apart, as register-node is then refused too.
+    fn is_not_known(&self) -> bool {
+        matches!(
+            self,
+            NodeError::Heartbeat(_) | NodeError::Fleet(FleetError::Refused { .. })
+        )
     }
 
     /// HTTP 403: the SuperLink takes nothing more for this message, not even an error reply.
@@ -131,6 +144,9 @@ pub struct Answered<R> {
     /// The app's report, or (`error`) what the node replied instead.
     pub report: Option<R>,
     pub error: Option<String>,
+    /// The run ended (finished or stopped) while the node served the message, which was
+    /// dropped: not a failure of the node's.
+    pub run_ended: bool,
     /// From the pull of the message to its last pushed object.
     pub seconds: f64,
     /// Seconds the app itself took.
@@ -153,7 +169,23 @@ pub enum Stopped {
 #[derive(Debug, Clone)]
 pub struct Served<R> {
     pub answered: Vec<Answered<R>>,
+    pub rejoined: Vec<Rejoined>,
     pub stopped: Stopped,
+}
+
+/// The node joined again: the SuperLink no longer knew it (restarted without its state, or the
+/// node was removed), so it registered and activated its key anew.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Rejoined {
+    pub old_node_id: u64,
+    pub node_id: u64,
+    pub why: String,
+}
+
+/// What [`SuperNode::serve`] reports as it goes.
+pub enum NodeEvent<'a, R> {
+    Answered(&'a Answered<R>),
+    Rejoined(&'a Rejoined),
 }
 
 /// A message's content as received, and its objects' bytes.
@@ -172,6 +204,96 @@ pub struct SuperNode {
     runs: HashMap<u64, RunConfig>,
 }
 
+/// Why activation is being retried: the SuperLink has the key's node online (after a crash),
+/// or, where it admits only registered nodes, it may not know the key at all.
+#[derive(Debug, Clone, Copy)]
+pub struct ActivationWait {
+    pub patience: Duration,
+    pub maybe_unregistered: bool,
+}
+
+/// Registers (where the SuperLink lets nodes register themselves) and activates the node's
+/// key; returns the node id and whether this call registered the key.
+fn join(
+    fleet: &Fleet,
+    settings: &NodeSettings,
+    on_wait: &mut dyn FnMut(ActivationWait),
+) -> Result<(u64, bool), NodeError> {
+    let public_key = fleet.key().public_pem().to_vec();
+    let register = proto::RegisterNodeFleetRequest {
+        public_key: public_key.clone(),
+    };
+    // Whether the node registered its key now; if not, the key was registered before
+    // (this key's last start, or an operator's `flwr supernode register` where nodes may
+    // not register themselves) and its node may still be online after a crash.
+    let registration_disabled;
+    let self_registered =
+        match fleet.call::<proto::RegisterNodeFleetResponse>("register-node", &register) {
+            Ok(_) => {
+                registration_disabled = false;
+                true
+            }
+            Err(e) if e.code() == Some(code::PUBLIC_KEY_ALREADY_IN_USE) => {
+                registration_disabled = false;
+                false
+            }
+            Err(e) if e.code() == Some(code::SUPERNODE_REGISTRATION_DISABLED) => {
+                registration_disabled = true;
+                false
+            }
+            Err(e) => return Err(e.into()),
+        };
+    let activate = proto::ActivateNodeRequest {
+        public_key,
+        heartbeat_interval: settings.heartbeat_interval,
+    };
+    // flwr refuses to activate a node that is still online (code 2004): after a crash the
+    // old registration stays online until two heartbeat intervals after its last beat. A
+    // SuperLink that admits only registered nodes answers an unknown key with the same
+    // code (the reason stays in its log), so there the wait may be for nothing.
+    let patience = Duration::from_secs_f64(2.0 * settings.heartbeat_interval + 5.0);
+    let retry_every = Duration::from_secs_f64((settings.heartbeat_interval / 4.0).clamp(1.0, 5.0));
+    let started = Instant::now();
+    let mut told = false;
+    let node_id = loop {
+        match fleet.call::<proto::ActivateNodeResponse>("activate-node", &activate) {
+            Ok(r) => break r.node_id,
+            Err(e) if e.code() == Some(code::NODE_ACTIVATION_FAILED) && !self_registered => {
+                if started.elapsed() >= patience {
+                    let (address, fingerprint) =
+                        (fleet.address().to_string(), fleet.key().fingerprint());
+                    let waited = started.elapsed().as_secs_f64();
+                    return Err(if registration_disabled {
+                        NodeError::NotRegistered {
+                            address,
+                            fingerprint,
+                            waited,
+                            openssh: (fleet.key().public_openssh())
+                                .unwrap_or_else(|e| format!("(cannot encode the key: {e})")),
+                        }
+                    } else {
+                        NodeError::KeyNotActivated {
+                            address,
+                            fingerprint,
+                            waited,
+                        }
+                    });
+                }
+                if !told {
+                    on_wait(ActivationWait {
+                        patience,
+                        maybe_unregistered: registration_disabled,
+                    });
+                    told = true;
+                }
+                std::thread::sleep(retry_every);
+            }
+            Err(e) => return Err(e.into()),
+        }
+    };
+    Ok((node_id, self_registered))
+}
+
 impl SuperNode {
     /// Registers (where the SuperLink lets nodes register themselves) and activates the node,
     /// then starts its heartbeat. A known key whose last node is still online (a restart right
@@ -180,57 +302,9 @@ impl SuperNode {
     pub fn connect(
         fleet: Fleet,
         settings: NodeSettings,
-        on_wait: &mut dyn FnMut(Duration),
+        on_wait: &mut dyn FnMut(ActivationWait),
     ) -> Result<Self, NodeError> {
-        let public_key = fleet.key().public_pem().to_vec();
-        let register = proto::RegisterNodeFleetRequest {
-            public_key: public_key.clone(),
-        };
-        let (self_registered, known_key) =
-            match fleet.call::<proto::RegisterNodeFleetResponse>("register-node", &register) {
-                Ok(_) => (true, false),
-                // Registered earlier (this key's last start, or `flwr supernode register`).
-                Err(e) if e.code() == Some(code::PUBLIC_KEY_ALREADY_IN_USE) => (false, true),
-                Err(e) if e.code() == Some(code::SUPERNODE_REGISTRATION_DISABLED) => (false, false),
-                Err(e) => return Err(e.into()),
-            };
-        let activate = proto::ActivateNodeRequest {
-            public_key,
-            heartbeat_interval: settings.heartbeat_interval,
-        };
-        // flwr refuses to activate a node that is still online (code 2004): after a crash the
-        // old registration stays online until two heartbeat intervals after its last beat.
-        let patience = Duration::from_secs_f64(2.0 * settings.heartbeat_interval + 5.0);
-        let retry_every =
-            Duration::from_secs_f64((settings.heartbeat_interval / 4.0).clamp(1.0, 5.0));
-        let started = Instant::now();
-        let mut told = false;
-        let node_id = loop {
-            match fleet.call::<proto::ActivateNodeResponse>("activate-node", &activate) {
-                Ok(r) => break r.node_id,
-                Err(e) if e.code() == Some(code::NODE_ACTIVATION_FAILED) && known_key => {
-                    if started.elapsed() >= patience {
-                        return Err(NodeError::KeyNotActivated {
-                            address: fleet.address().to_string(),
-                            fingerprint: fleet.key().fingerprint(),
-                            waited: started.elapsed().as_secs_f64(),
-                        });
-                    }
-                    if !told {
-                        on_wait(patience);
-                        told = true;
-                    }
-                    std::thread::sleep(retry_every);
-                }
-                Err(e) if e.code() == Some(code::NODE_ACTIVATION_FAILED) && !self_registered => {
-                    return Err(NodeError::NotRegistered {
-                        address: fleet.address().to_string(),
-                        fingerprint: fleet.key().fingerprint(),
-                    });
-                }
-                Err(e) => return Err(e.into()),
-            }
-        };
+        let (node_id, self_registered) = join(&fleet, &settings, on_wait)?;
         let fleet = Arc::new(fleet);
         let heartbeat = Heartbeat::start(fleet.clone(), node_id, settings.heartbeat_interval);
         Ok(Self {
@@ -262,15 +336,41 @@ impl SuperNode {
         })
     }
 
-    /// Answers messages until a [`Leave`] condition holds or `stop` is set; `on_answer` sees
-    /// each answered message as it goes.
+    /// Registers and activates the key again (a fresh node id) and restarts the heartbeat.
+    fn rejoin(&mut self, why: String) -> Result<Rejoined, NodeError> {
+        if let Some(h) = self.heartbeat.take() {
+            h.stop();
+        }
+        let old_node_id = self.node_id;
+        let (node_id, self_registered) = join(&self.fleet, &self.settings, &mut |_| {})?;
+        self.node_id = node_id;
+        self.self_registered = self_registered;
+        self.runs.clear();
+        self.heartbeat = Some(Heartbeat::start(
+            self.fleet.clone(),
+            node_id,
+            self.settings.heartbeat_interval,
+        ));
+        Ok(Rejoined {
+            old_node_id,
+            node_id,
+            why,
+        })
+    }
+
+    /// Answers messages until a [`Leave`] condition holds or `stop` is set; `on_event` sees
+    /// each answered message, and each rejoin, as it goes. A SuperLink that no longer knows the
+    /// node (it restarted without its state: a refused heartbeat or pull) is joined again,
+    /// once per refusal; a refusal right after a rejoin ends the node.
     pub fn serve<A: ClientApp>(
         &mut self,
         app: &mut A,
         stop: &AtomicBool,
-        mut on_answer: impl FnMut(&Answered<A::Report>),
+        mut on_event: impl FnMut(NodeEvent<'_, A::Report>),
     ) -> Result<Served<A::Report>, NodeError> {
         let mut answered = Vec::new();
+        let mut rejoined = Vec::new();
+        let mut just_rejoined = false;
         let mut trained = 0;
         let mut last_run: Option<u64> = None;
         let mut last_status_check = Instant::now();
@@ -278,19 +378,38 @@ impl SuperNode {
             if stop.load(Ordering::SeqCst) {
                 return Ok(Served {
                     answered,
+                    rejoined,
                     stopped: Stopped::Interrupted,
                 });
             }
-            if let Some(why) = self.heartbeat.as_ref().and_then(Heartbeat::refused) {
-                return Err(NodeError::Heartbeat(why));
-            }
-            let pulled: proto::PullMessagesResponse = self.fleet.call(
-                "pull-messages",
-                &proto::PullMessagesRequest {
-                    node: self.node(),
-                    message_ids: Vec::new(),
-                },
-            )?;
+            let refused_beat = self.heartbeat.as_ref().and_then(Heartbeat::refused);
+            let pulled = match refused_beat {
+                Some(why) => Err(NodeError::Heartbeat(why)),
+                None => self
+                    .fleet
+                    .call::<proto::PullMessagesResponse>(
+                        "pull-messages",
+                        &proto::PullMessagesRequest {
+                            node: self.node(),
+                            message_ids: Vec::new(),
+                        },
+                    )
+                    .map_err(NodeError::from),
+            };
+            let pulled = match pulled {
+                Ok(p) => {
+                    just_rejoined = false;
+                    p
+                }
+                Err(e) if e.is_not_known() && !just_rejoined => {
+                    let again = self.rejoin(e.to_string())?;
+                    on_event(NodeEvent::Rejoined(&again));
+                    rejoined.push(again);
+                    just_rejoined = true;
+                    continue;
+                }
+                Err(e) => return Err(e),
+            };
             let (Some(message), Some(tree)) = (
                 pulled.messages_list.into_iter().next(),
                 pulled.message_object_trees.into_iter().next(),
@@ -303,6 +422,7 @@ impl SuperNode {
                     if self.run_finished(run)? {
                         return Ok(Served {
                             answered,
+                            rejoined,
                             stopped: Stopped::RunFinished,
                         });
                     }
@@ -313,6 +433,7 @@ impl SuperNode {
             let start = Instant::now();
             let metadata = message.metadata.unwrap_or_default();
             let run = metadata.run_id;
+            let mut run_ended = false;
             let (report, error, app_seconds, bytes_pulled, bytes_pushed) =
                 match self.answer(app, &metadata, &tree) {
                     Ok(Some(a)) => a,
@@ -322,7 +443,8 @@ impl SuperNode {
                     // this node, replying with the error where the run still takes a reply.
                     Err(e) if e.ends_only_the_message() => {
                         let why = e.to_string();
-                        if !e.is_forbidden() {
+                        run_ended = e.is_forbidden();
+                        if !run_ended {
                             let reply = proto::Error {
                                 code: CLIENT_APP_RAISED_EXCEPTION,
                                 reason: why.clone(),
@@ -330,6 +452,14 @@ impl SuperNode {
                             let _ = self.reply(&metadata, Err(reply), 0.0);
                         }
                         (None, Some(format!("dropped: {why}")), 0.0, 0, 0)
+                    }
+                    // Forgotten mid-message: the message went with the SuperLink's state.
+                    Err(e) if e.is_not_known() => {
+                        let again = self.rejoin(e.to_string())?;
+                        on_event(NodeEvent::Rejoined(&again));
+                        rejoined.push(again);
+                        just_rejoined = true;
+                        continue;
                     }
                     Err(e) => return Err(e),
                 };
@@ -339,12 +469,13 @@ impl SuperNode {
                 message_type: metadata.message_type.clone(),
                 report,
                 error,
+                run_ended,
                 seconds: start.elapsed().as_secs_f64(),
                 app_seconds,
                 bytes_pulled,
                 bytes_pushed,
             };
-            on_answer(&entry);
+            on_event(NodeEvent::Answered(&entry));
             answered.push(entry);
             last_run = Some(run);
             last_status_check = Instant::now();
@@ -358,6 +489,7 @@ impl SuperNode {
                 {
                     return Ok(Served {
                         answered,
+                        rejoined,
                         stopped: Stopped::MaxRounds,
                     });
                 }
