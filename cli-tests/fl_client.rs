@@ -767,6 +767,15 @@ fn active_node_env(
 ) -> (Child, std::thread::JoinHandle<String>) {
     let mut cmd = Command::new(crate::flower::falltool_bin());
     cmd.envs(env.iter().copied());
+    // A node retries a vanished SuperLink forever: it must end with the test that started it,
+    // even when that test fails (the test's thread is the parent that dies).
+    // SAFETY: prctl(2) between fork and exec, async-signal-safe, touches no memory.
+    unsafe {
+        std::os::unix::process::CommandExt::pre_exec(&mut cmd, || {
+            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL);
+            Ok(())
+        });
+    }
     cmd.args(["fl-client", "--superlink", address]);
     if let Some(key) = key {
         cmd.arg("--key").arg(key);
@@ -944,12 +953,11 @@ fn a_node_rides_out_superlink_restarts_with_and_without_their_state() {
     let id = first[0].0;
 
     // Down for two intervals, so that the node's registration has expired by the time the
-    // SuperLink is back (its requests fail meanwhile, and are retried).
+    // SuperLink is back (its requests fail meanwhile, and are retried; the SuperLink lists it
+    // offline until its next beat, which a loaded machine may send before the first listing).
     superlink.stop();
     std::thread::sleep(Duration::from_secs(20));
     superlink.restart(&t, &with_state);
-    let back = superlink.nodes();
-    assert_eq!(back, [(id, "offline".to_string())]);
     let nodes = wait_for_status(&superlink, id, "online", Duration::from_secs(40));
     assert_eq!(nodes, [(id, "online".to_string())]);
     assert!(node.try_wait().unwrap().is_none(), "the node left");

@@ -366,7 +366,7 @@ _falltool() {
             return 0
             ;;
         falltool__subcmd__fl__subcmd__client)
-            opts="-q -h -V --superlink --insecure --root-certificates --key --data --subject --max-rounds --exit-when-run-finished --heartbeat-interval --max-wait --max-retries --out --force --json --quiet --help --version"
+            opts="-q -h -V --superlink --insecure --root-certificates --key --data --subject --max-rounds --exit-when-run-finished --heartbeat-interval --max-wait --max-retries --threads --out --force --json --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -405,6 +405,10 @@ _falltool() {
                     return 0
                     ;;
                 --max-retries)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --threads)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;

@@ -9,7 +9,8 @@
 # flwr 1.42.0 in FALLTOOL_FLWR_VENV. Reports per mode: the round's seconds (the ServerApp's
 # history.json), the peak resident memory of the edge side (every SuperNode-side process:
 # flower-supernode, its ClientApp processes and fl-train-local, or fl-client; summed, sampled
-# every 0.2 s) and the SuperLink's own count of the run's bytes on the wire.
+# every 0.2 s; the binary may have any name) and the SuperLink's own count of the run's bytes on
+# the wire.
 set -euo pipefail
 source "$(dirname "$0")/../lib.sh"
 bench_parse_smoke "$@"
@@ -36,7 +37,7 @@ for mode in python native; do
     script=$!
     peak=0
     while kill -0 "$script" 2>/dev/null; do
-        rss=$(ps -eo rss=,args= | awk '/flower-supernode|clientapp|falltool fl-train-local|falltool fl-client/ && !/awk/ {s += $1} END {print s + 0}')
+        rss=$(ps -eo rss=,args= | awk '$2 != "timeout" && /flower-supernode|clientapp| fl-train-local | fl-client / && !/awk/ {s += $1} END {print s + 0}')
         [ "$rss" -gt "$peak" ] && peak=$rss
         sleep 0.2
     done

@@ -30,7 +30,9 @@ pub const FILES: &[FileDoc] = &[
     FileDoc {
         path: "DATA/windows.parquet, DATA/trials.csv, … (--data)",
         what: "sisfall-prep's output; the node trains on --subject's D_train windows, exactly \
-               as fl-train-local and fl-sim train that client.",
+               as fl-train-local and fl-sim train that client. It reads every window's \
+               metadata (the client's place among fl-sim's clients) but decodes and keeps only \
+               the subject's windows, so the node holds its own user's data alone.",
     },
     FileDoc {
         path: "NODE.pem (--key)",
@@ -127,6 +129,12 @@ pub struct Args {
     #[arg(long, value_name = "N")]
     pub max_retries: Option<u32>,
 
+    /// Threads the node computes with (training and evaluating; at least 1). One keeps the
+    /// node's memory to one evaluation batch at a time and leaves the device's other cores to
+    /// the rest of the home's work; the updates are the same for any number.
+    #[arg(long, default_value_t = 1, value_name = "N")]
+    pub threads: usize,
+
     /// Write messages.json and a manifest here when the node leaves.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
@@ -197,6 +205,9 @@ impl Args {
         }
         if self.max_rounds == Some(0) {
             bail!("--max-rounds counts train messages from 1");
+        }
+        if self.threads == 0 {
+            bail!("--threads must be at least 1");
         }
         Ok(NodeSettings {
             heartbeat_interval: self.heartbeat_interval,
@@ -330,12 +341,18 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
         subject: &args.subject,
         current: None,
     };
-    let served = node.serve(&mut app, &INTERRUPTED, |event| match event {
-        NodeEvent::Answered(m) => ctx.info(describe(m)),
-        NodeEvent::Rejoined(r) => ctx.warn(format!(
-            "the SuperLink no longer knew node {} ({}): joined again as node {}",
-            r.old_node_id, r.why, r.node_id
-        )),
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads)
+        .build()
+        .context("cannot start the node's compute threads")?;
+    let served = pool.install(|| {
+        node.serve(&mut app, &INTERRUPTED, |event| match event {
+            NodeEvent::Answered(m) => ctx.info(describe(m)),
+            NodeEvent::Rejoined(r) => ctx.warn(format!(
+                "the SuperLink no longer knew node {} ({}): joined again as node {}",
+                r.old_node_id, r.why, r.node_id
+            )),
+        })
     })?;
     let (messages, rejoined, stopped) = (served.answered, served.rejoined, served.stopped);
     let node_id = node.node_id();

@@ -106,19 +106,28 @@ impl LocalClient {
     /// The weights fl-sim starts from for `settings.seed`, for the architecture `data`'s windows
     /// and `settings.network` give.
     pub fn initial_weights(data: &Path, settings: &LocalSettings) -> Result<Params, PrepError> {
-        let prep = PrepFolder::read_for_training(data)?;
+        // The window's shape is all it needs: no window's values are decoded.
+        let prep = PrepFolder::read_selected(data, |_, _| Vec::new())?;
         let arch = settings
             .network
             .architecture(prep.set.window, prep.set.channels);
         Ok(train::initial_autoencoder(&arch, settings.seed))
     }
 
-    /// `subject`'s D_train windows in the sisfall-prep folder `data`.
+    /// `subject`'s D_train windows in the sisfall-prep folder `data`: the client's index comes
+    /// from every window's metadata (fl-sim's plan), but only the subject's windows are read
+    /// and kept, so that an edge node holds its own user's data alone.
     pub fn open(data: &Path, subject: &str, settings: &LocalSettings) -> Result<Self, ClientError> {
-        let prep = PrepFolder::read_for_training(data)?;
-        let set = &prep.set;
-        let architecture = settings.network.architecture(set.window, set.channels);
-        let plan = Plan::new(set, &prep.d_train_subjects, settings.autoencoder_windows);
+        let mut plan = None;
+        let prep = PrepFolder::read_selected(data, |meta, d_train_subjects| {
+            let p = Plan::from_meta(meta, d_train_subjects, settings.autoencoder_windows);
+            let rows = (p.clients.iter().find(|c| c.subject == subject))
+                .map(|c| c.windows.clone())
+                .unwrap_or_default();
+            plan = Some(p);
+            rows
+        })?;
+        let plan = plan.expect("read_selected asks which windows to read");
         let Some(index) = plan.clients.iter().position(|c| c.subject == subject) else {
             let clients: Vec<&str> = plan.clients.iter().map(|c| c.subject.as_str()).collect();
             return Err(ClientError::NotAClient {
@@ -128,7 +137,10 @@ impl LocalClient {
                 excluded: plan.excluded.join(" "),
             });
         };
-        let windows = plan.clients[index].windows.clone();
+        let set = &prep.set;
+        let architecture = settings.network.architecture(set.window, set.channels);
+        // The set holds the subject's windows alone, in the plan's order.
+        let windows = (0..set.len()).collect();
         Ok(Self {
             prep,
             architecture,

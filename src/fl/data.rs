@@ -106,6 +106,10 @@ fn declared_window(manifest: &serde_json::Value) -> Option<usize> {
         .map(|w| w as usize)
 }
 
+fn every_window(meta: &[WindowMeta], _: &BTreeSet<String>) -> Vec<usize> {
+    (0..meta.len()).collect()
+}
+
 impl PrepFolder {
     /// The files of a prep folder fl-sim reads, each checked to exist.
     pub fn files(dir: &Path) -> Result<[PathBuf; 4], PrepError> {
@@ -127,16 +131,31 @@ impl PrepFolder {
 
     /// The whole folder, fall_trials.parquet (fl-sim's streaming evaluation) included.
     pub fn read(dir: &Path) -> Result<Self, PrepError> {
-        Self::read_with(dir, true)
+        Self::read_with(dir, true, every_window)
     }
 
     /// The folder without fall_trials.parquet, which only streaming evaluation reads (a third
     /// of the Parquet decoding an FL client step would otherwise do).
     pub fn read_for_training(dir: &Path) -> Result<Self, PrepError> {
-        Self::read_with(dir, false)
+        Self::read_with(dir, false, every_window)
     }
 
-    fn read_with(dir: &Path, with_fall_trials: bool) -> Result<Self, PrepError> {
+    /// The folder with only the windows `select` picks (ascending row numbers of
+    /// windows.parquet, chosen from every window's metadata and the D_train subjects), and
+    /// without fall_trials.parquet: what one FL client needs. Only the row groups holding them
+    /// are decoded.
+    pub fn read_selected(
+        dir: &Path,
+        select: impl FnOnce(&[WindowMeta], &BTreeSet<String>) -> Vec<usize>,
+    ) -> Result<Self, PrepError> {
+        Self::read_with(dir, false, select)
+    }
+
+    fn read_with(
+        dir: &Path,
+        with_fall_trials: bool,
+        select: impl FnOnce(&[WindowMeta], &BTreeSet<String>) -> Vec<usize>,
+    ) -> Result<Self, PrepError> {
         let [windows_p, scaler_p, manifest_p, trials_p] = Self::files(dir)?;
         let prep_manifest = folder::read_json(&manifest_p)?;
         // The effective chain that sisfall-prep recorded, which pipeline-run applies to a
@@ -147,8 +166,11 @@ impl PrepFolder {
             .cloned()
             .unwrap_or(prep_manifest.clone());
         let (scaling, scaler) = folder::read_scaler(&scaler_p)?;
-        let windows = windows::read(&windows_p, declared_window(&prep_manifest))?;
         let trials = folder::read_trials(&trials_p)?;
+        let declared = declared_window(&prep_manifest);
+        let windows = windows::read_selected(&windows_p, declared, |meta| {
+            select(meta, &trials.d_train_subjects)
+        })?;
         let fall_trials_p = dir.join("fall_trials.parquet");
         let fall_trials = match with_fall_trials && fall_trials_p.is_file() {
             true => Some(windows::read(&fall_trials_p, declared_window(&prep_manifest))?.set),

@@ -281,20 +281,31 @@ impl Plan {
         d_train_subjects: &BTreeSet<String>,
         training: AutoencoderWindows,
     ) -> Self {
+        Self::from_meta(&set.meta, d_train_subjects, training)
+    }
+
+    /// [`Plan::new`] from the windows' metadata alone (row numbers index `meta`).
+    pub fn from_meta(
+        meta: &[WindowMeta],
+        d_train_subjects: &BTreeSet<String>,
+        training: AutoencoderWindows,
+    ) -> Self {
+        let select = |keep: &dyn Fn(&WindowMeta) -> bool| -> Vec<usize> {
+            (0..meta.len()).filter(|&i| keep(&meta[i])).collect()
+        };
         let trains = |m: &WindowMeta| match training {
             AutoencoderWindows::Adl => m.label == 0,
             AutoencoderWindows::All => true,
         };
         let mut subjects = d_train_subjects.clone();
         subjects.extend(
-            set.meta
-                .iter()
+            meta.iter()
                 .filter(|m| m.split == Split::DTrain)
                 .map(|m| m.subject.clone()),
         );
         let (mut clients, mut excluded) = (Vec::new(), Vec::new());
         for s in subjects {
-            let w = set.select(|m| m.split == Split::DTrain && trains(m) && m.subject == s);
+            let w = select(&|m| m.split == Split::DTrain && trains(m) && m.subject == s);
             if w.is_empty() {
                 excluded.push(s);
             } else {
@@ -307,9 +318,7 @@ impl Plan {
         let mut counts = BTreeMap::new();
         for s in Split::ALL {
             for (lb, name) in [(0u8, "adl"), (1u8, "fall")] {
-                let n = set
-                    .meta
-                    .iter()
+                let n = (meta.iter())
                     .filter(|m| m.split == s && m.label == lb)
                     .count();
                 counts.insert(format!("{}_{name}", s.as_str()), n);
@@ -318,10 +327,10 @@ impl Plan {
         Self {
             clients,
             excluded,
-            validation: set.select(|m| m.split == Split::DTest && m.label == 0),
-            labeled: set.select(|m| m.split == Split::Labeled),
-            d_all: set.select(|m| m.split != Split::Labeled),
-            d_test: set.select(|m| m.split == Split::DTest),
+            validation: select(&|m| m.split == Split::DTest && m.label == 0),
+            labeled: select(&|m| m.split == Split::Labeled),
+            d_all: select(&|m| m.split != Split::Labeled),
+            d_test: select(&|m| m.split == Split::DTest),
             counts,
         }
     }

@@ -302,6 +302,18 @@ pub struct WindowsFile {
 /// Reads windows.parquet; `declared` is the window length the prep manifest names, if any,
 /// which the file must match.
 pub fn read(path: &Path, declared: Option<usize>) -> Result<WindowsFile, WindowsError> {
+    read_selected(path, declared, |meta| (0..meta.len()).collect())
+}
+
+/// Reads the metadata of every window of windows.parquet, then the values of the windows
+/// `select` picks from it (ascending row numbers), decoding only the row groups that hold them:
+/// the returned set holds those windows alone, in that order. An edge node reads its own
+/// subject's windows this way, so that it holds (and decodes) a 38th of the file.
+pub fn read_selected(
+    path: &Path,
+    declared: Option<usize>,
+    select: impl FnOnce(&[WindowMeta]) -> Vec<usize>,
+) -> Result<WindowsFile, WindowsError> {
     let p = || path.to_path_buf();
     let bytes = std::fs::read(path).map_err(|source| WindowsError::Open { path: p(), source })?;
     let file = ParquetFile::open(Buffer::from(bytes)).map_err(|e| WindowsError::NotParquet {
@@ -377,7 +389,11 @@ pub fn read(path: &Path, declared: Option<usize>) -> Result<WindowsFile, Windows
     let split = strings("split")?;
     let start_row = ints("start_row")?;
     let label = ints("label")?;
-    let (wtype, wchunks) = col("window")?;
+    let wfield = (file.schema.get("window")).ok_or_else(|| WindowsError::MissingColumn {
+        path: p(),
+        column: "window".to_string(),
+    })?;
+    let wtype = wfield.dtype.clone();
     let ArrowDataType::FixedSizeList(_, width) = wtype else {
         return Err(wrong_type("window", &wtype, "FixedSizeList<f32>"));
     };
@@ -391,27 +407,6 @@ pub fn read(path: &Path, declared: Option<usize>) -> Result<WindowsFile, Windows
             declared,
         });
     }
-    if wchunks.iter().any(|c| c.null_count() > 0) {
-        return Err(WindowsError::NullWindows { path: p() });
-    }
-    let mut values: Vec<f32> = Vec::with_capacity(subject.len() * width);
-    for chunk in &wchunks {
-        let lists = downcast::<FixedSizeListArray>(&**chunk);
-        let floats = cast(
-            lists.values().as_ref(),
-            &ArrowDataType::Float32,
-            CastOptionsImpl::default(),
-        )
-        .map_err(|_| WindowsError::NotFloats { path: p() })?;
-        for v in downcast::<PrimitiveArray<f32>>(&*floats).iter() {
-            let row = values.len() / width;
-            values.push(
-                v.copied()
-                    .filter(|x| x.is_finite())
-                    .ok_or_else(|| WindowsError::NonFinite { path: p(), row })?,
-            );
-        }
-    }
     if let Some((column, got)) = [
         ("age_group", age_group.len()),
         ("activity", activity.len()),
@@ -420,7 +415,6 @@ pub fn read(path: &Path, declared: Option<usize>) -> Result<WindowsFile, Windows
         ("start_row", start_row.len()),
         ("label", label.len()),
         ("split", split.len()),
-        ("window", values.len() / width),
     ]
     .into_iter()
     .find(|&(_, got)| got != subject.len())
@@ -460,11 +454,87 @@ pub fn read(path: &Path, declared: Option<usize>) -> Result<WindowsFile, Windows
             split,
         });
     }
+    let rows = select(&meta);
+    assert!(
+        rows.windows(2).all(|w| w[0] < w[1]),
+        "read_selected's rows must ascend"
+    );
+    // The row groups that hold a selected row, each with the file's row number it starts at.
+    let mut groups = Vec::new();
+    let mut first_row = 0;
+    let mut next = rows.iter().peekable();
+    for (g, group) in file.metadata.row_groups.iter().enumerate() {
+        let end = first_row + group.num_rows();
+        if next.peek().is_some_and(|&&r| r < end) {
+            groups.push((g, first_row));
+        }
+        while next.next_if(|&&r| r < end).is_some() {}
+        first_row = end;
+    }
+    if first_row != meta.len() || next.peek().is_some() {
+        return Err(WindowsError::Ragged {
+            path: p(),
+            column: "window",
+            got: first_row,
+            rows: meta.len(),
+        });
+    }
+    let indices: Vec<usize> = groups.iter().map(|&(g, _)| g).collect();
+    let decoded = (file.column_groups(wfield, &indices)).map_err(|e| WindowsError::Column {
+        path: p(),
+        column: "window".to_string(),
+        message: e.to_string(),
+    })?;
+    let mut values: Vec<f32> = Vec::with_capacity(rows.len() * width);
+    let mut wanted = rows.iter().copied().peekable();
+    for (&(g, start), chunks) in groups.iter().zip(&decoded) {
+        let mut row = start;
+        for chunk in chunks {
+            if chunk.null_count() > 0 {
+                return Err(WindowsError::NullWindows { path: p() });
+            }
+            let lists = downcast::<FixedSizeListArray>(&**chunk);
+            let floats = cast(
+                lists.values().as_ref(),
+                &ArrowDataType::Float32,
+                CastOptionsImpl::default(),
+            )
+            .map_err(|_| WindowsError::NotFloats { path: p() })?;
+            let floats = downcast::<PrimitiveArray<f32>>(&*floats);
+            let chunk_rows = floats.len() / width;
+            if let Some(validity) = floats.validity().filter(|v| v.unset_bits() > 0) {
+                let first = validity.iter().position(|valid| !valid).unwrap_or(0);
+                return Err(WindowsError::NonFinite {
+                    path: p(),
+                    row: row + first / width,
+                });
+            }
+            let floats = floats.values().as_slice();
+            while let Some(r) = wanted.next_if(|&r| r < row + chunk_rows) {
+                let window = &floats[(r - row) * width..][..width];
+                if !window.iter().all(|x| x.is_finite()) {
+                    return Err(WindowsError::NonFinite { path: p(), row: r });
+                }
+                values.extend_from_slice(window);
+            }
+            row += chunk_rows;
+        }
+        let group_end = start + file.metadata.row_groups[g].num_rows();
+        if row != group_end {
+            return Err(WindowsError::Ragged {
+                path: p(),
+                column: "window",
+                got: row - start,
+                rows: group_end - start,
+            });
+        }
+    }
+    let kept = rows.iter().map(|&r| meta[r].clone()).collect();
     Ok(WindowsFile {
         set: WindowSet {
             window,
             channels: CHANNELS,
-            meta,
+            meta: if rows.len() == meta.len() { meta } else { kept },
             values,
         },
         described: description.iter().filter(|d| !d.is_empty()).count(),
@@ -607,16 +677,35 @@ impl ParquetFile {
         })
     }
 
-    /// One column, decoded, one Arrow array per row group (row groups in parallel).
+    /// One column, decoded, its Arrow arrays in file order (row groups in parallel).
     fn column(&self, field: &Field) -> Result<Vec<Box<dyn Array>>, BoxError> {
-        crate::io::contain::contain(|| self.column_uncontained(field)).map_err(decoder_panic)?
+        let all: Vec<usize> = (0..self.metadata.row_groups.len()).collect();
+        Ok(self
+            .column_groups(field, &all)?
+            .into_iter()
+            .flatten()
+            .collect())
     }
 
-    fn column_uncontained(&self, field: &Field) -> Result<Vec<Box<dyn Array>>, BoxError> {
-        self.metadata
-            .row_groups
+    /// One column of the row groups `groups`, decoded: each group's Arrow arrays.
+    fn column_groups(
+        &self,
+        field: &Field,
+        groups: &[usize],
+    ) -> Result<Vec<Vec<Box<dyn Array>>>, BoxError> {
+        crate::io::contain::contain(|| self.column_uncontained(field, groups))
+            .map_err(decoder_panic)?
+    }
+
+    fn column_uncontained(
+        &self,
+        field: &Field,
+        groups: &[usize],
+    ) -> Result<Vec<Vec<Box<dyn Array>>>, BoxError> {
+        groups
             .par_iter()
-            .map(|group| -> Result<Vec<Box<dyn Array>>, BoxError> {
+            .map(|&g| -> Result<Vec<Box<dyn Array>>, BoxError> {
+                let group = &self.metadata.row_groups[g];
                 let chunks: Vec<_> = group
                     .columns_under_root_iter(&field.name)
                     .ok_or("column missing from a row group")?
@@ -648,8 +737,7 @@ impl ParquetFile {
                     .unzip();
                 Ok(column_iter_to_arrays(decompressors, types, field.clone(), None)?.0)
             })
-            .collect::<Result<Vec<_>, _>>()
-            .map(|groups| groups.into_iter().flatten().collect())
+            .collect()
     }
 }
 
@@ -971,6 +1059,60 @@ mod tests {
             .finish(&mut df)
             .unwrap();
         assert!(ours == theirs);
+    }
+
+    /// A selected read decodes only the row groups that hold the rows asked for, and gives
+    /// their values and metadata exactly as the full read does: a damaged row group that holds
+    /// none of them does not stop it.
+    #[test]
+    fn a_selected_read_decodes_only_the_row_groups_it_needs() {
+        let (rows, width) = (2 * ROW_GROUP_ROWS + 100, 12);
+        let subjects: Vec<String> = (0..rows)
+            .map(|i| format!("SA{:02}", i / ROW_GROUP_ROWS + 1))
+            .collect();
+        let mut columns = WindowColumns::with_capacity(rows);
+        for (i, subject) in subjects.iter().enumerate() {
+            columns.subject.push(subject);
+            columns.age_group.push("adult");
+            columns.activity.push("D01");
+            columns.description.push("");
+            columns.trial.push("D01_SA01_R01");
+            columns.start_row.push(i as u32);
+            columns.label.push((i % 2) as u8);
+            columns.split.push(Split::DTrain);
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("windows.parquet");
+        write(&path, columns, width, window_values(rows, width)).unwrap();
+        let full = read(&path, None).unwrap().set;
+        let wanted = [3, 7, 2 * ROW_GROUP_ROWS + 50];
+        let picked = read_selected(&path, None, |meta| {
+            assert_eq!(meta.len(), rows);
+            wanted.to_vec()
+        })
+        .unwrap()
+        .set;
+        assert_eq!(picked.len(), wanted.len());
+        for (k, &r) in wanted.iter().enumerate() {
+            assert_eq!(picked.meta[k].start_row, full.meta[r].start_row);
+            assert_eq!(
+                picked.values[k * width..][..width],
+                full.values[r * width..][..width]
+            );
+        }
+        // Damage the window column of the middle row group, which holds no wanted row.
+        let mut bytes = std::fs::read(&path).unwrap();
+        let metadata = read_metadata(&mut Cursor::new(&bytes)).unwrap();
+        let chunk = (metadata.row_groups[1].columns_under_root_iter("window"))
+            .unwrap()
+            .next()
+            .unwrap();
+        let start = chunk.byte_range().start as usize;
+        bytes[start..start + 64].fill(0xff);
+        std::fs::write(&path, &bytes).unwrap();
+        assert!(read(&path, None).is_err());
+        let again = read_selected(&path, None, |_| wanted.to_vec()).unwrap().set;
+        assert_eq!(again.values, picked.values);
     }
 
     /// A window column with nulls is left to polars' generic encoder.
