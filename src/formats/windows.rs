@@ -529,12 +529,16 @@ pub fn read_selected(
             });
         }
     }
-    let kept = rows.iter().map(|&r| meta[r].clone()).collect();
+    // Every row selected (the full read) keeps the metadata as it is, without a copy.
+    let meta = match rows.len() == meta.len() {
+        true => meta,
+        false => rows.iter().map(|&r| meta[r].clone()).collect(),
+    };
     Ok(WindowsFile {
         set: WindowSet {
             window,
             channels: CHANNELS,
-            meta: if rows.len() == meta.len() { meta } else { kept },
+            meta,
             values,
         },
         described: description.iter().filter(|d| !d.is_empty()).count(),
