@@ -9,8 +9,8 @@ use std::path::Path;
 use serde_json::Value;
 
 use crate::common::{
-    CliTest, bench_python, fall_model, foxglove_readers, onnxruntime_library, read_json, repo,
-    shared,
+    CliTest, assert_success, bench_python, fall_model, foxglove_readers, onnxruntime_library,
+    read_json, repo, shared,
 };
 use crate::pipeline_run::{sample, train_localizer};
 
@@ -216,11 +216,7 @@ fn recordings_of_the_sample_scenarios_replay_as_their_folders() {
                 .env("NODE_PATH", &modules)
                 .output()
                 .unwrap();
-            assert!(
-                out.status.success(),
-                "{}",
-                String::from_utf8_lossy(&out.stderr)
-            );
+            assert_success(&out);
             let seen: Value = serde_json::from_slice(&out.stdout).unwrap();
             let counts = seen["messages"].as_object().unwrap();
             assert_eq!(counts.len(), 14, "{run}: {seen}");
@@ -252,11 +248,7 @@ fn recordings_of_the_sample_scenarios_replay_as_their_folders() {
             .arg(bag)
             .output()
             .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        assert_success(&out);
         let seen: Value = serde_json::from_slice(&out.stdout).unwrap();
         // The seven input topics passed through and falltool's seven.
         assert_eq!(seen["rosbags"].as_object().unwrap().len(), 14, "{seen}");
@@ -273,11 +265,7 @@ fn recordings_of_the_sample_scenarios_replay_as_their_folders() {
             .arg(&bag)
             .output()
             .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        assert_success(&out);
         let seen: Value = serde_json::from_slice(&out.stdout).unwrap();
         let meta = std::fs::read_to_string(bag.join("metadata.yaml")).unwrap();
         // Every topic falltool wrote, with every message, decoded by rosbags (and, for MCAP,

@@ -134,16 +134,10 @@ impl PrepFolder {
         Self::read_with(dir, true, every_window)
     }
 
-    /// The folder without fall_trials.parquet, which only streaming evaluation reads (a third
-    /// of the Parquet decoding an FL client step would otherwise do).
-    pub fn read_for_training(dir: &Path) -> Result<Self, PrepError> {
-        Self::read_with(dir, false, every_window)
-    }
-
     /// The folder with only the windows `select` picks (ascending row numbers of
     /// windows.parquet, chosen from every window's metadata and the D_train subjects), and
-    /// without fall_trials.parquet: what one FL client needs. Only the row groups holding them
-    /// are decoded.
+    /// without fall_trials.parquet, which only streaming evaluation reads: what one FL client
+    /// needs. Only the row groups holding the windows are decoded.
     pub fn read_selected(
         dir: &Path,
         select: impl FnOnce(&[WindowMeta], &BTreeSet<String>) -> Vec<usize>,

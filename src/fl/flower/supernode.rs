@@ -92,6 +92,13 @@ impl NodeError {
         )
     }
 
+    /// The run finished or was stopped while the node served its message (flwr's code 2007):
+    /// the message is dropped, which is no failure of the node's.
+    fn run_ended(&self) -> bool {
+        self.is_forbidden()
+            && matches!(self, NodeError::Fleet(e) if e.code() == Some(code::RUN_STATUS_NOT_ALLOWED))
+    }
+
     /// HTTP 403: the SuperLink takes nothing more for this message, not even an error reply.
     fn is_forbidden(&self) -> bool {
         matches!(self, NodeError::Fleet(FleetError::Api { status: 403, .. }))
@@ -226,21 +233,11 @@ fn join(
     // Whether the node registered its key now; if not, the key was registered before
     // (this key's last start, or an operator's `flwr supernode register` where nodes may
     // not register themselves) and its node may still be online after a crash.
-    let registration_disabled;
-    let self_registered =
+    let (self_registered, registration_disabled) =
         match fleet.call::<proto::RegisterNodeFleetResponse>("register-node", &register) {
-            Ok(_) => {
-                registration_disabled = false;
-                true
-            }
-            Err(e) if e.code() == Some(code::PUBLIC_KEY_ALREADY_IN_USE) => {
-                registration_disabled = false;
-                false
-            }
-            Err(e) if e.code() == Some(code::SUPERNODE_REGISTRATION_DISABLED) => {
-                registration_disabled = true;
-                false
-            }
+            Ok(_) => (true, false),
+            Err(e) if e.code() == Some(code::PUBLIC_KEY_ALREADY_IN_USE) => (false, false),
+            Err(e) if e.code() == Some(code::SUPERNODE_REGISTRATION_DISABLED) => (false, true),
             Err(e) => return Err(e.into()),
         };
     let activate = proto::ActivateNodeRequest {
@@ -336,8 +333,13 @@ impl SuperNode {
         })
     }
 
-    /// Registers and activates the key again (a fresh node id) and restarts the heartbeat.
-    fn rejoin(&mut self, why: String) -> Result<Rejoined, NodeError> {
+    /// Registers and activates the key again (a fresh node id), restarts the heartbeat and
+    /// tells `on_event`.
+    fn rejoin<R>(
+        &mut self,
+        why: String,
+        on_event: &mut impl FnMut(NodeEvent<'_, R>),
+    ) -> Result<Rejoined, NodeError> {
         if let Some(h) = self.heartbeat.take() {
             h.stop();
         }
@@ -351,11 +353,13 @@ impl SuperNode {
             node_id,
             self.settings.heartbeat_interval,
         ));
-        Ok(Rejoined {
+        let rejoined = Rejoined {
             old_node_id,
             node_id,
             why,
-        })
+        };
+        on_event(NodeEvent::Rejoined(&rejoined));
+        Ok(rejoined)
     }
 
     /// Answers messages until a [`Leave`] condition holds or `stop` is set; `on_event` sees
@@ -402,9 +406,7 @@ impl SuperNode {
                     p
                 }
                 Err(e) if e.is_not_known() && !just_rejoined => {
-                    let again = self.rejoin(e.to_string())?;
-                    on_event(NodeEvent::Rejoined(&again));
-                    rejoined.push(again);
+                    rejoined.push(self.rejoin(e.to_string(), &mut on_event)?);
                     just_rejoined = true;
                     continue;
                 }
@@ -443,8 +445,8 @@ impl SuperNode {
                     // this node, replying with the error where the run still takes a reply.
                     Err(e) if e.ends_only_the_message() => {
                         let why = e.to_string();
-                        run_ended = e.is_forbidden();
-                        if !run_ended {
+                        run_ended = e.run_ended();
+                        if !e.is_forbidden() {
                             let reply = proto::Error {
                                 code: CLIENT_APP_RAISED_EXCEPTION,
                                 reason: why.clone(),
@@ -455,9 +457,7 @@ impl SuperNode {
                     }
                     // Forgotten mid-message: the message went with the SuperLink's state.
                     Err(e) if e.is_not_known() => {
-                        let again = self.rejoin(e.to_string())?;
-                        on_event(NodeEvent::Rejoined(&again));
-                        rejoined.push(again);
+                        rejoined.push(self.rejoin(e.to_string(), &mut on_event)?);
                         just_rejoined = true;
                         continue;
                     }
@@ -905,6 +905,17 @@ mod tests {
         assert!(malformed.ends_only_the_message());
         // Forbidden: no error reply is attempted; an object that never came: one is.
         assert!(api(403, None).is_forbidden() && !unavailable.is_forbidden());
+        // Only a run that ended (code 2007) makes the drop no failure of the node's.
+        assert!(api(403, Some(code::RUN_STATUS_NOT_ALLOWED)).run_ended());
+        assert!(!api(403, None).run_ended() && !unavailable.run_ended());
+        // A SuperLink that forgot the node (401, a refused beat) is joined again.
+        let refused = NodeError::Fleet(FleetError::Refused {
+            address: "a".into(),
+            rpc: "pull-messages".into(),
+            why: "w".into(),
+        });
+        assert!(refused.is_not_known() && NodeError::Heartbeat("x".into()).is_not_known());
+        assert!(!api(403, None).is_not_known() && !unavailable.is_not_known());
         assert!(!api(500, None).ends_only_the_message());
         assert!(!api(412, Some(code::NODE_ACTIVATION_FAILED)).ends_only_the_message());
         let gone = NodeError::Fleet(FleetError::Unreachable {
