@@ -167,9 +167,9 @@ complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l
 complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l out -d 'The fingerprint CSV to write (with FILE.anchors.json and FILE.manifest.json beside it)' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l poses-csv -d 'Also (or only) write every decoded odometry pose and map→odom transform to this CSV' -r -F
 complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l odom-topic -d 'Odometry topic (nav_msgs/msg/Odometry, or a PoseStamped / PoseWithCovarianceStamped)' -r
-complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l tf-topic -d 'TF topic carrying map→odom (the drift SLAM publishes); "none": map = odom' -r
-complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l map-frame -d 'Map frame id' -r
-complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l odom-frame -d 'Odometry frame id' -r
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l tf-topic -d 'TF topic carrying map→odom (the drift SLAM publishes), composed with the odometry; "none": map = odom. pipeline-run also reads a recording without the topic as map = odom' -r
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l map-frame -d 'Map frame id of the drift transform' -r
+complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l odom-frame -d 'Odometry frame id of the drift transform' -r
 complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l rssi-topic -d 'RSSI topic (any CDR message type the bag defines; in pipeline-run also a std_msgs/msg/String holding a JSON object of dBm by anchor id)' -r
 complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l rssi-id-field -d 'Field path of the anchor id (MAC) in the RSSI message; `[]` reads every element of an array, for messages with several anchors (readings[].mac)' -r
 complete -c falltool -n "__fish_falltool_using_subcommand bag-to-fingerprint" -l rssi-value-field -d 'Field path of the RSSI value in dBm (`rssi` for one anchor per message)' -r
@@ -322,7 +322,7 @@ complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l rssi-
 complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l rssi-value-field -d 'Field path of the RSSI value in dBm (`rssi` for one anchor per message)' -r
 complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l rssi-stamp-field -d 'Field path of the RSSI message\'s stamp (used with --time header)' -r
 complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l odom-topic -d 'The robot\'s odometry (nav_msgs/msg/Odometry, odom → base_link); "none", or a recording without the topic: the robot is simulated on the map' -r
-complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l tf-topic -d 'TF topic carrying map→odom (the SLAM drift), composed with the odometry; "none", or a recording without the topic: map = odom' -r
+complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l tf-topic -d 'TF topic carrying map→odom (the drift SLAM publishes), composed with the odometry; "none": map = odom. pipeline-run also reads a recording without the topic as map = odom' -r
 complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l map-frame -d 'Map frame id of the drift transform' -r
 complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l odom-frame -d 'Odometry frame id of the drift transform' -r
 complete -c falltool -n "__fish_falltool_using_subcommand pipeline-run" -l map-topic -d 'Map topic (nav_msgs/msg/OccupancyGrid); "none": --map only' -r

@@ -7,7 +7,7 @@
 # KERAS_PYTHON: an interpreter with tensorflow-cpu (default FALLTOOL_KERAS_PYTHON, else the
 # reference venv's); without tensorflow the Keras side is reported as skipped. The synthetic
 # data is made with the reference venv's numpy and pyarrow. Prints windows/s for forward +
-# backward + Adam on the autoencoder (batch 256, 40×6 windows): Keras with 2 threads; falltool
+# backward + Adam on the autoencoder (batch 256, 40×6 windows): Keras with 1 and 2 threads; falltool
 # cl (one model) with 1 and 2 threads; falltool fl (8 clients, trained two at a time) with 2
 # threads. WINDOWS (4096) and EPOCHS (2 timed, after a warm-up) size it; --smoke: 256 and 1.
 set -euo pipefail
@@ -26,7 +26,9 @@ bench_has_python "fl synthetic data (make_data.py)" "$FALLTOOL_BENCH_PYTHON" num
 "$FALLTOOL_BENCH_PYTHON" "$here/make_data.py" "$work/prep" "$windows"
 echo "== Keras $(date -u +%FT%TZ), $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg)"
 if bench_has_python keras "$keras_py" tensorflow; then
-  "$keras_py" "$here/keras_throughput.py" --threads 2 --windows "$windows" --epochs "$epochs"
+  for threads in 1 2; do
+    "$keras_py" "$here/keras_throughput.py" --threads "$threads" --windows "$windows" --epochs "$epochs"
+  done
 fi
 
 ours() {

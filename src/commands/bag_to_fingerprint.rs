@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use serde::Serialize;
 
+use super::drift_args::DriftArgs;
 use super::rssi_args::RssiArgs;
 use super::{FileDoc, Outcome, RunContext};
 use crate::align::AsofDirection;
@@ -102,17 +103,9 @@ pub struct Args {
     #[arg(long, default_value = "/odom", value_name = "TOPIC")]
     pub odom_topic: String,
 
-    /// TF topic carrying map→odom (the drift SLAM publishes); "none": map = odom.
-    #[arg(long, default_value = "/tf", value_name = "TOPIC")]
-    pub tf_topic: String,
-
-    /// Map frame id.
-    #[arg(long, default_value = "map", value_name = "FRAME")]
-    pub map_frame: String,
-
-    /// Odometry frame id.
-    #[arg(long, default_value = "odom", value_name = "FRAME")]
-    pub odom_frame: String,
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub drift: DriftArgs,
 
     #[command(flatten)]
     #[serde(flatten)]
@@ -166,16 +159,12 @@ fn refuse_existing(path: &Path, force: bool) -> Result<()> {
     Ok(())
 }
 
-fn tf_topic(args: &Args) -> Option<&str> {
-    (args.tf_topic != "none").then_some(args.tf_topic.as_str())
-}
-
 fn extract_spec(args: &Args) -> ExtractSpec {
     ExtractSpec {
         odom_topic: args.odom_topic.clone(),
-        tf_topic: tf_topic(args).map(str::to_string),
-        map_frame: args.map_frame.clone(),
-        odom_frame: args.odom_frame.clone(),
+        tf_topic: args.drift.tf_topic().map(str::to_string),
+        map_frame: args.drift.map_frame.clone(),
+        odom_frame: args.drift.odom_frame.clone(),
         rssi: args.out.is_some().then(|| {
             (
                 args.rssi.rssi_topic.clone(),
@@ -209,7 +198,7 @@ fn survey_settings(args: &Args) -> Result<SurveySettings> {
             },
             Alignment::Interp => Method::Interp,
         },
-        use_drift: tf_topic(args).is_some(),
+        use_drift: args.drift.tf_topic().is_some(),
         fill: args.fill,
         prior_anchors: match &args.anchors_from {
             Some(p) => AnchorsDoc::read_ids(p)?,
@@ -224,7 +213,7 @@ fn name_topic_flag(args: &Args, e: BagError) -> anyhow::Error {
     let flag = match &e {
         BagError::NoSuchTopic { topic, .. } => [
             (&args.odom_topic, "--odom-topic"),
-            (&args.tf_topic, "--tf-topic (or --tf-topic none)"),
+            (&args.drift.tf_topic, "--tf-topic (or --tf-topic none)"),
             (&args.rssi.rssi_topic, "--rssi-topic"),
         ]
         .into_iter()
@@ -248,13 +237,13 @@ fn check_streams(args: &Args, ex: &Extracted) -> Result<()> {
     if ex.odom.is_empty() {
         bail!("{bag}: no odometry messages on {}", args.odom_topic);
     }
-    if tf_topic(args).is_some() && ex.drift.is_empty() {
+    if args.drift.tf_topic().is_some() && ex.drift.is_empty() {
         bail!(
             "{bag}: no {}→{} transform on {} (check --map-frame and --odom-frame, or use \
              --tf-topic none if the map frame is the odometry frame)",
-            args.map_frame,
-            args.odom_frame,
-            args.tf_topic
+            args.drift.map_frame,
+            args.drift.odom_frame,
+            args.drift.tf_topic
         );
     }
     if ex.rssi.is_empty() {
@@ -325,7 +314,7 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     let mut files = FileSet::new(args.force);
     let Some(out) = args.out.clone() else {
         if let Some(p) = &args.poses_csv {
-            files.add(p, &poses_csv(&ex, &args.odom_topic, &args.tf_topic)?)?;
+            files.add(p, &poses_csv(&ex, &args.odom_topic, &args.drift.tf_topic)?)?;
             files.commit()?;
             ctx.info(format!("wrote {}", p.display()));
         }
@@ -357,7 +346,7 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
     manifest.add_output(out.display().to_string());
     manifest.add_output(anchors_path.display().to_string());
     if let Some(p) = &args.poses_csv {
-        files.add(p, &poses_csv(&ex, &args.odom_topic, &args.tf_topic)?)?;
+        files.add(p, &poses_csv(&ex, &args.odom_topic, &args.drift.tf_topic)?)?;
         manifest.add_output(p.display().to_string());
     }
     manifest.detail("summary", &summary);

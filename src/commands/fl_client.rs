@@ -22,6 +22,17 @@ use crate::fl::flower::supernode::{
 };
 use crate::io::RunOutput;
 
+/// main keeps freed memory in the process, for training's speed (`keep_freed_memory`); a node
+/// then idles for minutes or hours until its next message, so it hands that memory back after
+/// each one.
+fn release_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: malloc_trim only returns the free pages of glibc's heaps to the kernel.
+    unsafe {
+        libc::malloc_trim(0);
+    }
+}
+
 /// Set by SIGINT/SIGTERM (installed in main): the node finishes the message in hand, then
 /// deactivates and leaves.
 pub static INTERRUPTED: AtomicBool = AtomicBool::new(false);
@@ -46,7 +57,8 @@ pub const FILES: &[FileDoc] = &[
     FileDoc {
         path: "OUT/messages.json (--out)",
         what: "Every answered message: run, round (group id), type, subject, windows, loss or \
-               reconstruction MSE, or the error replied; seconds and bytes pulled and pushed.",
+               reconstruction MSE, or the error replied; seconds in all, receiving and in the \
+               app, and bytes pulled and pushed.",
     },
     FileDoc {
         path: "OUT/manifest.json (--out)",
@@ -347,7 +359,10 @@ pub fn run(args: Args, ctx: &RunContext) -> Result<Outcome> {
         .context("cannot start the node's compute threads")?;
     let served = pool.install(|| {
         node.serve(&mut app, &INTERRUPTED, |event| match event {
-            NodeEvent::Answered(m) => ctx.info(describe(m)),
+            NodeEvent::Answered(m) => {
+                ctx.info(describe(m));
+                release_freed_memory();
+            }
             NodeEvent::Rejoined(r) => ctx.warn(format!(
                 "the SuperLink no longer knew node {} ({}): joined again as node {}",
                 r.old_node_id, r.why, r.node_id

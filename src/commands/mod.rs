@@ -4,6 +4,7 @@
 pub mod bag_to_fingerprint;
 pub mod combine_reliability;
 mod debounce_args;
+mod drift_args;
 pub mod eval_vision;
 pub mod fl_client;
 pub mod fl_sim;

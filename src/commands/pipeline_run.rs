@@ -8,6 +8,7 @@ use anyhow::{Context, Result, bail};
 use serde::Serialize;
 
 use super::debounce_args::DebounceArgs;
+use super::drift_args::DriftArgs;
 use super::rssi_args::RssiArgs;
 use super::{FileDoc, Outcome, RunContext};
 use crate::bag::{BagError, ChunkCompression, Storage};
@@ -412,18 +413,9 @@ pub struct RecordingArgs {
     #[arg(long, default_value = "/odom", value_name = "TOPIC")]
     pub odom_topic: String,
 
-    /// TF topic carrying map→odom (the SLAM drift), composed with the odometry; "none", or
-    /// a recording without the topic: map = odom.
-    #[arg(long, default_value = "/tf", value_name = "TOPIC")]
-    pub tf_topic: String,
-
-    /// Map frame id of the drift transform.
-    #[arg(long, default_value = "map", value_name = "FRAME")]
-    pub map_frame: String,
-
-    /// Odometry frame id of the drift transform.
-    #[arg(long, default_value = "odom", value_name = "FRAME")]
-    pub odom_frame: String,
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub drift: DriftArgs,
 
     /// Map topic (nav_msgs/msg/OccupancyGrid); "none": --map only.
     #[arg(long, default_value = "/map", value_name = "TOPIC")]
@@ -479,9 +471,9 @@ impl RecordingArgs {
                 stamp_field: self.rssi.rssi_stamp_field.clone(),
             },
             odom: some(&self.odom_topic),
-            tf: some(&self.tf_topic),
-            map_frame: self.map_frame.clone(),
-            odom_frame: self.odom_frame.clone(),
+            tf: some(&self.drift.tf_topic),
+            map_frame: self.drift.map_frame.clone(),
+            odom_frame: self.drift.odom_frame.clone(),
             map: some(&self.map_topic),
             camera: self.camera_topic.clone(),
             scenario: some(&self.scenario_topic),
@@ -493,7 +485,7 @@ impl RecordingArgs {
         [
             (&self.imu_topic, "--imu-topic"),
             (&self.odom_topic, "--odom-topic"),
-            (&self.tf_topic, "--tf-topic"),
+            (&self.drift.tf_topic, "--tf-topic"),
             (&self.map_topic, "--map-topic"),
             (&self.camera_topic, "--camera-topic"),
             (&self.scenario_topic, "--scenario-topic"),

@@ -95,6 +95,10 @@ pub struct LstmLayer {
     threads: usize,
     /// Inverted-dropout factors on h (`[T, B, H]`: 0 or 1/(1−p)), when training.
     dropout_mask: Option<Vec<f32>>,
+    /// Whether a backward pass may follow. Without one (evaluation), the per-step buffers are
+    /// reused from step to step instead of kept for all T steps, which is most of the layer's
+    /// memory: `I + 6H + 1` floats per row and step against the output's `H`.
+    keep_for_backward: bool,
     saved: Mutex<Option<Saved>>,
 }
 
@@ -208,6 +212,22 @@ fn chunk_rows<'a>(
     per_chunk
 }
 
+/// Slot `now` for writing and slot `prev` (another one) for reading, of one chunk's per-step
+/// slices.
+fn current_and_previous<'s>(
+    slots: &'s mut [&mut [f32]],
+    now: usize,
+    prev: usize,
+) -> (&'s mut [f32], &'s [f32]) {
+    if prev < now {
+        let (before, from_now) = slots.split_at_mut(now);
+        (&mut *from_now[0], &*before[prev])
+    } else {
+        let (up_to_now, after) = slots.split_at_mut(now + 1);
+        (&mut *up_to_now[now], &*after[prev - now - 1])
+    }
+}
+
 /// Runs `run` on every chunk's work, in parallel when there is more than one.
 fn for_each_chunk<W: Send>(work: Vec<W>, run: impl Fn(W) + Sync + Send) {
     if work.len() == 1 {
@@ -217,7 +237,7 @@ fn for_each_chunk<W: Send>(work: Vec<W>, run: impl Fn(W) + Sync + Send) {
     }
 }
 
-/// One chunk's rows of the forward pass's buffers, each one `[m, ·]` slice per step.
+/// One chunk's rows of the forward pass's buffers, each one `[m, ·]` slice per step it holds.
 struct ForwardRows<'a> {
     rows: (usize, usize),
     out: Vec<&'a mut [f32]>,
@@ -238,19 +258,25 @@ impl LstmLayer {
                 w_t[col * h4 + row] = v;
             }
         }
+        // Steps held per buffer: all T for the backward pass, else one (two for the cell
+        // state, whose previous step the next one reads); step s uses slot s mod slots.
+        let (slots, c_slots) = match self.keep_for_backward {
+            true => (t, t),
+            false => (1.min(t), 2.min(t)),
+        };
         let mut out = vec![0f32; t * b * h];
-        let mut inputs = vec![0f32; t * b * k];
-        let mut gates = vec![0f32; t * b * h4];
-        let mut c = vec![0f32; t * b * h];
-        let mut tanh_c = vec![0f32; t * b * h];
+        let mut inputs = vec![0f32; slots * b * k];
+        let mut gates = vec![0f32; slots * b * h4];
+        let mut c = vec![0f32; c_slots * b * h];
+        let mut tanh_c = vec![0f32; slots * b * h];
         let chunks = row_chunks(b, self.threads);
         let work: Vec<ForwardRows<'_>> = chunks
             .iter()
             .zip(chunk_rows(&mut out, (t, b), h, &chunks))
-            .zip(chunk_rows(&mut inputs, (t, b), k, &chunks))
-            .zip(chunk_rows(&mut gates, (t, b), h4, &chunks))
-            .zip(chunk_rows(&mut c, (t, b), h, &chunks))
-            .zip(chunk_rows(&mut tanh_c, (t, b), h, &chunks))
+            .zip(chunk_rows(&mut inputs, (slots, b), k, &chunks))
+            .zip(chunk_rows(&mut gates, (slots, b), h4, &chunks))
+            .zip(chunk_rows(&mut c, (c_slots, b), h, &chunks))
+            .zip(chunk_rows(&mut tanh_c, (slots, b), h, &chunks))
             .map(
                 |(((((&rows, out), inputs), gates), c), tanh_c)| ForwardRows {
                     rows,
@@ -267,7 +293,8 @@ impl LstmLayer {
             let zeros = vec![0f32; m * h];
             let mut h_prev = vec![0f32; m * h];
             for step in 0..t {
-                let a = &mut *v.inputs[step];
+                let (slot, c_slot) = (step % slots, step % c_slots);
+                let a = &mut *v.inputs[slot];
                 let x_rows = &x[(step * b + v.rows.0) * i..][..m * i];
                 for ((ar, xr), hr) in a
                     .chunks_exact_mut(k)
@@ -278,18 +305,13 @@ impl LstmLayer {
                     ar[i..i + h].copy_from_slice(hr);
                     ar[i + h] = 1.0;
                 }
-                let g = &mut *v.gates[step];
+                let g = &mut *v.gates[slot];
                 matmul((m, h4, k), g, h4, Mat::rows(a, k), Mat::rows(&w_t, h4), 1);
-                let (done, now) = v.c.split_at_mut(step);
-                let c_prev: &[f32] = if step == 0 { &zeros } else { done[step - 1] };
-                simd::cell_forward(
-                    g,
-                    c_prev,
-                    &mut *now[0],
-                    &mut *v.tanh_c[step],
-                    &mut h_prev,
-                    h,
-                );
+                let (c_now, c_prev) = match step {
+                    0 => (&mut *v.c[c_slot], &zeros[..]),
+                    _ => current_and_previous(&mut v.c, c_slot, (step - 1) % c_slots),
+                };
+                simd::cell_forward(g, c_prev, c_now, &mut *v.tanh_c[slot], &mut h_prev, h);
                 let o = &mut *v.out[step];
                 match &self.dropout_mask {
                     Some(mask) => {
@@ -302,7 +324,9 @@ impl LstmLayer {
                 }
             }
         });
-        if let Ok(mut s) = self.saved.lock() {
+        if self.keep_for_backward
+            && let Ok(mut s) = self.saved.lock()
+        {
             *s = Some(Saved {
                 inputs,
                 gates,
@@ -455,18 +479,22 @@ impl CustomOp2 for LstmLayer {
 
 /// The hidden states `[T, B, H]` of an LSTM layer on time-major `x [T, B, I]` with packed
 /// weights `w = [W_ih | W_hh | b]` (`[4H, I+H+1]`), times `dropout_mask` (`[T, B, H]`) when
-/// given; the batch rows are split over `threads` threads of the current rayon pool.
+/// given; the batch rows are split over `threads` threads of the current rayon pool. Without
+/// `keep_for_backward` the layer keeps nothing for a backward pass (which then fails), and
+/// needs far less memory; the output is the same to the bit.
 pub fn lstm_layer(
     x: &Tensor,
     w: &Tensor,
     dropout_mask: Option<Vec<f32>>,
     threads: usize,
+    keep_for_backward: bool,
 ) -> candle_core::Result<Tensor> {
     x.contiguous()?.apply_op2(
         &w.contiguous()?,
         LstmLayer {
             threads: threads.max(1),
             dropout_mask,
+            keep_for_backward,
             saved: Mutex::new(None),
         },
     )
@@ -528,7 +556,7 @@ mod tests {
         .unwrap();
         let weights = Tensor::from_vec(values(t * b * h, 1, 7, 3.0), (t, b, h), &dev).unwrap();
         let hs = match how {
-            Some(threads) => lstm_layer(x.as_tensor(), w.as_tensor(), mask, threads),
+            Some(threads) => lstm_layer(x.as_tensor(), w.as_tensor(), mask, threads, true),
             None => {
                 let m = mask.map(|m| Tensor::from_vec(m, (t, b, h), &dev).unwrap());
                 reference(x.as_tensor(), w.as_tensor(), m.as_ref())
@@ -575,5 +603,29 @@ mod tests {
         let one = run(dims, None, Some(1));
         assert_eq!(one, run(dims, None, Some(2)));
         assert_eq!(one, run(dims, None, Some(3)));
+    }
+
+    #[test]
+    fn without_a_backward_pass_the_output_is_the_same_to_the_bit() {
+        let dev = Device::Cpu;
+        let (t, b, i, h) = (7, 40, 3, 5);
+        let x = Tensor::from_vec(values(t * b * i, 37, 23, 8.0), (t, b, i), &dev).unwrap();
+        let w = Tensor::from_vec(
+            values(4 * h * (i + h + 1), 13, 17, 10.0),
+            (4 * h, i + h + 1),
+            &dev,
+        )
+        .unwrap();
+        let mask: Vec<f32> = (0..t * b * h).map(|k| (k % 4) as f32 * 0.5).collect();
+        let flat = |t: Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        for (mask, threads) in [(None, 1), (None, 2), (Some(mask), 2)] {
+            let kept = lstm_layer(&x, &w, mask.clone(), threads, true).unwrap();
+            let streamed = lstm_layer(&x, &w, mask, threads, false).unwrap();
+            assert_eq!(flat(kept), flat(streamed));
+        }
+        let x = Var::from_tensor(&x).unwrap();
+        let out = lstm_layer(x.as_tensor(), &w, None, 1, false).unwrap();
+        let err = out.sum_all().unwrap().backward().unwrap_err().to_string();
+        assert!(err.contains("backward without a forward pass"), "{err}");
     }
 }

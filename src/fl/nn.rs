@@ -341,6 +341,8 @@ impl LstmVars {
         dropout: Option<(f32, &mut ChaCha8Rng)>,
         threads: usize,
     ) -> CResult<Tensor> {
+        // Dropout is given exactly when training, so only then may a backward pass follow.
+        let training = dropout.is_some();
         let mask = match dropout {
             Some((p, rng)) if p > 0.0 => {
                 let (t, b, _) = x.dims3()?;
@@ -348,7 +350,7 @@ impl LstmVars {
             }
             _ => None,
         };
-        lstm_layer(x, self.w.as_tensor(), mask, threads)
+        lstm_layer(x, self.w.as_tensor(), mask, threads, training)
     }
 
     /// `Σ W_ih²`.

@@ -315,8 +315,9 @@ pub fn read_selected(
     select: impl FnOnce(&[WindowMeta]) -> Vec<usize>,
 ) -> Result<WindowsFile, WindowsError> {
     let p = || path.to_path_buf();
-    let bytes = std::fs::read(path).map_err(|source| WindowsError::Open { path: p(), source })?;
-    let file = ParquetFile::open(Buffer::from(bytes)).map_err(|e| WindowsError::NotParquet {
+    let handle =
+        std::fs::File::open(path).map_err(|source| WindowsError::Open { path: p(), source })?;
+    let file = ParquetFile::open(handle).map_err(|e| WindowsError::NotParquet {
         path: p(),
         message: e.to_string(),
     })?;
@@ -356,7 +357,7 @@ pub fn read_selected(
         ) {
             return Err(wrong_type(name, &dtype, "strings"));
         }
-        let mut out = Vec::new();
+        let mut out = Vec::with_capacity(file.metadata.num_rows);
         for chunk in &chunks {
             let views = cast(chunk.as_ref(), &ArrowDataType::Utf8View, Default::default())
                 .map_err(|_| wrong_type(name, &dtype, "strings"))?;
@@ -370,7 +371,7 @@ pub fn read_selected(
     };
     let ints = |name: &str| -> Result<Vec<i64>, WindowsError> {
         let (dtype, chunks) = col(name)?;
-        let mut out = Vec::new();
+        let mut out = Vec::with_capacity(file.metadata.num_rows);
         for chunk in &chunks {
             let cast = cast(chunk.as_ref(), &ArrowDataType::Int64, Default::default())
                 .map_err(|_| wrong_type(name, &dtype, "integers"))?;
@@ -381,11 +382,14 @@ pub fn read_selected(
         }
         Ok(out)
     };
-    let subject = strings("subject")?;
-    let age_group = strings("age_group")?;
-    let activity = strings("activity")?;
+    let mut subject = strings("subject")?;
+    let mut age_group = strings("age_group")?;
+    let mut activity = strings("activity")?;
     let description = strings("description")?;
-    let trial = strings("trial")?;
+    let described = description.iter().filter(|d| !d.is_empty()).count();
+    let description_rows = description.len();
+    drop(description);
+    let mut trial = strings("trial")?;
     let split = strings("split")?;
     let start_row = ints("start_row")?;
     let label = ints("label")?;
@@ -410,7 +414,7 @@ pub fn read_selected(
     if let Some((column, got)) = [
         ("age_group", age_group.len()),
         ("activity", activity.len()),
-        ("description", description.len()),
+        ("description", description_rows),
         ("trial", trial.len()),
         ("start_row", start_row.len()),
         ("label", label.len()),
@@ -445,10 +449,10 @@ pub fn read_selected(
             source,
         })?;
         meta.push(WindowMeta {
-            subject: subject[i].clone(),
-            age_group: age_group[i].clone(),
-            activity: activity[i].clone(),
-            trial: trial[i].clone(),
+            subject: std::mem::take(&mut subject[i]),
+            age_group: std::mem::take(&mut age_group[i]),
+            activity: std::mem::take(&mut activity[i]),
+            trial: std::mem::take(&mut trial[i]),
             start_row: start,
             label,
             split,
@@ -479,61 +483,67 @@ pub fn read_selected(
             rows: meta.len(),
         });
     }
-    let indices: Vec<usize> = groups.iter().map(|&(g, _)| g).collect();
-    let decoded = (file.column_groups(wfield, &indices)).map_err(|e| WindowsError::Column {
-        path: p(),
-        column: "window".to_string(),
-        message: e.to_string(),
-    })?;
-    let mut values: Vec<f32> = Vec::with_capacity(rows.len() * width);
-    let mut wanted = rows.iter().copied().peekable();
-    for (&(g, start), chunks) in groups.iter().zip(&decoded) {
-        let mut row = start;
-        for chunk in chunks {
-            if chunk.null_count() > 0 {
-                return Err(WindowsError::NullWindows { path: p() });
-            }
-            let lists = downcast::<FixedSizeListArray>(&**chunk);
-            let floats = cast(
-                lists.values().as_ref(),
-                &ArrowDataType::Float32,
-                CastOptionsImpl::default(),
-            )
-            .map_err(|_| WindowsError::NotFloats { path: p() })?;
-            let floats = downcast::<PrimitiveArray<f32>>(&*floats);
-            let chunk_rows = floats.len() / width;
-            if let Some(validity) = floats.validity().filter(|v| v.unset_bits() > 0) {
-                let first = validity.iter().position(|valid| !valid).unwrap_or(0);
-                return Err(WindowsError::NonFinite {
-                    path: p(),
-                    row: row + first / width,
-                });
-            }
-            let floats = floats.values().as_slice();
-            while let Some(r) = wanted.next_if(|&r| r < row + chunk_rows) {
-                let window = &floats[(r - row) * width..][..width];
-                if !window.iter().all(|x| x.is_finite()) {
-                    return Err(WindowsError::NonFinite { path: p(), row: r });
-                }
-                values.extend_from_slice(window);
-            }
-            row += chunk_rows;
-        }
-        let group_end = start + file.metadata.row_groups[g].num_rows();
-        if row != group_end {
-            return Err(WindowsError::Ragged {
-                path: p(),
-                column: "window",
-                got: row - start,
-                rows: group_end - start,
-            });
-        }
-    }
+    drop((subject, age_group, activity, trial, split, start_row, label));
     // Every row selected (the full read) keeps the metadata as it is, without a copy.
     let meta = match rows.len() == meta.len() {
         true => meta,
         false => rows.iter().map(|&r| meta[r].clone()).collect(),
     };
+    let mut values: Vec<f32> = Vec::with_capacity(rows.len() * width);
+    let mut wanted = rows.iter().copied().peekable();
+    // As many row groups decoded at once as there are threads to decode them: a decoded
+    // group is 15 MiB, of which a node keeps its subject's windows alone.
+    let batches = groups.chunks(rayon::current_num_threads().max(1));
+    for batch in batches {
+        let indices: Vec<usize> = batch.iter().map(|&(g, _)| g).collect();
+        let decoded = (file.column_groups(wfield, &indices)).map_err(|e| WindowsError::Column {
+            path: p(),
+            column: "window".to_string(),
+            message: e.to_string(),
+        })?;
+        for (&(g, start), chunks) in batch.iter().zip(&decoded) {
+            let mut row = start;
+            for chunk in chunks {
+                if chunk.null_count() > 0 {
+                    return Err(WindowsError::NullWindows { path: p() });
+                }
+                let lists = downcast::<FixedSizeListArray>(&**chunk);
+                let floats = cast(
+                    lists.values().as_ref(),
+                    &ArrowDataType::Float32,
+                    CastOptionsImpl::default(),
+                )
+                .map_err(|_| WindowsError::NotFloats { path: p() })?;
+                let floats = downcast::<PrimitiveArray<f32>>(&*floats);
+                let chunk_rows = floats.len() / width;
+                if let Some(validity) = floats.validity().filter(|v| v.unset_bits() > 0) {
+                    let first = validity.iter().position(|valid| !valid).unwrap_or(0);
+                    return Err(WindowsError::NonFinite {
+                        path: p(),
+                        row: row + first / width,
+                    });
+                }
+                let floats = floats.values().as_slice();
+                while let Some(r) = wanted.next_if(|&r| r < row + chunk_rows) {
+                    let window = &floats[(r - row) * width..][..width];
+                    if !window.iter().all(|x| x.is_finite()) {
+                        return Err(WindowsError::NonFinite { path: p(), row: r });
+                    }
+                    values.extend_from_slice(window);
+                }
+                row += chunk_rows;
+            }
+            let group_end = start + file.metadata.row_groups[g].num_rows();
+            if row != group_end {
+                return Err(WindowsError::Ragged {
+                    path: p(),
+                    column: "window",
+                    got: row - start,
+                    rows: group_end - start,
+                });
+            }
+        }
+    }
     Ok(WindowsFile {
         set: WindowSet {
             window,
@@ -541,7 +551,7 @@ pub fn read_selected(
             meta,
             values,
         },
-        described: description.iter().filter(|d| !d.is_empty()).count(),
+        described,
     })
 }
 
@@ -554,9 +564,11 @@ const ROW_GROUP_ROWS: usize = 16 * 1024;
 /// apart, which LZ4 finds as well as zstd does, several times faster.
 const PARQUET_COMPRESSION: CompressionOptions = CompressionOptions::Lz4Raw;
 
-/// A Parquet file in memory: its footer, and the Arrow schema polars infers from it.
+/// An open Parquet file: its footer, and the Arrow schema polars infers from it. Column chunks
+/// are read from disk as they are decoded, so a reader of a few row groups holds those alone.
 struct ParquetFile {
-    bytes: Buffer<u8>,
+    file: std::sync::Mutex<std::fs::File>,
+    len: usize,
     metadata: FileMetadata,
     schema: ArrowSchema,
 }
@@ -576,19 +588,25 @@ fn value_limit(file_len: usize) -> u64 {
 /// up to 2³¹ row groups: a 135 GB allocation that aborts) and skips unknown fields without a
 /// byte budget (a hang); the format crate's reader refuses a list longer than the bytes left,
 /// so a footer it accepts is one polars' reader can read in bounded time and memory.
-fn check_footer(bytes: &[u8]) -> Result<(), BoxError> {
+fn check_footer(file: &mut std::fs::File, n: usize) -> Result<(), BoxError> {
     use polars_parquet_format::FileMetaData;
     use polars_parquet_format::thrift::protocol::TCompactInputProtocol;
-    let n = bytes.len();
-    if n < 12 || &bytes[n - 4..] != b"PAR1" || &bytes[..4] != b"PAR1" {
+    let (mut head, mut tail) = ([0u8; 4], [0u8; 8]);
+    if n >= 12 {
+        read_at(file, 0, &mut head)?;
+        read_at(file, n - 8, &mut tail)?;
+    }
+    if n < 12 || &tail[4..] != b"PAR1" || &head != b"PAR1" {
         return Err("not a Parquet file (no PAR1 magic at both ends)".into());
     }
-    let footer_len = u32::from_le_bytes(bytes[n - 8..n - 4].try_into().expect("4 bytes")) as usize;
-    let footer = n
+    let footer_len = u32::from_le_bytes(tail[..4].try_into().expect("4 bytes")) as usize;
+    let start = n
         .checked_sub(8 + footer_len)
         .filter(|&start| start >= 4)
-        .map(|start| &bytes[start..n - 8])
         .ok_or("the footer length points before the start of the file")?;
+    let mut footer = vec![0u8; footer_len];
+    read_at(file, start, &mut footer)?;
+    let footer = &footer[..];
     // The reader's budget is what it may allocate (8 bytes a list element, a string's length):
     // generous for any real footer, and small enough that a list polars then sizes from the
     // same header stays bounded (a 64 KiB footer cannot ask for more than 2²¹ elements).
@@ -665,20 +683,46 @@ fn decoder_panic(message: String) -> BoxError {
     format!("the Parquet decoder failed on damaged data ({message})").into()
 }
 
+/// Fills `buf` from `file` at byte `offset`.
+fn read_at(file: &mut std::fs::File, offset: usize, buf: &mut [u8]) -> std::io::Result<()> {
+    use std::io::{Read, Seek, SeekFrom};
+    file.seek(SeekFrom::Start(offset as u64))?;
+    file.read_exact(buf)
+}
+
 impl ParquetFile {
-    fn open(bytes: Buffer<u8>) -> Result<Self, BoxError> {
-        crate::io::contain::contain(|| Self::open_uncontained(bytes)).map_err(decoder_panic)?
+    fn open(file: std::fs::File) -> Result<Self, BoxError> {
+        crate::io::contain::contain(|| Self::open_uncontained(file)).map_err(decoder_panic)?
     }
 
-    fn open_uncontained(bytes: Buffer<u8>) -> Result<Self, BoxError> {
-        check_footer(&bytes)?;
-        let metadata = read_metadata(&mut Cursor::new(bytes.clone()))?;
+    fn open_uncontained(mut file: std::fs::File) -> Result<Self, BoxError> {
+        let len = usize::try_from(file.metadata()?.len())?;
+        check_footer(&mut file, len)?;
+        let metadata = read_metadata(&mut file)?;
         let schema = infer_schema(&metadata)?;
         Ok(Self {
-            bytes,
+            file: std::sync::Mutex::new(file),
+            len,
             metadata,
             schema,
         })
+    }
+
+    /// Bytes `start..end` of the file, which must lie inside it.
+    fn bytes(&self, start: u64, end: u64) -> Result<Buffer<u8>, BoxError> {
+        let outside = || -> BoxError { "a column chunk lies outside the file".into() };
+        let start = usize::try_from(start).map_err(|_| outside())?;
+        let end = usize::try_from(end).map_err(|_| outside())?;
+        if start > end || end > self.len {
+            return Err(outside());
+        }
+        let mut buf = vec![0u8; end - start];
+        let mut file = self
+            .file
+            .lock()
+            .map_err(|_| "the file's lock is poisoned")?;
+        read_at(&mut file, start, &mut buf)?;
+        Ok(Buffer::from(buf))
     }
 
     /// One column, decoded, its Arrow arrays in file order (row groups in parallel).
@@ -714,31 +758,16 @@ impl ParquetFile {
                     .columns_under_root_iter(&field.name)
                     .ok_or("column missing from a row group")?
                     .collect();
+                let mut decompressors = Vec::with_capacity(chunks.len());
+                let mut types = Vec::with_capacity(chunks.len());
                 for meta in &chunks {
                     let range = meta.byte_range();
-                    let start = usize::try_from(range.start).unwrap_or(usize::MAX);
-                    let end = usize::try_from(range.end).unwrap_or(usize::MAX);
-                    let bytes = self
-                        .bytes
-                        .get(start..end)
-                        .ok_or("a column chunk lies outside the file")?;
-                    check_page_headers(bytes, meta.num_values(), self.bytes.len())?;
+                    let bytes = self.bytes(range.start, range.end)?;
+                    check_page_headers(&bytes, meta.num_values(), self.len)?;
+                    let pages = PageReader::new(Cursor::new(bytes), meta, vec![], usize::MAX);
+                    decompressors.push(BasicDecompressor::new(pages, vec![]));
+                    types.push(&meta.descriptor().descriptor.primitive_type);
                 }
-                let (decompressors, types) = chunks
-                    .iter()
-                    .map(|meta| {
-                        let range = meta.byte_range();
-                        let bytes = self
-                            .bytes
-                            .clone()
-                            .sliced(range.start as usize..range.end as usize);
-                        let pages = PageReader::new(Cursor::new(bytes), meta, vec![], usize::MAX);
-                        (
-                            BasicDecompressor::new(pages, vec![]),
-                            &meta.descriptor().descriptor.primitive_type,
-                        )
-                    })
-                    .unzip();
                 Ok(column_iter_to_arrays(decompressors, types, field.clone(), None)?.0)
             })
             .collect()

@@ -156,11 +156,38 @@ pub struct Answered<R> {
     pub run_ended: bool,
     /// From the pull of the message to its last pushed object.
     pub seconds: f64,
+    /// Seconds spent receiving the message's content (its run's config and FAB, the first
+    /// time, and its objects), before the app started.
+    pub receive_seconds: f64,
     /// Seconds the app itself took.
     pub app_seconds: f64,
     /// The message's objects pulled, and the reply's objects pushed (bytes of content).
     pub bytes_pulled: usize,
     pub bytes_pushed: usize,
+}
+
+/// What serving one message gave: the app's report or the error replied instead, and what
+/// it cost.
+struct Handled<R> {
+    report: Option<R>,
+    error: Option<String>,
+    receive_seconds: f64,
+    app_seconds: f64,
+    bytes_pulled: usize,
+    bytes_pushed: usize,
+}
+
+impl<R> Handled<R> {
+    fn dropped(why: String) -> Self {
+        Self {
+            report: None,
+            error: Some(format!("dropped: {why}")),
+            receive_seconds: 0.0,
+            app_seconds: 0.0,
+            bytes_pulled: 0,
+            bytes_pushed: 0,
+        }
+    }
 }
 
 /// Why the node stopped.
@@ -436,44 +463,44 @@ impl SuperNode {
             let metadata = message.metadata.unwrap_or_default();
             let run = metadata.run_id;
             let mut run_ended = false;
-            let (report, error, app_seconds, bytes_pulled, bytes_pushed) =
-                match self.answer(app, &metadata, &tree) {
-                    Ok(Some(a)) => a,
-                    // The run is no longer running: its message is dropped.
-                    Ok(None) => continue,
-                    // flwr's SuperNode drops a message it cannot serve and serves on; so does
-                    // this node, replying with the error where the run still takes a reply.
-                    Err(e) if e.ends_only_the_message() => {
-                        let why = e.to_string();
-                        run_ended = e.run_ended();
-                        if !e.is_forbidden() {
-                            let reply = proto::Error {
-                                code: CLIENT_APP_RAISED_EXCEPTION,
-                                reason: why.clone(),
-                            };
-                            let _ = self.reply(&metadata, Err(reply), 0.0);
-                        }
-                        (None, Some(format!("dropped: {why}")), 0.0, 0, 0)
+            let handled = match self.answer(app, &metadata, &tree) {
+                Ok(Some(a)) => a,
+                // The run is no longer running: its message is dropped.
+                Ok(None) => continue,
+                // flwr's SuperNode drops a message it cannot serve and serves on; so does
+                // this node, replying with the error where the run still takes a reply.
+                Err(e) if e.ends_only_the_message() => {
+                    let why = e.to_string();
+                    run_ended = e.run_ended();
+                    if !e.is_forbidden() {
+                        let reply = proto::Error {
+                            code: CLIENT_APP_RAISED_EXCEPTION,
+                            reason: why.clone(),
+                        };
+                        let _ = self.reply(&metadata, Err(reply), 0.0);
                     }
-                    // Forgotten mid-message: the message went with the SuperLink's state.
-                    Err(e) if e.is_not_known() => {
-                        rejoined.push(self.rejoin(e.to_string(), &mut on_event)?);
-                        just_rejoined = true;
-                        continue;
-                    }
-                    Err(e) => return Err(e),
-                };
+                    Handled::dropped(why)
+                }
+                // Forgotten mid-message: the message went with the SuperLink's state.
+                Err(e) if e.is_not_known() => {
+                    rejoined.push(self.rejoin(e.to_string(), &mut on_event)?);
+                    just_rejoined = true;
+                    continue;
+                }
+                Err(e) => return Err(e),
+            };
             let entry = Answered {
                 run_id: run,
                 group_id: metadata.group_id.clone(),
                 message_type: metadata.message_type.clone(),
-                report,
-                error,
+                report: handled.report,
+                error: handled.error,
                 run_ended,
                 seconds: start.elapsed().as_secs_f64(),
-                app_seconds,
-                bytes_pulled,
-                bytes_pushed,
+                receive_seconds: handled.receive_seconds,
+                app_seconds: handled.app_seconds,
+                bytes_pulled: handled.bytes_pulled,
+                bytes_pushed: handled.bytes_pushed,
             };
             on_event(NodeEvent::Answered(&entry));
             answered.push(entry);
@@ -499,14 +526,14 @@ impl SuperNode {
 
     /// Serves one message: its run's config, its objects, the app, the reply. `None` when the
     /// run is no longer running.
-    #[allow(clippy::type_complexity)]
     fn answer<A: ClientApp>(
         &mut self,
         app: &mut A,
         metadata: &proto::Metadata,
         tree: &proto::ObjectTree,
-    ) -> Result<Option<(Option<A::Report>, Option<String>, f64, usize, usize)>, NodeError> {
+    ) -> Result<Option<Handled<A::Report>>, NodeError> {
         let run = metadata.run_id;
+        let receive_start = Instant::now();
         // A run whose config cannot be read gets error replies, as an app failure would.
         let config = match self.run_config(run) {
             Ok(Some(config)) => Ok(config),
@@ -521,6 +548,7 @@ impl SuperNode {
         else {
             return Ok(None);
         };
+        let receive_seconds = receive_start.elapsed().as_secs_f64();
         let app_start = Instant::now();
         let result = match (content, config) {
             (Ok(content), Ok(config)) => app.handle(run, &config, &metadata.message_type, &content),
@@ -541,13 +569,14 @@ impl SuperNode {
         };
         let bytes_pushed =
             self.reply(metadata, reply.as_ref().map_err(Clone::clone), app_seconds)?;
-        Ok(Some((
+        Ok(Some(Handled {
             report,
             error,
+            receive_seconds,
             app_seconds,
             bytes_pulled,
             bytes_pushed,
-        )))
+        }))
     }
 
     /// The run's fused config, fetched once per run; None when the run is no longer running
