@@ -347,6 +347,9 @@ pub fn read_selected(
         column: name.to_string(),
         row,
     };
+    // The footer's row count sizes the columns, but it is the file's claim: a window takes
+    // hundreds of bytes even compressed, so more rows than a 64th of the file's bytes is a lie.
+    let row_hint = file.metadata.num_rows.min(file.len / 64);
     // Each column as polars' reader gave it: strings of any Arrow string type, integers cast
     // from any type polars casts (overflow or a failed parse reads as null).
     let strings = |name: &str| -> Result<Vec<String>, WindowsError> {
@@ -357,7 +360,7 @@ pub fn read_selected(
         ) {
             return Err(wrong_type(name, &dtype, "strings"));
         }
-        let mut out = Vec::with_capacity(file.metadata.num_rows);
+        let mut out = Vec::with_capacity(row_hint);
         for chunk in &chunks {
             let views = cast(chunk.as_ref(), &ArrowDataType::Utf8View, Default::default())
                 .map_err(|_| wrong_type(name, &dtype, "strings"))?;
@@ -371,7 +374,7 @@ pub fn read_selected(
     };
     let ints = |name: &str| -> Result<Vec<i64>, WindowsError> {
         let (dtype, chunks) = col(name)?;
-        let mut out = Vec::with_capacity(file.metadata.num_rows);
+        let mut out = Vec::with_capacity(row_hint);
         for chunk in &chunks {
             let cast = cast(chunk.as_ref(), &ArrowDataType::Int64, Default::default())
                 .map_err(|_| wrong_type(name, &dtype, "integers"))?;
