@@ -47,6 +47,16 @@ fn assert_federation(t: &CliTest, prep: &Path, native: &[&str]) {
             assert_eq!(m["error"], Value::Null, "{m}");
             assert_eq!(m["report"]["subject"], subject);
             assert!(m["bytes_pulled"].as_u64().unwrap() > 0, "{m}");
+            // Receiving and the app are parts of the message's time, and the app trained.
+            let part = |key: &str| m[key].as_f64().unwrap();
+            assert!(
+                part("receive_seconds") > 0.0 && part("app_seconds") > 0.0,
+                "{m}"
+            );
+            assert!(
+                part("receive_seconds") + part("app_seconds") <= part("seconds"),
+                "{m}"
+            );
         }
         // A train reply carries the whole autoencoder back; an evaluate reply only metrics.
         assert!(
