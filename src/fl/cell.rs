@@ -541,19 +541,23 @@ mod tests {
 
     type Run = (Vec<f32>, Vec<f32>, Vec<f32>);
 
+    /// The input `x [T, B, I]` and packed weights `[4H, I+H+1]` the tests run the layer on.
+    fn layer_inputs((t, b, i, h): (usize, usize, usize, usize)) -> (Tensor, Tensor) {
+        let dev = Device::Cpu;
+        let x = Tensor::from_vec(values(t * b * i, 37, 23, 8.0), (t, b, i), &dev).unwrap();
+        let w = values(4 * h * (i + h + 1), 13, 17, 10.0);
+        let w = Tensor::from_vec(w, (4 * h, i + h + 1), &dev).unwrap();
+        (x, w)
+    }
+
     fn run(
         (t, b, i, h): (usize, usize, usize, usize),
         mask: Option<Vec<f32>>,
         how: Option<usize>,
     ) -> Run {
         let dev = Device::Cpu;
-        let x = Var::from_vec(values(t * b * i, 37, 23, 8.0), (t, b, i), &dev).unwrap();
-        let w = Var::from_vec(
-            values(4 * h * (i + h + 1), 13, 17, 10.0),
-            (4 * h, i + h + 1),
-            &dev,
-        )
-        .unwrap();
+        let (x, w) = layer_inputs((t, b, i, h));
+        let (x, w) = (Var::from_tensor(&x).unwrap(), Var::from_tensor(&w).unwrap());
         let weights = Tensor::from_vec(values(t * b * h, 1, 7, 3.0), (t, b, h), &dev).unwrap();
         let hs = match how {
             Some(threads) => lstm_layer(x.as_tensor(), w.as_tensor(), mask, threads, true),
@@ -607,15 +611,8 @@ mod tests {
 
     #[test]
     fn without_a_backward_pass_the_output_is_the_same_to_the_bit() {
-        let dev = Device::Cpu;
-        let (t, b, i, h) = (7, 40, 3, 5);
-        let x = Tensor::from_vec(values(t * b * i, 37, 23, 8.0), (t, b, i), &dev).unwrap();
-        let w = Tensor::from_vec(
-            values(4 * h * (i + h + 1), 13, 17, 10.0),
-            (4 * h, i + h + 1),
-            &dev,
-        )
-        .unwrap();
+        let (t, b, h) = (7, 40, 5);
+        let (x, w) = layer_inputs((t, b, 3, h));
         let mask: Vec<f32> = (0..t * b * h).map(|k| (k % 4) as f32 * 0.5).collect();
         let flat = |t: Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
         for (mask, threads) in [(None, 1), (None, 2), (Some(mask), 2)] {

@@ -59,8 +59,14 @@ impl WindowSet {
 
     /// Indices of the windows that satisfy `keep`, in file order.
     pub fn select(&self, keep: impl Fn(&WindowMeta) -> bool) -> Vec<usize> {
-        (0..self.len()).filter(|&i| keep(&self.meta[i])).collect()
+        select_rows(&self.meta, keep)
     }
+}
+
+/// Indices into `meta` of the windows that satisfy `keep`, in order: [`WindowSet::select`] on
+/// the metadata alone, before any window's values are read.
+pub fn select_rows(meta: &[WindowMeta], keep: impl Fn(&WindowMeta) -> bool) -> Vec<usize> {
+    (0..meta.len()).filter(|&i| keep(&meta[i])).collect()
 }
 
 /// What sisfall-prep wrote: the windows, the scaler, the preprocessing chain and the trials.
@@ -167,7 +173,7 @@ impl PrepFolder {
         })?;
         let fall_trials_p = dir.join("fall_trials.parquet");
         let fall_trials = match with_fall_trials && fall_trials_p.is_file() {
-            true => Some(windows::read(&fall_trials_p, declared_window(&prep_manifest))?.set),
+            true => Some(windows::read(&fall_trials_p, declared)?.set),
             false => None,
         };
         let split = prep_manifest

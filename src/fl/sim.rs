@@ -8,7 +8,7 @@ use std::time::Instant;
 use serde::Serialize;
 
 use super::FlError;
-use super::data::{PrepFolder, Split, WindowMeta, WindowSet};
+use super::data::{PrepFolder, Split, WindowMeta, WindowSet, select_rows};
 use super::metrics::{self, EventMetrics, WindowEvent, WindowMetrics};
 use super::model::{self, MODEL_FORMAT, ModelConfig};
 use super::nn::{Architecture, Params};
@@ -290,9 +290,7 @@ impl Plan {
         d_train_subjects: &BTreeSet<String>,
         training: AutoencoderWindows,
     ) -> Self {
-        let select = |keep: &dyn Fn(&WindowMeta) -> bool| -> Vec<usize> {
-            (0..meta.len()).filter(|&i| keep(&meta[i])).collect()
-        };
+        let select = |keep: &dyn Fn(&WindowMeta) -> bool| select_rows(meta, keep);
         let trains = |m: &WindowMeta| match training {
             AutoencoderWindows::Adl => m.label == 0,
             AutoencoderWindows::All => true,

@@ -12,12 +12,12 @@ use polars_buffer::Buffer;
 use polars_compute::cast::{CastOptionsImpl, cast};
 use polars_parquet::parquet::CowBuffer;
 use polars_parquet::parquet::page::{DataPage, DataPageHeader, DataPageHeaderV1};
+use polars_parquet::parquet::read::deserialize_metadata;
 use polars_parquet::parquet::schema::Repetition;
 use polars_parquet::parquet::schema::types::PrimitiveType as ParquetPrimitiveType;
 use polars_parquet::parquet::statistics::PrimitiveStatistics;
 use polars_parquet::read::{
     BasicDecompressor, FileMetadata, PageReader, ParquetError, column_iter_to_arrays, infer_schema,
-    read_metadata,
 };
 use polars_parquet::write::{
     CompressedPage, CompressionOptions, Compressor, Descriptor, DynIter, DynStreamingIterator,
@@ -586,12 +586,13 @@ fn value_limit(file_len: usize) -> u64 {
         .min(1 << 31)
 }
 
-/// Parses the footer with polars-parquet-format's Thrift reader before polars' own reads it.
+/// Reads the footer's bytes and parses them with polars-parquet-format's Thrift reader before
+/// polars' own decoder gets the same bytes (so the footer is read from disk once).
 /// polars-parquet 0.55's footer reader sizes every list from its header (`with_capacity` of
 /// up to 2³¹ row groups: a 135 GB allocation that aborts) and skips unknown fields without a
 /// byte budget (a hang); the format crate's reader refuses a list longer than the bytes left,
 /// so a footer it accepts is one polars' reader can read in bounded time and memory.
-fn check_footer(file: &mut std::fs::File, n: usize) -> Result<(), BoxError> {
+fn read_checked_footer(file: &mut std::fs::File, n: usize) -> Result<Vec<u8>, BoxError> {
     use polars_parquet_format::FileMetaData;
     use polars_parquet_format::thrift::protocol::TCompactInputProtocol;
     let (mut head, mut tail) = ([0u8; 4], [0u8; 8]);
@@ -609,14 +610,13 @@ fn check_footer(file: &mut std::fs::File, n: usize) -> Result<(), BoxError> {
         .ok_or("the footer length points before the start of the file")?;
     let mut footer = vec![0u8; footer_len];
     read_at(file, start, &mut footer)?;
-    let footer = &footer[..];
     // The reader's budget is what it may allocate (8 bytes a list element, a string's length):
     // generous for any real footer, and small enough that a list polars then sizes from the
     // same header stays bounded (a 64 KiB footer cannot ask for more than 2²¹ elements).
     let budget = footer.len().saturating_mul(64).max(16 << 20);
-    FileMetaData::read_from_in_protocol(&mut TCompactInputProtocol::new(footer, budget))
+    FileMetaData::read_from_in_protocol(&mut TCompactInputProtocol::new(&footer[..], budget))
         .map_err(|e| format!("the footer is not valid Parquet metadata: {e}"))?;
-    Ok(())
+    Ok(footer)
 }
 
 /// Walks the page headers of one column chunk before polars decodes it. polars-parquet sizes
@@ -700,8 +700,8 @@ impl ParquetFile {
 
     fn open_uncontained(mut file: std::fs::File) -> Result<Self, BoxError> {
         let len = usize::try_from(file.metadata()?.len())?;
-        check_footer(&mut file, len)?;
-        let metadata = read_metadata(&mut file)?;
+        let footer = read_checked_footer(&mut file, len)?;
+        let metadata = deserialize_metadata(Buffer::from(footer))?;
         let schema = infer_schema(&metadata)?;
         Ok(Self {
             file: std::sync::Mutex::new(file),
@@ -1138,7 +1138,7 @@ mod tests {
         }
         // Damage the window column of the middle row group, which holds no wanted row.
         let mut bytes = std::fs::read(&path).unwrap();
-        let metadata = read_metadata(&mut Cursor::new(&bytes)).unwrap();
+        let metadata = polars_parquet::read::read_metadata(&mut Cursor::new(&bytes)).unwrap();
         let chunk = (metadata.row_groups[1].columns_under_root_iter("window"))
             .unwrap()
             .next()
