@@ -330,4 +330,35 @@ fn json_string_rssi_recordings_give_the_same_estimate() {
     );
     assert_eq!(f["path_m"], s["path_m"], "the planned path itself");
     assert_eq!(f["travel_s"], s["travel_s"]);
+
+    // A recording cut short (its summary and footer lost, as when the recorder dies) is read
+    // in one pass, the robot's poses included: its truncation is reported once.
+    let cut = t.path("cut");
+    std::fs::create_dir_all(&cut).unwrap();
+    for entry in std::fs::read_dir(t.path("F/recordings/mcap/sit-down-false-alarm")).unwrap() {
+        let from = entry.unwrap().path();
+        let to = cut.join(from.file_name().unwrap());
+        std::fs::copy(&from, &to).unwrap();
+        if to.extension().is_some_and(|e| e == "mcap") {
+            let len = std::fs::metadata(&to).unwrap().len();
+            let file = std::fs::OpenOptions::new().write(true).open(&to).unwrap();
+            file.set_len(len * 9 / 10).unwrap();
+        }
+    }
+    let run = base(&t, &localizer, &model, "C")
+        .arg("--bag")
+        .arg(&cut)
+        // Passing the input topics through to the run recording is a read of its own.
+        .args(["--rssi-topic", "/ble_scan", "--no-passthrough"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(
+        stderr.matches("complete messages, the last").count(),
+        1,
+        "{stderr}"
+    );
+    assert_success(&run);
+    let cut_run = read_json(&t.path("C/summary.json"));
+    assert!(cut_run["scenarios"][0]["triggers"][0]["navigation"]["path_m"].is_number());
 }

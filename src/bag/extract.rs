@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 
 use super::cdr::{FieldPath, Value, stamp_ns};
 use super::msgdef::DefinitionSource;
-use super::{Bag, BagError, Decoder};
+use super::{Bag, BagError, Decoder, RawMessage};
 use crate::align::Transform;
 
 /// Which clock stamps a sample.
@@ -152,86 +152,131 @@ fn odom_fields(d: &Decoder, type_name: &str) -> Result<PoseFields, BagError> {
 
 /// Reads the streams in one pass over the bag.
 pub fn extract(bag: &Bag, spec: &ExtractSpec) -> Result<Extracted, BagError> {
-    let mut out = Extracted::default();
-    let odom_topic = bag.topic(&spec.odom_topic)?.clone();
-    let (odom_dec, src) = bag.decoder(&spec.odom_topic)?;
-    out.definitions.insert(spec.odom_topic.clone(), src);
-    let odom_f = odom_fields(&odom_dec, &odom_topic.type_name)?;
+    let mut extractor = Extractor::new(bag, spec)?;
+    let topics = extractor.topics();
+    let topics: Vec<&str> = topics.iter().map(String::as_str).collect();
+    bag.for_each_message::<BagError>(&topics, |m| extractor.push(&m))?;
+    Ok(extractor.finish())
+}
 
-    let tf = match &spec.tf_topic {
-        Some(t) => {
-            let (dec, src) = bag.decoder(t)?;
-            out.definitions.insert(t.clone(), src);
-            let p = |s: &str| FieldPath::compile(&dec, s);
-            let fields = (
-                p("transforms[].header.stamp")?,
-                p("transforms[].header.frame_id")?,
-                p("transforms[].child_frame_id")?,
-                [
-                    p("transforms[].transform.translation.x")?,
-                    p("transforms[].transform.translation.y")?,
-                    p("transforms[].transform.translation.z")?,
-                ],
-                [
-                    p("transforms[].transform.rotation.x")?,
-                    p("transforms[].transform.rotation.y")?,
-                    p("transforms[].transform.rotation.z")?,
-                    p("transforms[].transform.rotation.w")?,
-                ],
-            );
-            Some((t.clone(), dec, fields))
-        }
-        None => None,
-    };
+/// A TF message's fields: stamps, parent and child frames, translation, rotation.
+type TfFields = (
+    FieldPath,
+    FieldPath,
+    FieldPath,
+    [FieldPath; 3],
+    [FieldPath; 4],
+);
 
-    let rssi = match &spec.rssi {
-        Some((topic, f)) => {
-            let (dec, src) = bag.decoder(topic)?;
-            out.definitions.insert(topic.clone(), src);
-            let id = FieldPath::compile(&dec, &f.id_field)?;
-            let value = FieldPath::compile(&dec, &f.value_field)?;
-            if id.is_each() != value.is_each() {
-                return Err(BagError::BadPath {
-                    path: format!("{} / {}", f.id_field, f.value_field),
-                    why: "the anchor-id and RSSI fields must both use `[]` or neither".into(),
-                });
+/// [`extract`] as a consumer of messages, so that a reader that needs other topics too can
+/// feed it from its own pass over the bag instead of reading the bag a second time.
+pub struct Extractor {
+    spec: ExtractSpec,
+    odom: (Decoder, PoseFields),
+    tf: Option<(String, Decoder, TfFields)>,
+    rssi: Option<(String, Decoder, FieldPath, FieldPath, Option<FieldPath>)>,
+    map_frame: String,
+    odom_frame: String,
+    out: Extracted,
+}
+
+impl Extractor {
+    /// Compiles the spec's fields against the bag's definitions.
+    pub fn new(bag: &Bag, spec: &ExtractSpec) -> Result<Self, BagError> {
+        let mut out = Extracted::default();
+        let odom_topic = bag.topic(&spec.odom_topic)?.clone();
+        let (odom_dec, src) = bag.decoder(&spec.odom_topic)?;
+        out.definitions.insert(spec.odom_topic.clone(), src);
+        let odom_f = odom_fields(&odom_dec, &odom_topic.type_name)?;
+
+        let tf = match &spec.tf_topic {
+            Some(t) => {
+                let (dec, src) = bag.decoder(t)?;
+                out.definitions.insert(t.clone(), src);
+                let p = |s: &str| FieldPath::compile(&dec, s);
+                let fields = (
+                    p("transforms[].header.stamp")?,
+                    p("transforms[].header.frame_id")?,
+                    p("transforms[].child_frame_id")?,
+                    [
+                        p("transforms[].transform.translation.x")?,
+                        p("transforms[].transform.translation.y")?,
+                        p("transforms[].transform.translation.z")?,
+                    ],
+                    [
+                        p("transforms[].transform.rotation.x")?,
+                        p("transforms[].transform.rotation.y")?,
+                        p("transforms[].transform.rotation.z")?,
+                        p("transforms[].transform.rotation.w")?,
+                    ],
+                );
+                Some((t.clone(), dec, fields))
             }
-            let stamp = f
-                .stamp_field
-                .as_deref()
-                .map(|s| FieldPath::compile(&dec, s))
-                .transpose()?;
-            Some((topic.clone(), dec, id, value, stamp))
+            None => None,
+        };
+
+        let rssi = match &spec.rssi {
+            Some((topic, f)) => {
+                let (dec, src) = bag.decoder(topic)?;
+                out.definitions.insert(topic.clone(), src);
+                let id = FieldPath::compile(&dec, &f.id_field)?;
+                let value = FieldPath::compile(&dec, &f.value_field)?;
+                if id.is_each() != value.is_each() {
+                    return Err(BagError::BadPath {
+                        path: format!("{} / {}", f.id_field, f.value_field),
+                        why: "the anchor-id and RSSI fields must both use `[]` or neither".into(),
+                    });
+                }
+                let stamp = f
+                    .stamp_field
+                    .as_deref()
+                    .map(|s| FieldPath::compile(&dec, s))
+                    .transpose()?;
+                Some((topic.clone(), dec, id, value, stamp))
+            }
+            None => None,
+        };
+        Ok(Self {
+            map_frame: strip(&spec.map_frame).to_string(),
+            odom_frame: strip(&spec.odom_frame).to_string(),
+            spec: spec.clone(),
+            odom: (odom_dec, odom_f),
+            tf,
+            rssi,
+            out,
+        })
+    }
+
+    /// The topics [`Extractor::push`] wants.
+    pub fn topics(&self) -> Vec<String> {
+        let mut topics = vec![self.spec.odom_topic.clone()];
+        topics.extend(self.tf.as_ref().map(|(t, ..)| t.clone()));
+        topics.extend(self.rssi.as_ref().map(|(t, ..)| t.clone()));
+        topics
+    }
+
+    /// Takes one message; messages of other topics are ignored.
+    pub fn push(&mut self, m: &RawMessage<'_>) -> Result<(), BagError> {
+        let wanted = m.topic == self.spec.odom_topic
+            || self.tf.as_ref().is_some_and(|(t, ..)| t == m.topic)
+            || self.rssi.as_ref().is_some_and(|(t, ..)| t == m.topic);
+        if !wanted {
+            return Ok(());
         }
-        None => None,
-    };
-
-    let mut topics: Vec<&str> = vec![spec.odom_topic.as_str()];
-    if let Some((t, ..)) = &tf {
-        topics.push(t);
-    }
-    if let Some((t, ..)) = &rssi {
-        topics.push(t);
-    }
-    let map_frame = strip(&spec.map_frame).to_string();
-    let odom_frame = strip(&spec.odom_frame).to_string();
-
-    bag.for_each_message::<BagError>(&topics, |m| {
+        let out = &mut self.out;
         *out.messages.entry(m.topic.to_string()).or_default() += 1;
         let in_message = |e: BagError| BagError::Cdr {
             offset: 0,
-            why: format!(
-                "{} message at log time {} ns: {e}",
-                m.topic, m.log_time_ns
-            ),
+            why: format!("{} message at log time {} ns: {e}", m.topic, m.log_time_ns),
         };
-        if m.topic == spec.odom_topic {
-            let v = odom_dec.decode(m.data).map_err(in_message)?;
-            if let Some(p) = odom_f.read(&v, m.log_time_ns) {
+        if m.topic == self.spec.odom_topic {
+            let (dec, fields) = &self.odom;
+            let v = dec.decode(m.data).map_err(in_message)?;
+            if let Some(p) = fields.read(&v, m.log_time_ns) {
                 out.odom.push(p);
             }
         }
-        if let Some((t, dec, (stamp, frame, child, pos, rot))) = &tf
+        if let Some((t, dec, (stamp, frame, child, pos, rot))) = &self.tf
             && m.topic == t
         {
             let v = dec.decode(m.data).map_err(in_message)?;
@@ -248,7 +293,7 @@ pub fn extract(bag: &Bag, spec: &ExtractSpec) -> Result<Extracted, BagError> {
                 else {
                     continue;
                 };
-                if strip(fr) != map_frame || strip(ch) != odom_frame {
+                if strip(fr) != self.map_frame || strip(ch) != self.odom_frame {
                     continue;
                 }
                 let (Some(s), Some(&x), Some(&y), Some(&z), Some(&a), Some(&b), Some(&c), Some(&d)) = (
@@ -275,7 +320,7 @@ pub fn extract(bag: &Bag, spec: &ExtractSpec) -> Result<Extracted, BagError> {
                 });
             }
         }
-        if let Some((t, dec, id, value, stamp)) = &rssi
+        if let Some((t, dec, id, value, stamp)) = &self.rssi
             && m.topic == t
         {
             let v = dec.decode(m.data).map_err(in_message)?;
@@ -308,7 +353,10 @@ pub fn extract(bag: &Bag, spec: &ExtractSpec) -> Result<Extracted, BagError> {
             }
             out.rssi.push(RssiMessage {
                 log_ns: m.log_time_ns,
-                stamp_ns: stamp.as_ref().and_then(|s| s.get_one(&v)).and_then(stamp_ns),
+                stamp_ns: stamp
+                    .as_ref()
+                    .and_then(|s| s.get_one(&v))
+                    .and_then(stamp_ns),
                 readings: by_anchor
                     .into_iter()
                     .map(|(k, (s, n))| (k, s / n as f64))
@@ -316,6 +364,10 @@ pub fn extract(bag: &Bag, spec: &ExtractSpec) -> Result<Extracted, BagError> {
             });
         }
         Ok(())
-    })?;
-    Ok(out)
+    }
+
+    /// The streams read so far.
+    pub fn finish(self) -> Extracted {
+        self.out
+    }
 }

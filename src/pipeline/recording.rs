@@ -31,6 +31,7 @@ use super::engine::schedule;
 use super::scenario::{Contact, ImuStream, RssiSample};
 use super::{Camera, Replay, ReplayParams, Robot, TrackPose, Truth};
 use crate::bag::cdr::{FieldPath, stamp_ns};
+use crate::bag::extract::{ExtractSpec, Extracted, Extractor};
 use crate::bag::msgdef::{Registry, builtin_registry};
 use crate::bag::{Bag, BagError, BagWriter, ChunkCompression, Encoder, Storage, TopicSpec, Value};
 use crate::map::OccupancyGrid;
@@ -1114,6 +1115,26 @@ pub fn read_recording(
     if let Some(t) = &tf {
         open_topic(&bag, path, t, &["tf2_msgs/msg/TFMessage"])?;
     }
+    // The robot's poses come from the survey's own extractor, fed from this one pass.
+    let mut pose_extractor = odom
+        .as_ref()
+        .map(|odom| {
+            Extractor::new(
+                &bag,
+                &ExtractSpec {
+                    odom_topic: odom.clone(),
+                    tf_topic: tf.clone(),
+                    map_frame: topics.map_frame.clone(),
+                    odom_frame: topics.odom_frame.clone(),
+                    rssi: None,
+                },
+            )
+        })
+        .transpose()?;
+    let pose_topics = pose_extractor
+        .as_ref()
+        .map(Extractor::topics)
+        .unwrap_or_default();
     let map = has(&topics.map)
         .map(|t| open_topic(&bag, path, &t, &["nav_msgs/msg/OccupancyGrid"]))
         .transpose()?;
@@ -1134,7 +1155,13 @@ pub fn read_recording(
     for t in [&map, &camera, &scenario].into_iter().flatten() {
         names.push(&t.name);
     }
+    names.extend(pose_topics.iter().map(String::as_str));
     bag.for_each_message(&names, |m| -> Result<(), RecordingError> {
+        if let Some(poses) = pose_extractor.as_mut()
+            && pose_topics.iter().any(|t| t == m.topic)
+        {
+            return Ok(poses.push(&m)?);
+        }
         let index = {
             let c = counts.entry(m.topic.to_string()).or_default();
             *c += 1;
@@ -1343,9 +1370,9 @@ pub fn read_recording(
             rssi,
         })
         .collect();
-    let track = match &odom {
-        Some(odom) => {
-            let poses = robot_poses(&bag, odom, tf.as_deref(), topics)?;
+    let track = match pose_extractor {
+        Some(extractor) => {
+            let poses = robot_poses(extractor.finish());
             (!poses.is_empty()).then(|| {
                 poses
                     .into_iter()
@@ -1378,23 +1405,8 @@ pub fn read_recording(
 
 /// The robot's map-frame poses, by `header.stamp`: (map → odom) ∘ (odom → base_link), with
 /// the newest map → odom transform on the TF topic at or before each odometry stamp (none yet:
-/// identity), read by the survey's own extractor.
-fn robot_poses(
-    bag: &Bag,
-    odom: &str,
-    tf: Option<&str>,
-    topics: &RecordingTopics,
-) -> Result<Vec<(i64, TrackPose)>, BagError> {
-    let ex = crate::bag::extract::extract(
-        bag,
-        &crate::bag::extract::ExtractSpec {
-            odom_topic: odom.to_string(),
-            tf_topic: tf.map(str::to_string),
-            map_frame: topics.map_frame.clone(),
-            odom_frame: topics.odom_frame.clone(),
-            rssi: None,
-        },
-    )?;
+/// identity).
+fn robot_poses(ex: Extracted) -> Vec<(i64, TrackPose)> {
     let mut drift = ex.drift;
     drift.sort_by_key(|d| d.stamp_ns);
     let mut poses: Vec<(i64, TrackPose)> = ex
@@ -1418,7 +1430,7 @@ fn robot_poses(
         })
         .collect();
     poses.sort_by_key(|p| p.0);
-    Ok(poses)
+    poses
 }
 
 /// The IMU messages as a uniform stream in SisFall's units (g, °/s), at the rate their median
@@ -1577,6 +1589,13 @@ mod tests {
         let xs: Vec<(f64, f64)> = trial.track.unwrap().iter().map(|p| (p.t_s, p.x)).collect();
         // Before the first drift transform, map = odom; from it on, shifted by 2 m.
         assert_eq!(xs, [(0.0, 1.0), (1.0, 3.0), (2.0, 3.0)]);
+        // The poses' topics are read in the same pass, but counted as before: not at all.
+        let counted: Vec<(&str, usize)> = trial
+            .messages
+            .iter()
+            .map(|(t, &n)| (t.as_str(), n))
+            .collect();
+        assert_eq!(counted, [("/imu", 3), ("/rssi", 3)]);
         assert_eq!(trial.rssi.len(), 3);
         assert_eq!(trial.rssi[0].rssi["a"], -60.0);
         // 1 Hz IMU: a stream of three samples at 1 Hz.
