@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The SF2D table on full SisFall (issues 14 and 26): the authors' protocol (their split, scaler
 # and effective model) and the subject-independent protocol, each FL (50 rounds) and CL (50
-# epochs), for a list of training seeds. Not run in CI: FL takes 12–15 min and CL 17–22 min per
-# seed on 2 cores. Every run names its L2 (fl-sim's default is 0 since issue 14).
+# epochs), for a list of training seeds. Not run in CI: FL takes about 5 min and CL 5–7 min per
+# seed on 2 cores with AVX-512 (12–31 min on the AVX2 kernels). Every run names its L2 (fl-sim's
+# default is 0 since issue 14).
 #
 #   bench/fl/full_protocol.sh [--seeds 42,43,...] [--records DIR] [--smoke] SISFALL_ROOT WORK [RUN ...]
 #
@@ -37,7 +38,7 @@ while [ $# -gt 0 ]; do
     *) break ;;
   esac
 done
-[ $# -ge 2 ] || { sed -n '7,8p' "$0" >&2; exit 2; }
+[ $# -ge 2 ] || { sed -n '8,9p' "$0" >&2; exit 2; }
 sisfall="$1"
 work="$2"
 shift 2

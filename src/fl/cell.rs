@@ -14,7 +14,9 @@
 //! over threads, each running all T steps of its rows: the result does not depend on the
 //! split. Each thread is handed its own `&mut` rows of every buffer ([`chunk_rows`]), so the
 //! split is safe by construction; the one `unsafe` left is the gemm call, behind bounds
-//! checks. The weight gradient is one `dzᵀ · [x | h | 1]` product over all steps.
+//! checks. The weight gradient is one `dzᵀ · [x | h | 1]` product over all steps. gemm picks
+//! its micro-kernel at run time (AVX-512 where the CPU has it, else AVX2 + FMA), and the two
+//! block the sums differently: the bits are those of the build and the CPU's instruction set.
 //!
 //! Gate layout of the 4H columns: input i, forget f, output o, cell candidate g.
 

@@ -4,10 +4,10 @@
 //! `exp` is Cephes' `expf` (Cody–Waite range reduction and a degree-5 polynomial, ≤ 2 ulp) and
 //! `tanh` Cephes' `tanhf` (an odd polynomial below 0.625, `exp` above), written without
 //! branches or library calls so that loops over them vectorise; libm's scalar `expf`/`tanhf`
-//! were a fifth of the training time. The kernels are compiled twice, for AVX2 + FMA
-//! (chosen at run time) and for the x86-64 baseline. Both give the same bits: Rust never
-//! contracts `a · b + c` into a fused multiply-add, so the wider instructions compute the same
-//! IEEE operations in the same order.
+//! were a fifth of the training time. The kernels are compiled three times, for AVX-512, for
+//! AVX2 + FMA (the widest the CPU has is chosen at run time) and for the x86-64 baseline. All
+//! give the same bits: Rust never contracts `a · b + c` into a fused multiply-add, so the wider
+//! instructions compute the same IEEE operations in the same order.
 
 /// `f32` rounding constant 1.5 · 2²³: adding and subtracting it rounds to the nearest integer.
 const ROUND: f32 = 12_582_912.0;
@@ -50,25 +50,71 @@ fn tanh(x: f32) -> f32 {
     if a < 0.625 { small } else { large }
 }
 
-/// Calls `$body` compiled for AVX2 + FMA when the CPU has them, else for the baseline.
+/// The instruction sets a kernel is compiled for, widest first.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Isa {
+    Avx512,
+    Avx2Fma,
+    Baseline,
+}
+
+impl Isa {
+    /// The widest set this CPU has (std caches the detection: a load per call).
+    fn detected() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::is_x86_feature_detected as has;
+            if has!("avx2") && has!("fma") {
+                return match has!("avx512f") {
+                    true => Self::Avx512,
+                    false => Self::Avx2Fma,
+                };
+            }
+        }
+        Self::Baseline
+    }
+
+    /// Every set this CPU has, widest first.
+    #[cfg(test)]
+    fn available() -> Vec<Self> {
+        let all = [Self::Avx512, Self::Avx2Fma, Self::Baseline];
+        let widest = all.iter().position(|&s| s == Self::detected()).unwrap_or(2);
+        all[widest..].to_vec()
+    }
+}
+
+/// `$name` calls `$body` compiled for the widest instruction set the CPU has; `$on` for the
+/// set given, which must be one the CPU has (at most [`Isa::detected`]).
 macro_rules! dispatch {
-    ($name:ident($($arg:ident: $ty:ty),*) => $body:ident) => {
+    ($name:ident, $on:ident($($arg:ident: $ty:ty),*) => $body:ident) => {
         #[allow(clippy::too_many_arguments)]
         pub fn $name($($arg: $ty),*) {
+            $on(Isa::detected(), $($arg),*)
+        }
+
+        #[allow(clippy::too_many_arguments)]
+        fn $on(isa: Isa, $($arg: $ty),*) {
             #[cfg(target_arch = "x86_64")]
             {
+                #[target_feature(enable = "avx512f,avx2,fma")]
+                #[allow(clippy::too_many_arguments)]
+                fn widest($($arg: $ty),*) {
+                    $body($($arg),*)
+                }
                 #[target_feature(enable = "avx2,fma")]
                 #[allow(clippy::too_many_arguments)]
                 fn wide($($arg: $ty),*) {
                     $body($($arg),*)
                 }
-                if std::arch::is_x86_feature_detected!("avx2")
-                    && std::arch::is_x86_feature_detected!("fma")
-                {
-                    // SAFETY: the CPU has the features `wide` is compiled for.
-                    return unsafe { wide($($arg),*) };
+                match isa {
+                    // SAFETY: callers pass only sets the CPU has (see the macro's contract).
+                    Isa::Avx512 => return unsafe { widest($($arg),*) },
+                    // SAFETY: as above.
+                    Isa::Avx2Fma => return unsafe { wide($($arg),*) },
+                    Isa::Baseline => {}
                 }
             }
+            let _ = isa;
             $body($($arg),*)
         }
     };
@@ -152,8 +198,8 @@ fn cell_backward_rows(
     }
 }
 
-dispatch!(cell_forward(gates: &mut [f32], c_prev: &[f32], c: &mut [f32], tanh_c: &mut [f32], h: &mut [f32], hidden: usize) => cell_forward_rows);
-dispatch!(cell_backward(gates: &[f32], c_prev: &[f32], tanh_c: &[f32], dh_out: &[f32], dh_next: &[f32], dc_next: &mut [f32], dz: &mut [f32], hidden: usize) => cell_backward_rows);
+dispatch!(cell_forward, cell_forward_on(gates: &mut [f32], c_prev: &[f32], c: &mut [f32], tanh_c: &mut [f32], h: &mut [f32], hidden: usize) => cell_forward_rows);
+dispatch!(cell_backward, cell_backward_on(gates: &[f32], c_prev: &[f32], tanh_c: &[f32], dh_out: &[f32], dh_next: &[f32], dc_next: &mut [f32], dz: &mut [f32], hidden: usize) => cell_backward_rows);
 
 #[cfg(test)]
 mod tests {
@@ -182,41 +228,52 @@ mod tests {
     }
 
     #[test]
-    fn the_dispatched_kernels_give_the_baseline_bits() {
+    fn every_instruction_set_gives_the_baseline_bits() {
         let hidden = 5;
         let m = 3;
-        let mut gates: Vec<f32> = (0..m * 4 * hidden)
+        let gates: Vec<f32> = (0..m * 4 * hidden)
             .map(|k| (k as f32 * 0.37).sin() * 4.0)
             .collect();
         let c_prev: Vec<f32> = (0..m * hidden).map(|k| (k as f32 * 0.11).cos()).collect();
-        let run = |gates: &mut Vec<f32>, dispatched: bool| {
+        let dh: Vec<f32> = (0..m * hidden).map(|k| k as f32 * 0.1 - 0.5).collect();
+        let tanh_c: Vec<f32> = c_prev.iter().map(|&c| tanh(c)).collect();
+        let run = |isa: Isa| {
+            let mut activated = gates.clone();
             let mut out = vec![vec![0f32; m * hidden]; 3];
             let [c, tc, h] = &mut out[..] else {
                 unreachable!()
             };
-            if dispatched {
-                cell_forward(gates, &c_prev, c, tc, h, hidden);
-            } else {
-                cell_forward_rows(gates, &c_prev, c, tc, h, hidden);
-            }
-            out
-        };
-        let mut wide_gates = gates.clone();
-        assert_eq!(run(&mut wide_gates, true), run(&mut gates, false));
-        assert_eq!(wide_gates, gates);
-        let dh: Vec<f32> = (0..m * hidden).map(|k| k as f32 * 0.1 - 0.5).collect();
-        let tanh_c: Vec<f32> = c_prev.iter().map(|&c| tanh(c)).collect();
-        let mut results = Vec::new();
-        for dispatched in [true, false] {
+            cell_forward_on(isa, &mut activated, &c_prev, c, tc, h, hidden);
             let mut dc = dh.clone();
             let mut dz = vec![0f32; m * 4 * hidden];
-            if dispatched {
-                cell_backward(&gates, &c_prev, &tanh_c, &dh, &dh, &mut dc, &mut dz, hidden);
-            } else {
-                cell_backward_rows(&gates, &c_prev, &tanh_c, &dh, &dh, &mut dc, &mut dz, hidden);
-            }
-            results.push((dc, dz));
+            cell_backward_on(
+                isa, &activated, &c_prev, &tanh_c, &dh, &dh, &mut dc, &mut dz, hidden,
+            );
+            (activated, out, dc, dz)
+        };
+        let mut baseline = gates.clone();
+        let mut out = vec![vec![0f32; m * hidden]; 3];
+        let [c, tc, h] = &mut out[..] else {
+            unreachable!()
+        };
+        cell_forward_rows(&mut baseline, &c_prev, c, tc, h, hidden);
+        let mut dc = dh.clone();
+        let mut dz = vec![0f32; m * 4 * hidden];
+        cell_backward_rows(
+            &baseline, &c_prev, &tanh_c, &dh, &dh, &mut dc, &mut dz, hidden,
+        );
+        let expected = (baseline, out, dc, dz);
+        let sets = Isa::available();
+        assert_eq!(sets.last(), Some(&Isa::Baseline));
+        for isa in sets {
+            assert_eq!(run(isa), expected, "{isa:?}");
         }
-        assert_eq!(results[0], results[1]);
+        let mut dispatched = gates.clone();
+        let mut out = vec![vec![0f32; m * hidden]; 3];
+        let [c, tc, h] = &mut out[..] else {
+            unreachable!()
+        };
+        cell_forward(&mut dispatched, &c_prev, c, tc, h, hidden);
+        assert_eq!((dispatched, out), (expected.0, expected.1));
     }
 }
