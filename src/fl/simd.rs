@@ -52,6 +52,7 @@ fn tanh(x: f32) -> f32 {
 
 /// The instruction sets a kernel is compiled for, widest first.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 enum Isa {
     Avx512,
     Avx2Fma,
