@@ -75,6 +75,21 @@ fn process_settings(cli: &Cli) {
         unsafe { std::env::set_var("RAYON_NUM_THREADS", "1") };
         keep_freed_memory();
     }
+    if let Command::FlClient(_) = cli.command {
+        one_malloc_arena();
+    }
+}
+
+/// A node lives for months and must hold its memory flat. When its heartbeat thread and its
+/// compute thread meet in malloc, glibc gives one of them a second arena, and that arena's
+/// memory stayed resident after `malloc_trim` (a one-off step of 20–35 MB, at a run chosen by
+/// timing, in the soak test). The heartbeat allocates little, so one arena costs nothing.
+fn one_malloc_arena() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only changes allocator parameters; called before any other thread starts.
+    unsafe {
+        libc::mallopt(libc::M_ARENA_MAX, 1);
+    }
 }
 
 /// Training frees and re-allocates the same multi-megabyte tensors every batch (candle allocates
