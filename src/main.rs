@@ -65,6 +65,7 @@ fn process_settings(cli: &Cli) {
             libc::signal(libc::SIGINT, leave as *const () as libc::sighandler_t);
             libc::signal(libc::SIGTERM, leave as *const () as libc::sighandler_t);
         }
+        one_malloc_arena();
     }
     if let Command::FlSim(_) | Command::FlTrainLocal(_) | Command::FlClient(_) = cli.command {
         // candle's own matmuls (the dense layers) read RAYON_NUM_THREADS on every call; at
@@ -75,15 +76,13 @@ fn process_settings(cli: &Cli) {
         unsafe { std::env::set_var("RAYON_NUM_THREADS", "1") };
         keep_freed_memory();
     }
-    if let Command::FlClient(_) = cli.command {
-        one_malloc_arena();
-    }
 }
 
 /// A node lives for months and must hold its memory flat. When its heartbeat thread and its
 /// compute thread meet in malloc, glibc gives one of them a second arena, and that arena's
 /// memory stayed resident after `malloc_trim` (a one-off step of 20–35 MB, at a run chosen by
-/// timing, in the soak test). The heartbeat allocates little, so one arena costs nothing.
+/// timing, in the soak test). The heartbeat allocates little; with `--threads` above 1 the
+/// compute threads share the arena too (not measured).
 fn one_malloc_arena() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     // SAFETY: mallopt only changes allocator parameters; called before any other thread starts.

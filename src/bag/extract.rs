@@ -155,7 +155,7 @@ pub fn extract(bag: &Bag, spec: &ExtractSpec) -> Result<Extracted, BagError> {
     let mut extractor = Extractor::new(bag, spec)?;
     let topics = extractor.topics();
     let topics: Vec<&str> = topics.iter().map(String::as_str).collect();
-    bag.for_each_message::<BagError>(&topics, |m| extractor.push(&m))?;
+    bag.for_each_message::<BagError>(&topics, |m| extractor.push(&m).map(drop))?;
     Ok(extractor.finish())
 }
 
@@ -171,7 +171,7 @@ type TfFields = (
 /// [`extract`] as a consumer of messages, so that a reader that needs other topics too can
 /// feed it from its own pass over the bag instead of reading the bag a second time.
 pub struct Extractor {
-    spec: ExtractSpec,
+    odom_topic: String,
     odom: (Decoder, PoseFields),
     tf: Option<(String, Decoder, TfFields)>,
     rssi: Option<(String, Decoder, FieldPath, FieldPath, Option<FieldPath>)>,
@@ -239,7 +239,7 @@ impl Extractor {
         Ok(Self {
             map_frame: strip(&spec.map_frame).to_string(),
             odom_frame: strip(&spec.odom_frame).to_string(),
-            spec: spec.clone(),
+            odom_topic: spec.odom_topic.clone(),
             odom: (odom_dec, odom_f),
             tf,
             rssi,
@@ -249,19 +249,19 @@ impl Extractor {
 
     /// The topics [`Extractor::push`] wants.
     pub fn topics(&self) -> Vec<String> {
-        let mut topics = vec![self.spec.odom_topic.clone()];
+        let mut topics = vec![self.odom_topic.clone()];
         topics.extend(self.tf.as_ref().map(|(t, ..)| t.clone()));
         topics.extend(self.rssi.as_ref().map(|(t, ..)| t.clone()));
         topics
     }
 
-    /// Takes one message; messages of other topics are ignored.
-    pub fn push(&mut self, m: &RawMessage<'_>) -> Result<(), BagError> {
-        let wanted = m.topic == self.spec.odom_topic
+    /// Takes one message if it is on one of [`Extractor::topics`] (true), else leaves it (false).
+    pub fn push(&mut self, m: &RawMessage<'_>) -> Result<bool, BagError> {
+        let wanted = m.topic == self.odom_topic
             || self.tf.as_ref().is_some_and(|(t, ..)| t == m.topic)
             || self.rssi.as_ref().is_some_and(|(t, ..)| t == m.topic);
         if !wanted {
-            return Ok(());
+            return Ok(false);
         }
         let out = &mut self.out;
         *out.messages.entry(m.topic.to_string()).or_default() += 1;
@@ -269,7 +269,7 @@ impl Extractor {
             offset: 0,
             why: format!("{} message at log time {} ns: {e}", m.topic, m.log_time_ns),
         };
-        if m.topic == self.spec.odom_topic {
+        if m.topic == self.odom_topic {
             let (dec, fields) = &self.odom;
             let v = dec.decode(m.data).map_err(in_message)?;
             if let Some(p) = fields.read(&v, m.log_time_ns) {
@@ -363,7 +363,7 @@ impl Extractor {
                     .collect(),
             });
         }
-        Ok(())
+        Ok(true)
     }
 
     /// The streams read so far.

@@ -1158,9 +1158,9 @@ pub fn read_recording(
     names.extend(pose_topics.iter().map(String::as_str));
     bag.for_each_message(&names, |m| -> Result<(), RecordingError> {
         if let Some(poses) = pose_extractor.as_mut()
-            && pose_topics.iter().any(|t| t == m.topic)
+            && poses.push(&m)?
         {
-            return Ok(poses.push(&m)?);
+            return Ok(());
         }
         let index = {
             let c = counts.entry(m.topic.to_string()).or_default();
